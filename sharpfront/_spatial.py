@@ -1,0 +1,555 @@
+"""Periodic uniform-grid spatial hash over the segments of a front, and segment-distance kernels.
+
+Private module: the numba kernels here take contiguous float64/int64 arrays and scalars only;
+:func:`segment_table`, :func:`close_segment_pairs` and :func:`crossing_segment_pairs` are the
+validating wrappers that :mod:`sharpfront.topology` and :mod:`sharpfront.validity` call.
+
+Segments
+--------
+Segment ``k`` (a global marker index) of curve ``c`` joins ``points[k]`` to ``points[k + 1]``, or,
+for the last marker of the curve, to ``points[offsets[c]] + L * winding[c]`` (the front contract
+of :mod:`sharpfront.front`). Each segment also carries the arc-length interval ``[s0, s1]`` of its
+curve, so that two segments of one curve can be told apart as *neighbours along the curve*
+(excluded from contact) or *distant parts of the curve* (a neck, a self-approach, a curve meeting
+its own periodic image).
+
+Hash
+----
+Segments are binned by their midpoint, wrapped into ``[0, L)^2``, on an ``n x n`` grid whose cell
+side ``L / n`` is at least ``max_segment_length + distance``; two segments closer than
+``distance`` then have midpoints in the same or adjacent cells (3 x 3 stencil, periodic), and the
+period vector that brings segment ``j`` next to segment ``i`` is ``L * round((m_i - m_j) / L)``.
+Building and querying cost O(M) for a bounded number of segments per cell.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sharpfront._jit import njit
+
+__all__ = [
+    "segment_table",
+    "close_segment_pairs",
+    "crossing_segment_pairs",
+    "grid_size",
+    "segment_distance",
+]
+
+
+# ---------------------------------------------------------------------- scalar kernels
+@njit
+def _point_seg_dist2(px, py, ax, ay, bx, by):
+    """Squared distance from point p to segment a-b."""
+    ux = bx - ax
+    uy = by - ay
+    wx = px - ax
+    wy = py - ay
+    uu = ux * ux + uy * uy
+    t = 0.0
+    if uu > 0.0:
+        t = (wx * ux + wy * uy) / uu
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+    dx = wx - t * ux
+    dy = wy - t * uy
+    return dx * dx + dy * dy
+
+
+@njit
+def _orient(ax, ay, bx, by, cx, cy):
+    """Twice the signed area of triangle a, b, c (> 0 when c is left of a->b)."""
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@njit
+def _on_segment(ax, ay, bx, by, cx, cy):
+    """Whether c (known collinear with a-b) lies within the bounding box of a-b."""
+    return min(ax, bx) <= cx <= max(ax, bx) and min(ay, by) <= cy <= max(ay, by)
+
+
+@njit
+def _segments_intersect(ax, ay, bx, by, cx, cy, dx, dy):
+    """Whether closed segments a-b and c-d share a point (touching counts)."""
+    o1 = _orient(ax, ay, bx, by, cx, cy)
+    o2 = _orient(ax, ay, bx, by, dx, dy)
+    o3 = _orient(cx, cy, dx, dy, ax, ay)
+    o4 = _orient(cx, cy, dx, dy, bx, by)
+    if ((o1 > 0.0 and o2 < 0.0) or (o1 < 0.0 and o2 > 0.0)) and (
+        (o3 > 0.0 and o4 < 0.0) or (o3 < 0.0 and o4 > 0.0)
+    ):
+        return True
+    if o1 == 0.0 and _on_segment(ax, ay, bx, by, cx, cy):
+        return True
+    if o2 == 0.0 and _on_segment(ax, ay, bx, by, dx, dy):
+        return True
+    if o3 == 0.0 and _on_segment(cx, cy, dx, dy, ax, ay):
+        return True
+    if o4 == 0.0 and _on_segment(cx, cy, dx, dy, bx, by):
+        return True
+    return False
+
+
+@njit
+def _seg_seg_dist2(ax, ay, bx, by, cx, cy, dx, dy):
+    """Squared distance between closed segments a-b and c-d (0 when they intersect)."""
+    if _segments_intersect(ax, ay, bx, by, cx, cy, dx, dy):
+        return 0.0
+    d = _point_seg_dist2(ax, ay, cx, cy, dx, dy)
+    d = min(d, _point_seg_dist2(bx, by, cx, cy, dx, dy))
+    d = min(d, _point_seg_dist2(cx, cy, ax, ay, bx, by))
+    d = min(d, _point_seg_dist2(dx, dy, ax, ay, bx, by))
+    return d
+
+
+# ---------------------------------------------------------------------- hash kernels
+@njit
+def _bin_segments(a, b, L, n):
+    """Counting sort of segments by the cell of their wrapped midpoint.
+
+    Returns ``(cell, start, order)``: ``cell`` (M,) flat cell index of every segment, ``start``
+    (n*n + 1,) and ``order`` (M,) such that cell ``k`` holds ``order[start[k]:start[k+1]]``.
+    """
+    m = a.shape[0]
+    cell = np.empty(m, np.int64)
+    counts = np.zeros(n * n + 1, np.int64)
+    inv = n / L
+    for k in range(m):
+        mx = 0.5 * (a[k, 0] + b[k, 0])
+        my = 0.5 * (a[k, 1] + b[k, 1])
+        mx -= L * math.floor(mx / L)
+        my -= L * math.floor(my / L)
+        ix = int(mx * inv)
+        iy = int(my * inv)
+        if ix >= n:
+            ix = n - 1
+        if iy >= n:
+            iy = n - 1
+        if ix < 0:
+            ix = 0
+        if iy < 0:
+            iy = 0
+        c = iy * n + ix
+        cell[k] = c
+        counts[c + 1] += 1
+    start = np.empty(n * n + 1, np.int64)
+    start[0] = 0
+    for c in range(n * n):
+        start[c + 1] = start[c] + counts[c + 1]
+    fill = start[:-1].copy()
+    order = np.empty(m, np.int64)
+    for k in range(m):
+        c = cell[k]
+        order[fill[c]] = k
+        fill[c] += 1
+    return cell, start, order
+
+
+@njit
+def _lift_gap(s0i, s1i, s0j, s1j):
+    """Arc-length gap between intervals [s0i, s1i] and [s0j, s1j] (0 when they touch/overlap)."""
+    g = s0j - s1i
+    h = s0i - s1j
+    if h > g:
+        g = h
+    if g < 0.0:
+        g = 0.0
+    return g
+
+
+@njit
+def _same_curve_gap(i, j, sx, sy, a_curve, s0, s1, perim, winding):
+    """Arc-length separation of segments i and j (j shifted by (sx, sy) periods) of one curve.
+
+    Returns ``inf`` when the shifted segment is not on the same lift of the curve (a different
+    periodic image: always a genuine contact).
+    """
+    c = a_curve
+    wx = winding[c, 0]
+    wy = winding[c, 1]
+    P = perim[c]
+    if wx == 0 and wy == 0:
+        if sx != 0 or sy != 0:
+            return np.inf
+        g = _lift_gap(s0[i], s1[i], s0[j], s1[j])
+        g = min(g, _lift_gap(s0[i], s1[i], s0[j] + P, s1[j] + P))
+        g = min(g, _lift_gap(s0[i], s1[i], s0[j] - P, s1[j] - P))
+        return g
+    # wrapping curve: the lift through segment i is periodic with period vector L*w and arc P
+    if wx != 0:
+        if sx % wx != 0:
+            return np.inf
+        k = sx // wx
+    else:
+        if sy % wy != 0:
+            return np.inf
+        k = sy // wy
+    if sx != k * wx or sy != k * wy:
+        return np.inf
+    return _lift_gap(s0[i], s1[i], s0[j] + k * P, s1[j] + k * P)
+
+
+@njit
+def _close_pairs_kernel(
+    a,
+    b,
+    seg_curve,
+    s0,
+    s1,
+    perim,
+    winding,
+    L,
+    n,
+    start,
+    order,
+    cell,
+    dist,
+    arc_min,
+    antiparallel_only,
+    fill,
+    out_i,
+    out_j,
+    out_s,
+    out_d,
+):
+    """Find segment pairs closer than ``dist`` (see :func:`close_segment_pairs`).
+
+    With ``fill`` False only counts; otherwise writes ``out_*`` (sized by a counting pass).
+    """
+    m = a.shape[0]
+    d2max = dist * dist
+    cnt = 0
+    for i in range(m):
+        ci = cell[i]
+        cix = ci % n
+        ciy = ci // n
+        mix = 0.5 * (a[i, 0] + b[i, 0])
+        miy = 0.5 * (a[i, 1] + b[i, 1])
+        for dyc in range(-1, 2):
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                ny = (ciy + dyc) % n
+                cc = ny * n + nx
+                for q in range(start[cc], start[cc + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    mjx = 0.5 * (a[j, 0] + b[j, 0])
+                    mjy = 0.5 * (a[j, 1] + b[j, 1])
+                    sx = int(round((mix - mjx) / L))
+                    sy = int(round((miy - mjy) / L))
+                    ox = sx * L
+                    oy = sy * L
+                    d2 = _seg_seg_dist2(
+                        a[i, 0],
+                        a[i, 1],
+                        b[i, 0],
+                        b[i, 1],
+                        a[j, 0] + ox,
+                        a[j, 1] + oy,
+                        b[j, 0] + ox,
+                        b[j, 1] + oy,
+                    )
+                    if d2 >= d2max:
+                        continue
+                    if seg_curve[i] == seg_curve[j]:
+                        g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                        if g < arc_min:
+                            continue
+                    if antiparallel_only:
+                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
+                            b[j, 1] - a[j, 1]
+                        )
+                        if dot > 0.0:
+                            continue
+                    if fill:
+                        out_i[cnt] = i
+                        out_j[cnt] = j
+                        out_s[cnt, 0] = sx
+                        out_s[cnt, 1] = sy
+                        out_d[cnt] = math.sqrt(d2)
+                    cnt += 1
+    return cnt
+
+
+@njit
+def _crossing_kernel(
+    a, b, seg_curve, offsets, winding, L, n, start, order, cell, fill, out_i, out_j, out_s
+):
+    """Find pairs of non-adjacent segments that intersect (touching counts)."""
+    m = a.shape[0]
+    cnt = 0
+    for i in range(m):
+        ci = cell[i]
+        cix = ci % n
+        ciy = ci // n
+        mix = 0.5 * (a[i, 0] + b[i, 0])
+        miy = 0.5 * (a[i, 1] + b[i, 1])
+        for dyc in range(-1, 2):
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                ny = (ciy + dyc) % n
+                cc = ny * n + nx
+                for q in range(start[cc], start[cc + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    mjx = 0.5 * (a[j, 0] + b[j, 0])
+                    mjy = 0.5 * (a[j, 1] + b[j, 1])
+                    sx = int(round((mix - mjx) / L))
+                    sy = int(round((miy - mjy) / L))
+                    c = seg_curve[i]
+                    if c == seg_curve[j]:
+                        f = offsets[c]
+                        last = offsets[c + 1] - 1
+                        if j == i + 1 and sx == 0 and sy == 0:
+                            continue
+                        if i == f and j == last and sx == -winding[c, 0] and sy == -winding[c, 1]:
+                            continue
+                    ox = sx * L
+                    oy = sy * L
+                    if _segments_intersect(
+                        a[i, 0],
+                        a[i, 1],
+                        b[i, 0],
+                        b[i, 1],
+                        a[j, 0] + ox,
+                        a[j, 1] + oy,
+                        b[j, 0] + ox,
+                        b[j, 1] + oy,
+                    ):
+                        if fill:
+                            out_i[cnt] = i
+                            out_j[cnt] = j
+                            out_s[cnt, 0] = sx
+                            out_s[cnt, 1] = sy
+                        cnt += 1
+    return cnt
+
+
+@njit
+def _seg_dist_many(a, b, c, d):
+    """Distances between segment rows a[k]-b[k] and c[k]-d[k], shape (K,)."""
+    k = a.shape[0]
+    out = np.empty(k)
+    for q in range(k):
+        out[q] = math.sqrt(
+            _seg_seg_dist2(a[q, 0], a[q, 1], b[q, 0], b[q, 1], c[q, 0], c[q, 1], d[q, 0], d[q, 1])
+        )
+    return out
+
+
+# ---------------------------------------------------------------------- public wrappers
+def segment_table(front):
+    """Endpoints, curve index and arc-length interval of every segment of a front.
+
+    Parameters
+    ----------
+    front : FrontState
+
+    Returns
+    -------
+    table : dict
+        ``a``, ``b`` : ndarray, shape (M, 2) — segment start and end (unwrapped);
+        ``curve`` : ndarray, shape (M,) int64 — curve of each segment;
+        ``s0``, ``s1`` : ndarray, shape (M,) — arc length along its curve at start and end;
+        ``perimeter`` : ndarray, shape (n,) — length of every curve;
+        ``length`` : ndarray, shape (M,) — segment lengths.
+    """
+    pts = front.points
+    off = front.offsets
+    n = front.n_curves
+    m = pts.shape[0]
+    sizes = np.diff(off)
+    curve = np.repeat(np.arange(n, dtype=np.int64), sizes)
+    b = np.empty_like(pts)
+    if m:
+        b[:-1] = pts[1:]
+        last = off[1:] - 1
+        b[last] = pts[off[:-1]] + front.L * front.winding
+    d = b - pts
+    length = np.hypot(d[:, 0], d[:, 1])
+    cs = np.cumsum(length)
+    # arc length at segment start, restarted per curve
+    first_cs = np.zeros(n)
+    if n:
+        before = np.concatenate([[0.0], cs])[off[:-1]]
+        first_cs = before
+    s0 = np.concatenate([[0.0], cs[:-1]]) - np.repeat(first_cs, sizes) if m else np.zeros(0)
+    s1 = s0 + length
+    perimeter = np.zeros(n)
+    if n:
+        perimeter = s1[off[1:] - 1]
+    return {
+        "a": np.ascontiguousarray(pts),
+        "b": np.ascontiguousarray(b),
+        "curve": curve,
+        "s0": np.ascontiguousarray(s0),
+        "s1": np.ascontiguousarray(s1),
+        "perimeter": np.ascontiguousarray(perimeter),
+        "length": length,
+    }
+
+
+def grid_size(L: float, cell_min: float, max_cells: int = 1 << 22) -> int:
+    """Cells per side ``n`` of the hash: ``L / n >= cell_min``, ``n**2 <= max_cells``, ``n >= 1``.
+
+    Returns 1 or 2 only when the box is too small for a 3 x 3 stencil (see the callers).
+    """
+    if not (np.isfinite(cell_min) and cell_min > 0):
+        raise ValueError(f"cell_min = {cell_min!r}; allowed range: finite cell_min > 0")
+    n = int(math.floor(L / cell_min))
+    n = max(1, min(n, int(math.isqrt(max_cells))))
+    return n
+
+
+def _hash(table, L, cell_min):
+    n = grid_size(L, cell_min)
+    if n < 3:
+        raise ValueError(
+            f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
+            f"(longest segment + contact distance) = {3 * cell_min!r}"
+        )
+    cell, start, order = _bin_segments(table["a"], table["b"], float(L), n)
+    return n, cell, start, order
+
+
+def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, table=None):
+    r"""All pairs of segments closer than ``distance`` that are not neighbours along a curve.
+
+    Parameters
+    ----------
+    front : FrontState
+    distance : float
+        Contact distance :math:`d > 0`; a pair is reported when the Euclidean distance between
+        the closed segments (segment ``j`` shifted by the period vector ``L * shift``) is
+        :math:`< d`.
+    arc_min : float, optional
+        Two segments of the same lift of one curve are reported only when the arc length between
+        them (the shorter way round a closed loop) is :math:`\ge` ``arc_min``; default ``2 d``,
+        which no pair on a round loop reaches (see docs/topology.md).
+    antiparallel_only : bool
+        Report only pairs whose directions have a non-positive dot product (facing fronts).
+    table : dict, optional
+        A precomputed :func:`segment_table` of ``front``.
+
+    Returns
+    -------
+    i, j : ndarray, shape (K,), int64
+        Segment (global marker) indices, ``i < j``.
+    shift : ndarray, shape (K, 2), int64
+        Period vector (units of L) added to segment ``j`` to bring it next to segment ``i``.
+    dist : ndarray, shape (K,)
+        Distances.
+    """
+    d = float(distance)
+    if not (np.isfinite(d) and d > 0):
+        raise ValueError(f"distance = {distance!r}; allowed range: finite distance > 0")
+    am = 2.0 * d if arc_min is None else float(arc_min)
+    if not (np.isfinite(am) and am >= 0):
+        raise ValueError(f"arc_min = {arc_min!r}; allowed range: finite arc_min >= 0")
+    if table is None:
+        table = segment_table(front)
+    m = table["a"].shape[0]
+    empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2), np.int64), np.zeros(0))
+    if m == 0:
+        return empty
+    cell_min = float(table["length"].max()) + d
+    n, cell, start, order = _hash(table, front.L, cell_min)
+    args = (
+        table["a"],
+        table["b"],
+        table["curve"],
+        table["s0"],
+        table["s1"],
+        table["perimeter"],
+        front.winding,
+        float(front.L),
+        n,
+        start,
+        order,
+        cell,
+        d,
+        am,
+        bool(antiparallel_only),
+    )
+    k = _close_pairs_kernel(*args, False, *_dummy_outputs())
+    if k == 0:
+        return empty
+    out_i = np.empty(k, np.int64)
+    out_j = np.empty(k, np.int64)
+    out_s = np.empty((k, 2), np.int64)
+    out_d = np.empty(k)
+    _close_pairs_kernel(*args, True, out_i, out_j, out_s, out_d)
+    return out_i, out_j, out_s, out_d
+
+
+def _dummy_outputs():
+    return (np.empty(0, np.int64), np.empty(0, np.int64), np.empty((0, 2), np.int64), np.empty(0))
+
+
+def crossing_segment_pairs(front, table=None):
+    """All pairs of segments that intersect or touch, other than consecutive segments of a curve.
+
+    Parameters
+    ----------
+    front : FrontState
+    table : dict, optional
+        A precomputed :func:`segment_table`.
+
+    Returns
+    -------
+    i, j : ndarray, shape (K,), int64
+        Segment indices, ``i < j``.
+    shift : ndarray, shape (K, 2), int64
+        Period vector (units of L) added to segment ``j``.
+    """
+    if table is None:
+        table = segment_table(front)
+    m = table["a"].shape[0]
+    if m == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2), np.int64)
+    cell_min = float(table["length"].max()) * (1.0 + 1e-9) + 1e-12 * front.L
+    n, cell, start, order = _hash(table, front.L, cell_min)
+    args = (
+        table["a"],
+        table["b"],
+        table["curve"],
+        front.offsets,
+        front.winding,
+        float(front.L),
+        n,
+        start,
+        order,
+        cell,
+    )
+    d = _dummy_outputs()
+    k = _crossing_kernel(*args, False, d[0], d[1], d[2])
+    out_i = np.empty(k, np.int64)
+    out_j = np.empty(k, np.int64)
+    out_s = np.empty((k, 2), np.int64)
+    if k:
+        _crossing_kernel(*args, True, out_i, out_j, out_s)
+    return out_i, out_j, out_s
+
+
+def segment_distance(a, b, c, d):
+    """Euclidean distance between segments ``a[k]-b[k]`` and ``c[k]-d[k]``.
+
+    Parameters
+    ----------
+    a, b, c, d : array_like, shape (K, 2)
+
+    Returns
+    -------
+    dist : ndarray, shape (K,)
+    """
+    arrs = [np.ascontiguousarray(np.atleast_2d(x), dtype=np.float64) for x in (a, b, c, d)]
+    shp = arrs[0].shape
+    if len(shp) != 2 or shp[1] != 2 or any(x.shape != shp for x in arrs):
+        raise ValueError("a, b, c, d must all have the same shape (K, 2)")
+    return _seg_dist_many(*arrs)
