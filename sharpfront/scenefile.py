@@ -284,7 +284,7 @@ def validate_scene(scene: dict, source: str | None = None) -> dict:
             if name in given:
                 sec[name] = _check_value(path, key, given[name], problems)
             elif key.default is _NO_DEFAULT:
-                if table in scene or table in _REQUIRED_TABLES:
+                if table in scene:
                     problems.append(f"missing key {path} ({key.allowed()})")
                 sec[name] = None
             else:

@@ -1,0 +1,543 @@
+"""Run a scene into a run folder, and resume a run from its last snapshot.
+
+This is what ``sharpfront run`` and ``sharpfront resume`` do, as one Python call each::
+
+    from sharpfront.runner import run_scene, resume
+    res = run_scene("default")                 # or a path to a TOML file, or a scene dict
+    res.series["clusters"], res.events, res.run_dir
+    res = resume(res.run_dir)                  # after a crash: continue from the last snapshot
+
+The data flow is scene (validated dict) -> initial state -> model (:class:`~sharpfront.CircleEnsemble`
+or :class:`~sharpfront.Simulation`) -> :class:`~sharpfront.storage.StorageTracker` (series, events,
+snapshots written as the run goes) -> plots.
+
+Restart exactness: the model is rebuilt with ``from_snapshot_arrays`` from the last output-time
+snapshot, the files are cut back to that time, and the run continues with the same remaining
+output (interrupt) times as the uninterrupted run. Progress and storage add no interrupts of
+their own, so the resumed run takes the same steps and writes the same numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenefile import (
+    load_scene,
+    output_times,
+    params_from_scene,
+    radius_sampler_from_spec,
+    validate_scene,
+)
+from .storage import RunFolder, StorageTracker
+
+__all__ = ["RunResult", "build_initial", "build_model", "resume", "run_scene"]
+
+#: Statuses after which a run counts as complete (resume has nothing to do).
+DONE_STATUSES = ("finished", "n_stop", "stopped")
+
+
+@dataclass
+class RunResult:
+    """What a run produced (everything is also on disk in ``run_dir``).
+
+    Attributes
+    ----------
+    run_dir : Path
+    scene : dict
+        The complete validated scene.
+    params : Params
+    model : str
+        ``"circles"`` or ``"polygons"``.
+    status, message : str
+        From the model (``"finished"``, ``"topology"``, ``"unstable"``, ...), or ``"interrupted"``.
+    wall_time : float
+        Seconds of this call.
+    series : dict of ndarray
+        The whole time series on disk (also the part written before a resume).
+    events : EventLog
+        The whole event log on disk.
+    plots : list of Path
+    model_result : object or None
+        The model's own result object of this call (None when there was nothing to run).
+    """
+
+    run_dir: Path
+    scene: dict
+    params: Any
+    model: str
+    status: str
+    message: str
+    wall_time: float
+    series: dict = field(repr=False)
+    events: Any = field(repr=False)
+    plots: list = field(default_factory=list, repr=False)
+    model_result: Any = field(default=None, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """Whether the run reached its end (t_end, or n_stop clusters)."""
+        return self.status in DONE_STATUSES
+
+    @property
+    def folder(self) -> RunFolder:
+        return RunFolder(self.run_dir)
+
+    def load_snapshot(self, which=-1) -> dict:
+        """A stored snapshot (see :meth:`sharpfront.storage.RunFolder.load_snapshot`)."""
+        return self.folder.load_snapshot(which)
+
+
+# ---------------------------------------------------------------------------------------- building
+def _initial_kind(scene: dict) -> str:
+    gen = scene["initial"]["generator"]
+    kind = scene["model"]["kind"]
+    if kind != "auto":
+        return kind
+    if gen == "radii":
+        return "circles"
+    if gen == "random_circles":
+        return "circles"
+    if gen == "file":
+        with np.load(scene["initial"]["path"], allow_pickle=False) as z:
+            return "circles" if "radii" in z.files and "points" not in z.files else "polygons"
+    return "polygons"
+
+
+def build_initial(scene: dict, params, rng: np.random.Generator):
+    """The initial state of a validated scene.
+
+    Returns
+    -------
+    ("polygons", FrontState) or ("circles", (centers or None, radii))
+        ``centers`` has shape (k, 2), ``radii`` shape (k,).
+    """
+    from . import scenes
+
+    kind = _initial_kind(scene)
+    ini = scene["initial"]
+    gen = ini["generator"]
+    args = dict(ini["args"] or {})
+    if "radius_sampler" in args:
+        args["radius_sampler"] = radius_sampler_from_spec(
+            args["radius_sampler"], "initial.args.radius_sampler"
+        )
+    if gen == "file":
+        return kind, _load_initial_file(ini["path"], params, kind)
+    if gen == "radii":
+        if "radii" in args:
+            radii = np.asarray(args["radii"], float)
+        else:
+            radii = np.asarray(args["radius_sampler"](rng, args["n"]), float)
+        return "circles", (None, radii)
+    func = getattr(scenes, gen)
+    import inspect
+
+    sig = inspect.signature(func).parameters
+    if "rng" in sig:
+        args["rng"] = rng
+    if kind == "circles":
+        if gen != "random_circles":
+            raise ValueError(f"model.kind = 'circles' cannot use initial.generator = {gen!r}")
+        centers, radii = func(params.L, as_polygons=False, **args)
+        return "circles", (np.asarray(centers, float), np.asarray(radii, float))
+    spacing = scene["model"]["spacing"]
+    if spacing is not None and "spacing" in sig and "spacing" not in args:
+        if "n_markers" not in args:
+            args["spacing"] = spacing
+    front = func(params.L, **args)
+    return "polygons", front
+
+
+def _load_initial_file(path, params, kind):
+    from .front import FrontState
+
+    with np.load(path, allow_pickle=False) as z:
+        d = {k: z[k] for k in z.files}
+    if kind == "circles":
+        if "radii" not in d:
+            raise ValueError(f"initial.path {path!r} has no 'radii' array (circles model)")
+        return (d.get("centers"), np.asarray(d["radii"], float))
+    if "points" not in d or "offsets" not in d:
+        raise ValueError(f"initial.path {path!r} needs 'points' and 'offsets' arrays (polygons)")
+    return FrontState(
+        d["points"],
+        d["offsets"],
+        params.L,
+        d.get("winding"),
+        d.get("ids"),
+        int(d.get("background", 0)),
+    )
+
+
+def _model_options(scene: dict, kind: str) -> dict:
+    m = scene["model"]
+    if kind == "circles":
+        opts = {"closure": m["closure"], "coalescence": m["coalescence"]}
+        if m["contact_distance"] is not None:
+            opts["contact_distance"] = m["contact_distance"]
+        return opts
+    opts = {"closure": m["closure"], "spacing": m["spacing"], "dt": m["dt"]}
+    opts["topology"] = _make_topology(scene)
+    return opts
+
+
+def _make_topology(scene: dict):
+    m = scene["model"]
+    if not m["topology"]:
+        return None
+    try:
+        from .topology import Topology
+    except ImportError:
+        return None
+    kw = {}
+    if m["contact_distance"] is not None:
+        kw["contact_distance"] = m["contact_distance"]
+    if m["vanish_radius"] is not None:
+        kw["vanish_radius"] = m["vanish_radius"]
+    return Topology(**kw)
+
+
+def build_model(scene: dict, params, initial):
+    """The model for a validated scene and its initial state (from :func:`build_initial`)."""
+    kind, state = initial
+    opts = _model_options(scene, kind)
+    if kind == "circles":
+        from .ensemble import CircleEnsemble
+
+        centers, radii = state
+        if scene["model"]["coalescence"] and centers is None:
+            raise ValueError("model.coalescence needs centres (initial.generator 'random_circles')")
+        return CircleEnsemble(radii, params, centers=centers, **opts)
+    from .simulation import Simulation
+
+    return Simulation(state, params, **opts)
+
+
+def _model_from_snapshot(scene: dict, params, kind: str, arrays: dict):
+    opts = _model_options(scene, kind)
+    if kind == "circles":
+        from .ensemble import CircleEnsemble
+
+        return CircleEnsemble.from_snapshot_arrays(arrays, params, **opts)
+    from .simulation import Simulation
+
+    return Simulation.from_snapshot_arrays(arrays, params, **opts)
+
+
+def _display(kind: str):
+    """A function model -> display arrays (the storage module's front/circle keys)."""
+
+    def display(model):
+        out = {"L": np.float64(model.params.L)}
+        front = getattr(model, "front", None)
+        if front is not None and hasattr(front, "to_arrays"):
+            out["front_points"] = front.points
+            out["front_offsets"] = front.offsets
+            out["front_winding"] = front.winding
+            out["front_ids"] = front.ids
+            out["front_background"] = np.int64(front.background)
+        circ = _circles_of(model)
+        if circ is not None:
+            out["circle_centers"], out["circle_radii"], out["circle_sign"] = circ
+        return out
+
+    return display
+
+
+def _circles_of(model):
+    """(centers (k,2), radii (k,), sign (k,)) of a model's circles, or None."""
+    circles = getattr(model, "circles", None)
+    if isinstance(circles, dict) and "radii" in circles:
+        r = np.asarray(circles["radii"], float)
+        c = np.asarray(circles.get("centers", np.zeros((r.size, 2))), float).reshape(-1, 2)
+        s = np.asarray(circles.get("sign", np.ones(r.size)), np.int64)
+        return c, r, s
+    radii = getattr(model, "radii", None)
+    if radii is None:
+        return None
+    r = np.asarray(radii, float)
+    centers = getattr(model, "centers", None)
+    if centers is None:
+        return None  # no positions: nothing to draw
+    return np.asarray(centers, float).reshape(-1, 2), r, np.ones(r.size, np.int64)
+
+
+# ---------------------------------------------------------------------------------------- metadata
+def _machine() -> dict:
+    import numpy
+
+    info = {
+        "node": platform.node(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "numpy": numpy.__version__,
+    }
+    try:
+        import numba
+
+        info["numba"] = numba.__version__
+    except ImportError:  # pragma: no cover
+        pass
+    return info
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def _default_run_dir(scene: dict) -> Path:
+    base = Path(scene["output"]["dir"])
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    name = "".join(c if c.isalnum() or c in "-_" else "_" for c in scene["scene"]["name"])
+    path = base / f"{name}-{stamp}"
+    k = 1
+    while path.exists():
+        k += 1
+        path = base / f"{name}-{stamp}-{k}"
+    return path
+
+
+def _progress_bar(scene: dict, enabled, t0: float):
+    if enabled is False:
+        return None
+    from .progress import Progress
+
+    bar = Progress(
+        float(scene["run"]["t_end"]),
+        desc=scene["scene"]["name"],
+        unit="t",
+        enabled=None if enabled is True else enabled,
+    )
+    if t0 > 0:
+        bar.set(t0)
+    return bar
+
+
+# ---------------------------------------------------------------------------------------- running
+def run_scene(scene=None, out_dir=None, progress=True, plots=None, command=None) -> RunResult:
+    """Run a scene and write its run folder.
+
+    Parameters
+    ----------
+    scene : dict, str or Path, optional
+        A scene dict, a TOML file, or a built-in scene's name (``None``: the default scene).
+    out_dir : str or Path, optional
+        The run folder (must not exist or be empty); default ``<output.dir>/<name>-<timestamp>``.
+    progress : bool
+        Show a progress bar (simulated time, ETA, clusters) on stderr when it is a terminal.
+    plots : bool, optional
+        Make the figures at the end (default: the scene's ``output.plots``).
+    command : str, optional
+        Recorded in the metadata (default: this process's command line).
+
+    Returns
+    -------
+    RunResult
+    """
+    scene = validate_scene(scene) if isinstance(scene, dict) else load_scene(scene)
+    params = params_from_scene(scene)
+    rng = np.random.default_rng(scene["run"]["seed"])
+    initial = build_initial(scene, params, rng)
+    kind = initial[0]
+    model = build_model(scene, params, initial)
+    run_dir = Path(out_dir) if out_dir is not None else _default_run_dir(scene)
+    meta = {
+        "sharpfront_version": _version(),
+        "scene": scene["scene"]["name"],
+        "description": scene["scene"]["description"],
+        "created": _now(),
+        "command": command if command is not None else " ".join(sys.argv),
+        "cwd": os.getcwd(),
+        "machine": _machine(),
+        "seed": scene["run"]["seed"],
+        "model": kind,
+        "closure": scene["model"]["closure"],
+        "topology": kind == "polygons" and _model_options(scene, kind)["topology"] is not None,
+        "params": dataclasses.asdict(params),
+        "derived": params.summary(),
+        "t_end": scene["run"]["t_end"],
+        "initial": _initial_summary(initial, params),
+        "status": "running",
+        "message": "",
+        "resumed": [],
+    }
+    folder = RunFolder.create(run_dir, meta, scene)
+    return _execute(folder, scene, params, kind, model, None, progress, plots)
+
+
+def resume(run_dir, progress=True, plots=None, command=None) -> RunResult:
+    """Continue a run from its last complete snapshot (after a crash or interruption).
+
+    The files are cut back to the snapshot's time and the run goes on with the same remaining
+    output times, so the result equals that of the uninterrupted run. A finished run is returned
+    as it is.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        A run folder written by :func:`run_scene`.
+    progress, plots, command
+        As in :func:`run_scene`.
+    """
+    folder = RunFolder(run_dir)
+    meta = folder.read_metadata()
+    scene = folder.read_scene()
+    params = params_from_scene(scene)
+    kind = meta["model"]
+    if meta.get("status") in DONE_STATUSES:
+        return _result_from_folder(folder, scene, params, kind, meta, 0.0, [], None)
+    snaps = folder.list_snapshots()
+    if not snaps:
+        raise FileNotFoundError(
+            f"run folder {str(run_dir)!r} has no snapshot to resume from; start it again"
+        )
+    snap = None
+    for _, path in reversed(snaps):  # the last readable one
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                snap = {k: z[k] for k in z.files}
+            break
+        except (OSError, ValueError):
+            path.unlink()
+    if snap is None:
+        raise FileNotFoundError(f"no readable snapshot in {str(run_dir)!r}")
+    t_snap = float(snap["t"])
+    folder.truncate_after(t_snap)
+    model = _model_from_snapshot(scene, params, kind, RunFolder.state_arrays(snap))
+    meta["resumed"].append(
+        {
+            "from_t": t_snap,
+            "at": _now(),
+            "command": command if command is not None else " ".join(sys.argv),
+            "machine": _machine(),
+        }
+    )
+    meta["status"] = "running"
+    folder.write_metadata(meta)
+    return _execute(folder, scene, params, kind, model, t_snap, progress, plots)
+
+
+def _execute(folder, scene, params, kind, model, resume_from, progress, plots) -> RunResult:
+    times = output_times(scene)
+    bar = _progress_bar(scene, progress, 0.0 if resume_from is None else resume_from)
+    tracker = StorageTracker(
+        folder,
+        times,
+        snapshot_every=scene["run"]["snapshot_every"],
+        display=_display(kind),
+        progress=bar,
+        resume_from=resume_from,
+    )
+    kwargs = {"t_end": float(scene["run"]["t_end"]), "trackers": [tracker]}
+    if kind == "circles" and scene["run"]["n_stop"] is not None:
+        kwargs["n_stop"] = scene["run"]["n_stop"]
+    start = time.perf_counter()
+    try:
+        result = model.run(**kwargs)
+    except BaseException as exc:
+        tracker.close()
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
+        folder.update_metadata(
+            status=status,
+            message=f"{type(exc).__name__}: {exc}",
+            last_t=float(getattr(model, "t", float("nan"))),
+            wall_time=_wall(folder) + time.perf_counter() - start,
+        )
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - start
+    status = str(getattr(result, "status", "finished"))
+    message = str(getattr(result, "message", ""))
+    try:
+        from .storage import snapshot_payload
+
+        folder.write_snapshot(
+            folder.path / RunFolder.SNAPSHOTS / "final.npz",
+            snapshot_payload(model, _display(kind)(model)),
+        )
+    except (AttributeError, NotImplementedError):  # pragma: no cover - model without state
+        pass
+    meta = folder.update_metadata(
+        status=status,
+        message=message,
+        last_t=float(model.t),
+        finished=_now(),
+        wall_time=_wall(folder) + wall,
+        n_events=len(model.event_log),
+    )
+    do_plots = scene["output"]["plots"] if plots is None else bool(plots)
+    written = []
+    if do_plots:
+        from .plotting import plot_run
+
+        written = plot_run(
+            folder.path,
+            animation=scene["output"]["animation"],
+            max_frames=scene["output"]["max_frames"],
+        )
+    return _result_from_folder(folder, scene, params, kind, meta, wall, written, result)
+
+
+def _wall(folder) -> float:
+    try:
+        return float(folder.read_metadata().get("wall_time", 0.0) or 0.0)
+    except (OSError, ValueError):  # pragma: no cover
+        return 0.0
+
+
+def _result_from_folder(folder, scene, params, kind, meta, wall, plots, result) -> RunResult:
+    return RunResult(
+        run_dir=folder.path,
+        scene=scene,
+        params=params,
+        model=kind,
+        status=meta.get("status", "unknown"),
+        message=meta.get("message", ""),
+        wall_time=wall,
+        series=folder.read_series(),
+        events=folder.read_events(),
+        plots=list(plots),
+        model_result=result,
+    )
+
+
+def _initial_summary(initial, params) -> dict:
+    kind, state = initial
+    if kind == "circles":
+        centers, radii = state
+        return {
+            "kind": "circles",
+            "n": int(radii.size),
+            "radius_mean": float(radii.mean()),
+            "radius_std": float(radii.std()),
+            "radius_min": float(radii.min()),
+            "radius_max": float(radii.max()),
+            "area": float(np.sum(np.pi * radii**2)),
+            "has_centers": centers is not None,
+        }
+    return {
+        "kind": "polygons",
+        "curves": int(state.n_curves),
+        "markers": int(state.n_markers),
+        "area": float(state.precipitate_area()),
+        "background": int(state.background),
+    }
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
