@@ -74,6 +74,7 @@ __all__ = [
     "SweepResult",
     "expand_grid",
     "load_sweep",
+    "read_sweep_file",
     "relax_single_cluster",
     "run_scene_task",
     "sweep",
@@ -234,7 +235,7 @@ def _slug(point: Mapping, seed_index: int, max_len: int = 48) -> str:
 
 
 def task_key(point: Mapping, seed_index: int) -> str:
-    """Stable, file-system-safe key of a task: ``"L=100,eps=0.3_s0-1a2b3c4d5e"``.
+    """Stable, file-system-safe key of a task: ``"L=100_eps=0.3_s0-1a2b3c4d5e"``.
 
     A readable slug of the variation (truncated) and a 10-hex-digit SHA-256 of the canonical
     JSON of ``(point, seed_index)``, so keys never collide and do not depend on task order.
@@ -491,6 +492,17 @@ def _process_pool(workers: int) -> cf.ProcessPoolExecutor:
 
 def _is_dask_client(obj) -> bool:
     return type(obj).__module__.split(".")[0] == "distributed" and hasattr(obj, "get_executor")
+
+
+def _check_executor(executor) -> None:
+    if executor is None or isinstance(executor, (str, cf.Executor)) or _is_dask_client(executor):
+        if isinstance(executor, str) and not executor:
+            raise ValueError("executor = ''; give 'processes', 'serial' or a scheduler address")
+        return
+    raise TypeError(
+        "executor must be None, 'processes', 'serial', a Dask scheduler address, a "
+        f"concurrent.futures.Executor or a distributed.Client; got {type(executor).__name__}"
+    )
 
 
 class _Engine:
@@ -856,6 +868,7 @@ def sweep(
         if not isinstance(k, str) or not k.isidentifier():
             raise ValueError(f"kwargs key {k!r} is not a valid keyword argument name")
     workers = _check_workers(workers)
+    _check_executor(executor)
     if workers is not None and executor not in (None, "processes"):
         raise ValueError(
             "workers= sizes the local process pool; it cannot be combined with executor="
@@ -973,22 +986,36 @@ def sweep(
     isolated = False
     n_executed = 0  # tasks whose worker returned (ok or failed) in this call
     n_isolated_crashes = 0
+    n_submit_broken = 0
     try:
         while pending or suspects or inflight:
             if not inflight:
                 isolated = bool(suspects)
             queue = suspects if isolated else pending
             limit = 1 if isolated else engine.window
-            while queue and (limit is None or len(inflight) < limit):
-                t = queue.popleft()
-                arg, kw = arg_of[t.key]
-                attempts[t.key] = attempts.get(t.key, 0) + 1
-                fut = engine.ex.submit(
-                    _execute, func_obj, arg, t.seed, str(out / "tasks" / t.key), kw
-                )
-                inflight[fut] = t
-            done, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
             broken = False
+            while queue and (limit is None or len(inflight) < limit):
+                t = queue[0]
+                arg, kw = arg_of[t.key]
+                try:
+                    fut = engine.ex.submit(
+                        _execute, func_obj, arg, t.seed, str(out / "tasks" / t.key), kw
+                    )
+                except cf.BrokenExecutor as exc:
+                    # a worker died since the last wait; t never ran and stays queued
+                    broken = True
+                    n_submit_broken += 1
+                    if n_submit_broken >= 3:
+                        raise RuntimeError(f"the process pool keeps breaking: {exc}") from exc
+                    break
+                queue.popleft()
+                attempts[t.key] = attempts.get(t.key, 0) + 1
+                inflight[fut] = t
+            else:
+                n_submit_broken = 0
+            done = ()
+            if inflight and not broken:
+                done, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
             for fut in done:
                 t = inflight.pop(fut)
                 try:
@@ -1038,6 +1065,143 @@ def sweep(
         wall_time=time.perf_counter() - t_start,
     )
     return result
+
+
+# ============================================================================ sweep files
+_SWEEP_KEYS = {
+    "task": "'package.module:function' or 'scene' (required)",
+    "scene": "path of the scene TOML file (task = 'scene'), relative to this file",
+    "out_dir": "sweep folder, relative to this file (default '<file stem>_sweep')",
+    "seeds": "number of seeds per variation (int >= 1) or a list of seeds",
+    "base_seed": "entropy of the derived seeds, int >= 0",
+    "common_seeds": "true: every variation gets the same seeds",
+    "retry_failed": "re-run failed tasks on resume (default true)",
+}
+_SWEEP_TABLES = {
+    "sweep": "the sweep itself (see keys above)",
+    "params": "base Params: n_star, C, eps, L (or force_ratio, b, C, eps, L)",
+    "base": "base dict for a task taking a dict",
+    "grid": "name = [values...]: the Cartesian product",
+    "points": "[[points]]: an explicit list of variations (instead of [grid])",
+    "kwargs": "fixed keyword arguments of the task",
+}
+
+
+def read_sweep_file(path) -> dict:
+    """Read a sweep TOML file into keyword arguments of :func:`sweep`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file. Tables: ``[sweep]`` (``task``, ``out_dir``, ``seeds``, ``base_seed``,
+        ``common_seeds``, ``retry_failed``, ``scene``), ``[params]`` (a :class:`Params`) or
+        ``[base]`` (a dict), ``[grid]`` or ``[[points]]``, ``[kwargs]``. With ``task = "scene"``
+        the base is the scene file named by ``scene`` and the task :func:`run_scene_task`.
+
+    Returns
+    -------
+    dict
+        ``func, grid, params, seeds, base_seed, common_seeds, retry_failed, kwargs, out_dir``;
+        call ``sweep(**read_sweep_file(path))``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file (or its scene file) does not exist.
+    ValueError
+        For TOML errors, unknown tables/keys, or missing/invalid entries (all named).
+    """
+    import tomllib
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"sweep file {str(path)!r} not found")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: TOML syntax error: {exc}") from exc
+    where = str(path)
+    unknown = sorted(set(data) - set(_SWEEP_TABLES))
+    if unknown:
+        allowed = "; ".join(f"[{k}] {v}" for k, v in _SWEEP_TABLES.items())
+        raise ValueError(f"{where}: unknown table(s) {unknown}; allowed: {allowed}")
+    sw = data.get("sweep")
+    if not isinstance(sw, dict):
+        raise ValueError(f"{where}: a [sweep] table with task = '...' is required")
+    unknown = sorted(set(sw) - set(_SWEEP_KEYS))
+    if unknown:
+        allowed = "; ".join(f"{k}: {v}" for k, v in _SWEEP_KEYS.items())
+        raise ValueError(f"{where}: unknown key(s) {unknown} in [sweep]; allowed: {allowed}")
+    task = sw.get("task")
+    if not isinstance(task, str) or not task:
+        raise ValueError(f"{where}: [sweep] task must be 'package.module:function' or 'scene'")
+    here = path.parent
+    if "params" in data and "base" in data:
+        raise ValueError(f"{where}: give [params] or [base], not both")
+    if "grid" in data and "points" in data:
+        raise ValueError(f"{where}: give [grid] or [[points]], not both")
+    base = None
+    if task == "scene":
+        if "scene" not in sw or not isinstance(sw["scene"], str):
+            raise ValueError(f"{where}: task = 'scene' needs [sweep] scene = 'file.toml'")
+        if "params" in data or "base" in data:
+            raise ValueError(f"{where}: with task = 'scene' the base is the scene file")
+        scene_path = Path(sw["scene"])
+        if not scene_path.is_absolute():
+            scene_path = here / scene_path
+        try:
+            from .scenefile import load_scene
+        except ImportError:  # pragma: no cover - scene files not available
+            if not scene_path.is_file():
+                raise FileNotFoundError(f"scene file {str(scene_path)!r} not found") from None
+            base = tomllib.loads(scene_path.read_text(encoding="utf-8"))
+        else:
+            base = load_scene(scene_path)
+        func = "sharpfront.sweep:run_scene_task"
+    else:
+        if "scene" in sw:
+            raise ValueError(f"{where}: [sweep] scene is only used with task = 'scene'")
+        func = task
+        if "params" in data:
+            base = _params_from_table(data["params"], where)
+        elif "base" in data:
+            base = data["base"]
+    grid = data.get("grid", data.get("points"))
+    out_dir = Path(sw.get("out_dir", f"{path.stem}_sweep"))
+    if not out_dir.is_absolute():
+        out_dir = here / out_dir
+    kwargs = data.get("kwargs", {})
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{where}: [kwargs] must be a table")
+    return {
+        "func": func,
+        "grid": grid,
+        "params": base,
+        "seeds": sw.get("seeds", 1),
+        "base_seed": sw.get("base_seed", 0),
+        "common_seeds": bool(sw.get("common_seeds", False)),
+        "retry_failed": bool(sw.get("retry_failed", True)),
+        "kwargs": kwargs,
+        "out_dir": out_dir,
+    }
+
+
+def _params_from_table(tab, where: str) -> Params:
+    if not isinstance(tab, dict):
+        raise ValueError(f"{where}: [params] must be a table")
+    scaled = set(_PARAM_FIELDS)
+    physical = {"force_ratio", "b", "C", "eps", "L"}
+    keys = set(tab)
+    try:
+        if keys == scaled:
+            return Params(**tab)
+        if keys == physical:
+            return Params.from_physical(**tab)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: [params]: {exc}") from exc
+    raise ValueError(
+        f"{where}: [params] needs exactly {sorted(scaled)} or {sorted(physical)}, got {sorted(keys)}"
+    )
 
 
 # ============================================================================ built-in tasks
@@ -1156,7 +1320,14 @@ def relax_single_cluster(
 
 
 def _figures_from_run(result) -> dict:
-    """Pull scalar figures out of whatever ``run_scene`` returned (defensive)."""
+    """Pull scalar figures out of whatever ``run_scene`` returned (defensive).
+
+    A dict or an object with ``summary()`` gives its entries; otherwise the scalar attributes
+    ``status, success, message, model, run_dir, wall_time``, the last value of every 1-D time
+    series (``result.series`` or attributes ``t, ng, clusters, ...``) as ``<name>_final``, and the
+    event counts ``n_events`` and ``events_<kind>``. ``status`` is renamed ``run_status`` and
+    ``wall_time`` ``run_wall_time`` (the sweep's own columns).
+    """
     if result is None:
         return {}
     if isinstance(result, Mapping):
@@ -1165,33 +1336,41 @@ def _figures_from_run(result) -> dict:
         src = dict(result.summary())
     else:
         src = {}
-        for name in ("status", "success", "message", "run_dir", "path"):
-            if hasattr(result, name):
-                src[name] = getattr(result, name)
-        res = getattr(result, "result", result)
-        for name in ("t", "ng", "clusters", "holes", "area", "perimeter", "mean_radius"):
-            v = getattr(res, name, None)
-            if v is None:
-                continue
+        for name in ("status", "success", "message", "model", "run_dir", "wall_time"):
+            v = getattr(result, name, None)
+            if v is not None and not callable(v):
+                src[name] = v
+        series = getattr(result, "series", None)
+        if not isinstance(series, Mapping):
+            names = ("t", "ng", "clusters", "holes", "area", "perimeter", "mean_radius")
+            series = {n: getattr(result, n) for n in names if getattr(result, n, None) is not None}
+        for name, v in series.items():
             arr = np.asarray(v)
-            if arr.ndim == 1 and arr.size:
+            if arr.ndim == 1 and arr.size and arr.dtype.kind in "biuf":
                 src[f"{name}_final"] = arr[-1].item()
-            elif arr.ndim == 0:
-                src[name] = arr.item()
-        if hasattr(res, "status") and "status" not in src:
-            src["status"] = res.status
-        events = getattr(res, "events", None)
+        events = getattr(result, "events", None)
         if events is not None and hasattr(events, "__len__"):
             src["n_events"] = len(events)
+            kinds = getattr(events, "kind", None)
+            if isinstance(kinds, (list, tuple)):
+                for k in sorted(set(kinds)):
+                    src[f"events_{k}"] = sum(x == k for x in kinds)
     figures = {}
     for k, v in src.items():
         try:
             figures[str(k)] = _jsonable(v, str(k))
         except (TypeError, ValueError):
-            figures[str(k)] = repr(v) if not isinstance(v, float) else None
-    if "status" in figures:  # do not shadow the task's own status column
-        figures["run_status"] = figures.pop("status")
+            figures[str(k)] = None if isinstance(v, float) else repr(v)
+    for own in ("status", "wall_time"):  # do not shadow the sweep's own columns
+        if own in figures:
+            figures[f"run_{own}"] = figures.pop(own)
     return figures
+
+
+def _drop_none(d):
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    return d
 
 
 def run_scene_task(scene: dict, seed: int, out_dir, **overrides) -> dict:
@@ -1207,7 +1386,8 @@ def run_scene_task(scene: dict, seed: int, out_dir, **overrides) -> dict:
     seed : int
         Put into ``scene["run"]["seed"]`` (or passed as ``seed=`` if ``run_scene`` takes it).
     out_dir : Path
-        The run folder, passed as ``run_scene(..., out_dir=out_dir)``.
+        The task folder; the run folder is ``out_dir / "run"`` (a failed attempt's run folder
+        is renamed ``run.failed-<n>`` first, since ``run_scene`` needs a new folder).
     **overrides
         Extra dotted entries set into the scene (``**{"run.t_end": 10.0}``).
 
@@ -1226,7 +1406,9 @@ def run_scene_task(scene: dict, seed: int, out_dir, **overrides) -> dict:
         ) from exc
     if not isinstance(scene, Mapping):
         raise TypeError(f"scene must be a dict, got {type(scene).__name__}")
-    scene = copy.deepcopy(dict(scene))
+    # TOML has no null: a None comes from validation defaults, which run_scene re-fills (a
+    # validated scene does not always validate again, so the Nones are dropped first)
+    scene = _drop_none(copy.deepcopy(dict(scene)))
     for k, v in overrides.items():
         _set_dotted(scene, k.replace("__", "."), v)
     extra = {}
@@ -1241,5 +1423,20 @@ def run_scene_task(scene: dict, seed: int, out_dir, **overrides) -> dict:
         if not isinstance(run, dict):
             raise ValueError("scene['run'] must be a table to receive the seed")
         run["seed"] = int(seed)
-    result = run_scene(scene, out_dir=Path(out_dir), **extra)
+    # run_scene wants a new or empty folder: keep a failed attempt's files aside
+    run_dir = Path(out_dir) / "run"
+    if run_dir.exists():
+        n = 1
+        while (Path(out_dir) / f"run.failed-{n}").exists():
+            n += 1
+        run_dir.rename(Path(out_dir) / f"run.failed-{n}")
+    try:
+        params = inspect.signature(run_scene).parameters
+    except (TypeError, ValueError):  # pragma: no cover
+        params = {}
+    if "progress" in params:
+        extra["progress"] = False
+    if "command" in params:
+        extra["command"] = "sharpfront sweep (run_scene_task)"
+    result = run_scene(scene, out_dir=run_dir, **extra)
     return _figures_from_run(result)
