@@ -38,8 +38,10 @@ __all__ = [
     "ContinuumResult",
     "ContinuumSolver",
     "circle_field",
+    "front_extent",
     "front_profile",
     "initial_upquench",
+    "planar_front_speed",
     "reaction",
     "reaction_stiffness",
     "slab_field",
@@ -171,10 +173,12 @@ def front_profile(params: Params, x, width_scale: float = 1.0):
     dn = solve_ivp(rhs, (0.0, xmin), [0.5], rtol=1e-11, atol=1e-14, dense_output=True)
     out = np.empty_like(x)
     pos = x >= 0
-    xp = np.minimum(x[pos], xmax)
-    out[pos] = up.sol(xp)[0] * np.exp(-k_dil * (x[pos] - xp))
-    xn = np.maximum(x[~pos], xmin)
-    out[~pos] = 1.0 - (1.0 - dn.sol(xn)[0]) * np.exp(k_den * (x[~pos] - xn))
+    if pos.any():
+        xp = np.minimum(x[pos], xmax)
+        out[pos] = up.sol(xp)[0] * np.exp(-k_dil * (x[pos] - xp))
+    if not pos.all():
+        xn = np.maximum(x[~pos], xmin)
+        out[~pos] = 1.0 - (1.0 - dn.sol(xn)[0]) * np.exp(k_den * (x[~pos] - xn))
     return np.clip(out, 0.0, 1.0)
 
 
@@ -298,7 +302,9 @@ def initial_upquench(
     shape = (N,) * dim
     w = rng.standard_normal(shape)
     k2 = _wavenumbers2(params.L, N, dim)
-    xi = np.fft.irfftn(np.fft.rfftn(w) * np.exp(-0.5 * k2 * smoothing**2), s=shape)
+    xi = np.fft.irfftn(
+        np.fft.rfftn(w) * np.exp(-0.5 * k2 * smoothing**2), s=shape, axes=tuple(range(dim))
+    )
     xi -= xi.mean()
     sd = xi.std()
     if sd > 0:
@@ -519,6 +525,7 @@ class ContinuumSolver:
             self.dt = o.dt
         self._k2 = _wavenumbers2(self.L, self.N, self.dim)
         self.shape = (self.N,) * self.dim
+        self._axes = tuple(range(self.dim))
         self.event_log = EventLog()
         self.t = 0.0
         self.n = None
@@ -623,7 +630,7 @@ class ContinuumSolver:
         else:
             new = (nhat + h * fhat) / (1.0 + h * k2)
         self._nhat_prev, self._fhat_prev, self._h_prev = nhat, fhat, h
-        self.n = np.fft.irfftn(new, s=self.shape)
+        self.n = np.fft.irfftn(new, s=self.shape, axes=self._axes)
         self.t += h
 
     def run(self, n0=None, t_end: float = 100.0, snapshot_times=None, trackers=()):
@@ -724,3 +731,100 @@ class ContinuumSolver:
             n_steps=n_steps,
             dt_changes=dt_changes,
         )
+
+
+# ---------------------------------------------------------------------------- planar front speed
+def front_extent(
+    params: Params, tol: float = 1e-7, width_scale: float = 1.0
+) -> tuple[float, float]:
+    r"""Distances from the ``n = 1/2`` level at which the stationary front reaches its bulk values.
+
+    Returns
+    -------
+    (dense, dilute) : tuple of float
+        :math:`x_- > 0` with :math:`1 - n(-x_-) = ` ``tol`` and :math:`x_+` with
+        :math:`n(x_+) = ` ``tol`` (:func:`front_profile`).
+    """
+    tol = float(tol)
+    if not 0 < tol < 0.5:
+        raise ValueError(f"tol = {tol!r} is out of range; allowed range: 0 < tol < 0.5")
+    ns = params.n_star
+    k_dil = math.sqrt(ns)
+    k_den = math.sqrt(params.C * params.ng_eq * (1.0 - ns))
+    x = np.linspace(0.0, 60.0 / min(k_dil, k_den), 20001) * width_scale
+    up = front_profile(params, x, width_scale)
+    dn = 1.0 - front_profile(params, -x, width_scale)
+    return float(x[np.argmax(dn < tol)]), float(x[np.argmax(up < tol)])
+
+
+def planar_front_speed(
+    params: Params,
+    ng: float,
+    dx: float,
+    dt: float | None = None,
+    t_end: float | None = None,
+    width_scale: float = 1.0,
+    scheme: str = "imex-bdf2",
+    travel_cells: float = 40.0,
+):
+    r"""Speed of a planar continuum front at fixed :math:`n_g`, from a 1-D slab.
+
+    A slab of precipitate, the stationary profile at :math:`n_g^{eq}` on each side, evolves at
+    ``fixed_ng = ng`` in a periodic box sized so that the fronts do not interact (both bulks
+    wider than twice :func:`front_extent` at ``tol = 1e-7`` plus the distance travelled). Its
+    two fronts advance at :math:`v` each, so :math:`d(\int n\,dx)/dt = 2v`; ``v`` is the slope of a
+    linear fit of :math:`\tfrac12\int n\,dx` over the second half of the run (which averages the
+    small oscillation of a front moving across the grid).
+
+    Parameters
+    ----------
+    params : Params
+    ng : float
+        Fixed gas density ``>= 0``.
+    dx : float
+        Grid spacing ``> 0``.
+    dt : float, optional
+        Time step (default: the solver's step rule).
+    t_end : float, optional
+        Default: long enough for the slowest bulk relaxation rate
+        :math:`\lambda_{min} = \min(n_*, C g (1 - n_*))/e^2` (15 e-folds) and for the front to
+        cross ``travel_cells`` grid cells.
+    width_scale, scheme
+        As in :class:`ContinuumSolver`.
+
+    Returns
+    -------
+    v : float
+        Front speed along the precipitate's outward normal (positive: the slab grows).
+    info : dict
+        ``L``, ``N``, ``dt``, ``t_end``, ``n_steps``.
+    """
+    e = _check_width_scale(width_scale)
+    dx = float(dx)
+    if not (math.isfinite(dx) and dx > 0):
+        raise ValueError(f"dx = {dx!r} is out of range; allowed range: dx > 0")
+    ng = float(ng)
+    if not (math.isfinite(ng) and ng >= 0):
+        raise ValueError(f"ng = {ng!r} is out of range; allowed range: ng >= 0")
+    ns = params.n_star
+    g = _effective_ng(params, ng, e)
+    lam_min = min(ns, params.C * g * (1.0 - ns)) / (e * e)
+    v_guess = abs(params.mu * (ng - params.ng_eq)) + 1e-12
+    if t_end is None:
+        t_end = max(15.0 / lam_min, travel_cells * dx / v_guess)
+    t_end = float(t_end)
+    travel = 1.5 * v_guess * t_end + 10 * dx
+    x_den, x_dil = front_extent(params, 1e-7, e)
+    dense = 2.0 * x_den + 2.0 * travel
+    dilute = 2.0 * x_dil + 2.0 * travel
+    N = int(2 * math.ceil((dense + dilute) / dx / 2.0))
+    L = N * dx
+    p = params.replace(L=L)
+    solver = ContinuumSolver(p, N, dim=1, dt=dt, fixed_ng=ng, width_scale=e, scheme=scheme)
+    n0 = slab_field(p, N, dense, width_scale=e)
+    res = solver.run(n0, t_end)
+    if not res.success:
+        raise RuntimeError(f"planar front run failed: {res.message}")
+    sel = res.t >= 0.5 * t_end
+    v = float(np.polyfit(res.t[sel], 0.5 * L * res.mass[sel], 1)[0])
+    return v, {"L": L, "N": N, "dt": solver.dt, "t_end": t_end, "n_steps": res.n_steps}
