@@ -1,0 +1,758 @@
+r"""Topology events of the polygon front: detection and area-conserving surgery.
+
+The :class:`Topology` hook is called by :class:`sharpfront.Simulation` between chunks of
+compiled steps. It finds, with the periodic spatial hash of :mod:`sharpfront._spatial`, every
+place where two pieces of front come closer than the *contact distance* :math:`d` (segments of
+different curves, distant parts of one curve, or a curve and its own periodic image), and every
+closed loop about to vanish, and performs each as a small surgery:
+
+* **Contact** — the *reconnection (exchange) move*. For the closest facing pair of segments, the
+  contact *zone* is grown along both strands (every segment closer than :math:`d` to the other
+  strand); the two zone strips are cut out and the four loose ends reconnected crosswise
+  (start of strip A to end of strip B and start of B to end of A). Joining two curves gives a
+  merge (two clusters, also across the periodic boundary; two holes; a hole escaping through its
+  cluster's rim; a band breaking into a loop); cutting one curve in two gives a pinch-off, a
+  merger enclosing empty plate (a new hole), or a loop that grew round the box becoming two
+  wrapping rims. Windings add (a split distributes them) so wrapping falls out of the move.
+* **Area** — the move changes the precipitate area by the signed area :math:`\Delta` of the small
+  polygon between the removed strips (exactly computable); :math:`-\Delta` is restored by
+  sequential normal moves of markers near the new junctions, each of which changes the area
+  *linearly*, :math:`\delta a = \tfrac12\,\delta\times(p_{k+1}-p_{k-1})`, so the total is
+  restored to round-off.
+* **Vanishing** — a closed loop with :math:`|a| < \pi r_v^2` that is nearly round (isoperimetric
+  ratio :math:`4\pi|a|/P^2 \ge` ``roundness``), or with :math:`|a| < \pi r_f^2`
+  (``r_f`` = the forced radius), or with fewer than ``min_markers`` markers, is removed from the
+  polygons and returned as a signed circle of radius :math:`\sqrt{|a|/\pi}` at its centroid (same
+  area, so conservation is exact); the Simulation integrates the exact circle law through the
+  vanishing. Logged as ``"demote"`` (same id).
+
+Every event is logged (time, kind, parents, children, x, y). Children of a contact surgery get
+new ids from ``front.next_id``. See docs/topology.md for the defaults and their justification.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sharpfront.events import EventLog
+from sharpfront.front import FrontState
+
+__all__ = ["Topology", "empty_circles"]
+
+
+def empty_circles() -> dict:
+    """An empty signed-circle set ``{"centers": (0, 2), "radii": (0,), "ids": (0,), "sign": (0,)}``."""
+    return {
+        "centers": np.zeros((0, 2)),
+        "radii": np.zeros(0),
+        "ids": np.zeros(0, np.int64),
+        "sign": np.zeros(0, np.int64),
+    }
+
+
+def _check_opt_pos(name, value):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number > 0 or None, got {type(value).__name__}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} = {value!r} is out of range; allowed range: {name} > 0")
+    return v
+
+
+def _shoelace(p, close_to):
+    """Half the shoelace sum of polyline p (K, 2) closed by the edge p[-1] -> close_to."""
+    q = np.empty_like(p)
+    q[:-1] = p[1:]
+    q[-1] = close_to
+    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
+
+
+def _curve_area(p, W):
+    """Signed area of one curve (front.py formula), p (m, 2), W = L * winding (2,)."""
+    return _shoelace(p, p[0] + W) + 0.5 * float(p[0, 0] * W[1] - p[0, 1] * W[0])
+
+
+def _curve_areas(front: FrontState, table) -> np.ndarray:
+    """Signed area of every curve, vectorised, shape (n,)."""
+    n = front.n_curves
+    if n == 0:
+        return np.zeros(0)
+    a, b = table["a"], table["b"]
+    cr = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    s = np.add.reduceat(cr, front.offsets[:-1]) * 0.5
+    p0 = front.points[front.offsets[:-1]]
+    W = front.L * front.winding
+    return s + 0.5 * (p0[:, 0] * W[:, 1] - p0[:, 1] * W[:, 0])
+
+
+class _Curve:
+    """One curve during a surgery pass: markers (m, 2), winding (2,), id."""
+
+    __slots__ = ("p", "w", "id")
+
+    def __init__(self, p, w, cid):
+        self.p = p
+        self.w = np.asarray(w, np.int64)
+        self.id = int(cid)
+
+
+class Topology:
+    r"""Topology hook: detection (O(M) spatial hash) and area-conserving surgery.
+
+    Parameters
+    ----------
+    contact_distance : float, optional
+        :math:`d`: two pieces of front closer than this merge. Default: the marker spacing
+        ``h`` passed to :meth:`needs_surgery`. Justification (docs/topology.md): a gap narrower
+        than one marker spacing is below the resolution of either curve, and in the continuum
+        model, whose interface width is O(1) or more in these units (10-90 % width ~ 25 at
+        n* = 0.2), fronts at such a distance already overlap; it is far below any radius of
+        interest (loops smaller than a few ``h`` are handed to the circle law).
+    vanish_radius : float, optional
+        :math:`r_v`: closed loops with :math:`|a| < \pi r_v^2` go to the circle law. Given
+        explicitly, every such loop is handed off at once. Default (None): loops below
+        :math:`\pi (1.5 h)^2` are always handed off (the Simulation's own small-loop threshold),
+        loops below :math:`\pi \max(2d, 1.5h)^2` when nearly round.
+    roundness : float
+        Isoperimetric ratio :math:`4\pi|a|/P^2` above which a small loop counts as round,
+        ``0 < roundness <= 1`` (default 0.9).
+    min_markers : int
+        Closed loops with fewer markers are handed off regardless of size (default 5, ``>= 3``).
+    arc_factor : float
+        Two segments of one curve count as *distant parts* only when the arc length between
+        them is at least ``arc_factor * d`` (default 2, which no pair of a round loop reaches
+        while its chord is below d; ``>= 1``).
+    spread : float
+        The area defect of a reconnection is restored by markers within ``spread`` times the
+        zone length (at least 4 marker spacings) of each new junction (default 3, ``> 0``).
+    validate : bool
+        Run :func:`sharpfront.validity.check_front` after every apply and raise
+        ``RuntimeError`` on a problem (tests and stress runs).
+    max_events : int
+        Safety cap on surgeries in one :meth:`apply` call (default 100000).
+    """
+
+    def __init__(
+        self,
+        contact_distance=None,
+        vanish_radius=None,
+        roundness: float = 0.9,
+        min_markers: int = 5,
+        arc_factor: float = 2.0,
+        spread: float = 3.0,
+        validate: bool = False,
+        max_events: int = 100_000,
+    ):
+        self.contact_distance = _check_opt_pos("contact_distance", contact_distance)
+        self.vanish_radius = _check_opt_pos("vanish_radius", vanish_radius)
+        if not (isinstance(roundness, (int, float)) and 0.0 < float(roundness) <= 1.0):
+            raise ValueError(f"roundness = {roundness!r}; allowed range: 0 < roundness <= 1")
+        if isinstance(min_markers, bool) or not isinstance(min_markers, (int, np.integer)):
+            raise TypeError(f"min_markers must be an int >= 3, got {type(min_markers).__name__}")
+        if min_markers < 3:
+            raise ValueError(f"min_markers = {min_markers!r}; allowed range: min_markers >= 3")
+        if not (isinstance(arc_factor, (int, float)) and float(arc_factor) >= 1.0):
+            raise ValueError(f"arc_factor = {arc_factor!r}; allowed range: arc_factor >= 1")
+        if not (isinstance(spread, (int, float)) and float(spread) > 0.0):
+            raise ValueError(f"spread = {spread!r}; allowed range: spread > 0")
+        if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
+            raise TypeError("max_events must be an int >= 1")
+        if max_events < 1:
+            raise ValueError(f"max_events = {max_events!r}; allowed range: max_events >= 1")
+        self.roundness = float(roundness)
+        self.min_markers = int(min_markers)
+        self.arc_factor = float(arc_factor)
+        self.spread = float(spread)
+        self.validate = bool(validate)
+        self.max_events = int(max_events)
+        self._spacing = None
+
+    def __repr__(self) -> str:
+        return (
+            f"Topology(contact_distance={self.contact_distance!r}, "
+            f"vanish_radius={self.vanish_radius!r}, roundness={self.roundness!r}, "
+            f"min_markers={self.min_markers!r})"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def distances(self, spacing: float) -> tuple[float, float, float]:
+        """Resolved ``(d, r_round, r_forced)`` for marker spacing ``spacing`` (see class doc)."""
+        h = _check_opt_pos("spacing", spacing)
+        if h is None:
+            raise ValueError("spacing must be given (spacing > 0)")
+        d = self.contact_distance if self.contact_distance is not None else h
+        if self.vanish_radius is not None:
+            return d, self.vanish_radius, self.vanish_radius
+        rf = 1.5 * h
+        return d, max(2.0 * d, rf), rf
+
+    def max_step_displacement(self, spacing: float) -> float:
+        """How far a marker may move between two checks: ``d / 4``.
+
+        Two facing fronts then close their gap by at most ``d / 2`` between checks, so no
+        crossing goes unseen and a contact is found while the gap is still ``>= d / 2``.
+        """
+        return 0.25 * self.distances(spacing)[0]
+
+    def _resolve_spacing(self, front, spacing):
+        if spacing is not None:
+            return float(spacing)
+        if self._spacing is not None:
+            return self._spacing
+        if front.n_markers == 0:
+            return 1.0
+        from sharpfront import _spatial
+
+        return float(np.median(_spatial.segment_table(front)["length"]))
+
+    # ------------------------------------------------------------------ detection
+    def _vanish_candidates(self, front, areas, table, r_round, r_forced):
+        sizes = front.curve_sizes()
+        closed = ~np.any(front.winding != 0, axis=1)
+        absA = np.abs(areas)
+        P = table["perimeter"]
+        iso = np.where(P > 0, 4.0 * math.pi * absA / np.maximum(P, 1e-300) ** 2, 0.0)
+        due = closed & (
+            (absA < math.pi * r_forced**2)
+            | ((absA < math.pi * r_round**2) & (iso >= self.roundness))
+            | (sizes < self.min_markers)
+        )
+        return np.flatnonzero(due)
+
+    def needs_surgery(self, front: FrontState, spacing: float) -> bool:
+        """Whether a contact or a vanishing loop is due (O(M) spatial hash).
+
+        Parameters
+        ----------
+        front : FrontState
+        spacing : float
+            Target marker spacing ``h`` (sets the default contact distance).
+
+        Returns
+        -------
+        bool
+        """
+        from sharpfront import _spatial
+
+        if not isinstance(front, FrontState):
+            raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+        d, r_round, r_forced = self.distances(spacing)
+        self._spacing = float(spacing)
+        if front.n_curves == 0:
+            return False
+        table = _spatial.segment_table(front)
+        areas = _curve_areas(front, table)
+        if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
+            return True
+        i, _, _, _ = _spatial.close_segment_pairs(
+            front, d, self.arc_factor * d, antiparallel_only=True, table=table
+        )
+        return bool(i.size)
+
+    # ------------------------------------------------------------------ surgery
+    def apply(self, front: FrontState, t: float, log: EventLog, spacing=None):
+        """Perform every due surgery; log each event.
+
+        Parameters
+        ----------
+        front : FrontState
+        t : float
+            Current time (for the log).
+        log : EventLog
+            Receives one row per event.
+        spacing : float, optional
+            Marker spacing; default the one last passed to :meth:`needs_surgery`, else the
+            median segment length.
+
+        Returns
+        -------
+        new_front : FrontState
+            The front after surgery; untouched curves keep their ids and markers bit for bit.
+        circles : dict
+            New signed circles ``{"centers": (k, 2), "radii": (k,), "ids": (k,), "sign": (k,)}``
+            (loops handed to the circle law; same ids as the loops they replace).
+        """
+        from sharpfront import _spatial
+
+        if not isinstance(front, FrontState):
+            raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+        if not isinstance(log, EventLog):
+            raise TypeError(f"log must be an EventLog, got {type(log).__name__}")
+        h = self._resolve_spacing(front, spacing)
+        d, r_round, r_forced = self.distances(h)
+        L = front.L
+        A0 = front.precipitate_area()
+        circ = {"centers": [], "radii": [], "ids": [], "sign": []}
+        next_id = [int(front.next_id)]
+        wraps0 = front.wraps
+        background = front.background
+        n_events = 0
+        failed: set = set()
+        while True:
+            # ---- contacts: one pass handles every disjoint contact, then re-detect
+            if front.n_curves == 0:
+                break
+            table = _spatial.segment_table(front)
+            ci, cj, cs, cd = _spatial.close_segment_pairs(
+                front, d, self.arc_factor * d, antiparallel_only=True, table=table
+            )
+            if ci.size == 0:
+                break
+            order = np.argsort(cd, kind="stable")
+            curves = [
+                _Curve(front.curve(c), front.winding[c], front.ids[c])
+                for c in range(front.n_curves)
+            ]
+            touched = np.zeros(front.n_curves, bool)
+            new_curves: list[_Curve] = []
+            did = 0
+            for k in order:
+                i, j = int(ci[k]), int(cj[k])
+                a, b = int(table["curve"][i]), int(table["curve"][j])
+                if touched[a] or touched[b]:
+                    continue
+                key = (
+                    int(front.ids[a]),
+                    int(front.ids[b]),
+                    i - int(front.offsets[a]),
+                    j - int(front.offsets[b]),
+                )
+                if key in failed:
+                    continue
+                res = self._reconnect(front, table, i, j, cs[k], d, h)
+                if res is None:
+                    failed.add(key)
+                    continue
+                touched[a] = touched[b] = True
+                pieces, kind, where, info = res
+                children = []
+                for pc in pieces:
+                    pc.id = next_id[0]
+                    next_id[0] += 1
+                    children.append(pc.id)
+                    new_curves.append(pc)
+                parents = (int(front.ids[a]),) if a == b else (int(front.ids[a]), int(front.ids[b]))
+                x, y = (float(v) - L * math.floor(float(v) / L) for v in where)
+                log.append(t, kind, parents, children, x, y, info)
+                did += 1
+                n_events += 1
+                if n_events >= self.max_events:
+                    break
+            if did == 0:
+                break
+            keep = [curves[c] for c in range(len(curves)) if not touched[c]]
+            front = self._assemble(keep + new_curves, L, background, next_id[0])
+            if n_events >= self.max_events:
+                break
+        # ---- vanishing loops -> circles
+        if front.n_curves:
+            table = _spatial.segment_table(front)
+            areas = _curve_areas(front, table)
+            due = self._vanish_candidates(front, areas, table, r_round, r_forced)
+            if due.size:
+                cen = self._centroids(front, due)
+                for q, c in enumerate(due):
+                    a = float(areas[c])
+                    cid = int(front.ids[c])
+                    circ["centers"].append(cen[q])
+                    circ["radii"].append(math.sqrt(abs(a) / math.pi))
+                    circ["ids"].append(cid)
+                    circ["sign"].append(1 if a > 0 else -1)
+                    P = float(table["perimeter"][c])
+                    log.append(
+                        t,
+                        "demote",
+                        (cid,),
+                        (cid,),
+                        float(cen[q, 0]),
+                        float(cen[q, 1]),
+                        f"area={a:.6g} iso={4 * math.pi * abs(a) / P**2:.4f} "
+                        f"markers={int(front.curve_sizes()[c])}",
+                    )
+                keepmask = np.ones(front.n_curves, bool)
+                keepmask[due] = False
+                kept = [
+                    _Curve(front.curve(c), front.winding[c], front.ids[c])
+                    for c in np.flatnonzero(keepmask)
+                ]
+                front = self._assemble(kept, L, background, next_id[0])
+        # ---- background after a change of wrapping state
+        if wraps0 and not front.wraps:
+            raw = float(np.sum(_curve_areas(front, _spatial.segment_table(front))))
+            raw += sum(s * math.pi * r * r for s, r in zip(circ["sign"], circ["radii"]))
+            target = A0
+            bg = 0 if abs(raw - target) <= abs(raw + L * L - target) else 1
+            front = FrontState(
+                front.points, front.offsets, L, front.winding, front.ids, bg, front.next_id
+            )
+        circles = empty_circles()
+        if circ["radii"]:
+            circles = {
+                "centers": np.asarray(circ["centers"], float).reshape(-1, 2),
+                "radii": np.asarray(circ["radii"], float),
+                "ids": np.asarray(circ["ids"], np.int64),
+                "sign": np.asarray(circ["sign"], np.int64),
+            }
+        if self.validate:
+            from sharpfront.validity import check_front
+
+            probs = check_front(front)
+            if probs:
+                raise RuntimeError("front invalid after topology surgery: " + "; ".join(probs))
+        return front, circles
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _assemble(curves, L, background, next_id) -> FrontState:
+        if not curves:
+            return FrontState(
+                np.zeros((0, 2)), np.zeros(1, np.int64), L, background=background, next_id=next_id
+            )
+        pts = [c.p for c in curves]
+        sizes = [c.p.shape[0] for c in curves]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        return FrontState(
+            np.concatenate(pts),
+            offsets,
+            L,
+            np.array([c.w for c in curves], np.int64).reshape(-1, 2),
+            np.array([c.id for c in curves], np.int64),
+            background,
+            next_id,
+        )
+
+    @staticmethod
+    def _centroids(front, idx):
+        out = np.empty((len(idx), 2))
+        L = front.L
+        for q, c in enumerate(idx):
+            p = front.curve(c)
+            r = np.roll(p, -1, axis=0)
+            cr = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]
+            A = 0.5 * cr.sum()
+            if A != 0.0:
+                cx = np.sum((p[:, 0] + r[:, 0]) * cr) / (6.0 * A)
+                cy = np.sum((p[:, 1] + r[:, 1]) * cr) / (6.0 * A)
+            else:
+                cx, cy = p.mean(axis=0)
+            out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
+        return out
+
+    def _reconnect(self, front, table, i, j, shift, d, h):
+        """One reconnection at the segment pair (i, j + L*shift); None if it cannot be done."""
+        L = front.L
+        off = front.offsets
+        a = int(table["curve"][i])
+        b = int(table["curve"][j])
+        S = np.asarray(shift, np.int64)
+        ma = int(off[a + 1] - off[a])
+        mb = int(off[b + 1] - off[b])
+        wa = front.winding[a]
+        wb = front.winding[b]
+        fa, fb = int(off[a]), int(off[b])
+        pa, pb = front.points[fa : fa + ma], front.points[fb : fb + mb]
+
+        def coords(p, m, w, lidx, base):
+            """Lifted marker coordinates at lifted local indices lidx (array)."""
+            lidx = np.asarray(lidx, np.int64)
+            k = np.floor_divide(lidx, m)
+            r = lidx - k * m
+            return p[r] + L * (k[:, None] * w[None, :]) + base
+
+        same = a == b
+        la = i - fa
+        same_lift = False
+        baseB = L * S.astype(float)
+        D = None
+        if same:
+            m = ma
+            lb = j - fa
+            if np.any(wa != 0):
+                # same lift of a wrapping curve when S is a multiple of the winding
+                for k0 in range(-3, 4):
+                    if np.array_equal(S, k0 * wa):
+                        lb = lb + k0 * m
+                        if lb < la:
+                            la, lb = lb, la
+                        baseB = np.zeros(2)
+                        same_lift = True
+                        break
+            else:
+                same_lift = not np.any(S != 0)
+            D = lb - la
+            if not (0 < D < m):
+                return None
+        base_a = np.zeros(2)
+        # arc positions of lifted segments
+        s0a = table["s0"][fa : fa + ma]
+        s1a = table["s1"][fa : fa + ma]
+        Pa = float(table["perimeter"][a])
+
+        def arcs(s0, s1, P, m, lidx):
+            k = np.floor_divide(lidx, m)
+            r = lidx - k * m
+            return s0[r] + k * P, s1[r] + k * P
+
+        # ---- grow the zone with windows of doubling size
+        K = 8
+        closed_a = not np.any(wa != 0)
+        while True:
+            if same:
+                # windows limited so the two chains keep >= 1 marker each
+                KA = min(K, m)
+                KB = KA
+            else:
+                KA = min(K, ma)
+                KB = min(K, mb)
+            ia = np.arange(la - KA, la + KA + 1)
+            lbb = lb if same else j - fb
+            ib = np.arange(lbb - KB, lbb + KB + 1)
+            A0 = coords(pa, ma, wa, ia, base_a)
+            A1 = coords(pa, ma, wa, ia + 1, base_a)
+            if same:
+                B0 = coords(pa, ma, wa, ib, baseB)
+                B1 = coords(pa, ma, wa, ib + 1, baseB)
+            else:
+                B0 = coords(pb, mb, wb, ib, baseB)
+                B1 = coords(pb, mb, wb, ib + 1, baseB)
+            nA, nB = ia.size, ib.size
+            from sharpfront._spatial import segment_distance
+
+            IA = np.repeat(np.arange(nA), nB)
+            IB = np.tile(np.arange(nB), nA)
+            dist = segment_distance(A0[IA], A1[IA], B0[IB], B1[IB]).reshape(nA, nB)
+            if same and same_lift:
+                sa0, sa1 = arcs(s0a, s1a, Pa, ma, ia)
+                sb0, sb1 = arcs(s0a, s1a, Pa, ma, ib)
+                g = np.maximum(
+                    np.maximum(sb0[None, :] - sa1[:, None], sa0[:, None] - sb1[None, :]), 0
+                )
+                if closed_a:
+                    for kP in (-Pa, Pa):
+                        g2 = np.maximum(
+                            np.maximum(
+                                sb0[None, :] + kP - sa1[:, None], sa0[:, None] - sb1[None, :] - kP
+                            ),
+                            0,
+                        )
+                        g = np.minimum(g, g2)
+                dist = np.where(g < self.arc_factor * d, np.inf, dist)
+            dA = dist.min(axis=1)
+            dB = dist.min(axis=0)
+            c0A, c0B = KA, KB  # window index of la, lb
+            if not (dA[c0A] < d and dB[c0B] < d):
+                return None
+            bA = 0
+            while c0A - bA - 1 >= 0 and dA[c0A - bA - 1] < d:
+                bA += 1
+            fA = 0
+            while c0A + fA + 1 < nA and dA[c0A + fA + 1] < d:
+                fA += 1
+            bB = 0
+            while c0B - bB - 1 >= 0 and dB[c0B - bB - 1] < d:
+                bB += 1
+            fB = 0
+            while c0B + fB + 1 < nB and dB[c0B + fB + 1] < d:
+                fB += 1
+            hit_edge = (
+                (bA == KA and KA < (m if same else ma))
+                or (fA == KA and KA < (m if same else ma))
+                or (bB == KB and KB < (m if same else mb))
+                or (fB == KB and KB < (m if same else mb))
+            )
+            if hit_edge and K < 4 * max(ma, mb):
+                K *= 2
+                continue
+            break
+        # ---- trim so every chain keeps markers
+        if same:
+            # chain1: markers la+fA+1 .. lb-bB  (count D - fA - bB)
+            # chain2: markers lb+fB+1 .. la-bA+m (count m - D - fB - bA)
+            fA, bB = _trim_pair(fA, bB, D - 3)
+            fB, bA = _trim_pair(fB, bA, m - D - 3)
+        else:
+            fA, bA = _trim_pair(fA, bA, ma - 2)
+            fB, bB = _trim_pair(fB, bB, mb - 2)
+        # ---- the four loose ends (window coordinates)
+        lbb = lb if same else j - fb
+        pp, mm, ww = (pa, ma, wa) if same else (pb, mb, wb)
+        P_start = coords(pa, ma, wa, [la - bA], base_a)[0]
+        P_end = coords(pa, ma, wa, [la + fA + 1], base_a)[0]
+        Q_start = coords(pp, mm, ww, [lbb - bB], baseB)[0]
+        Q_end = coords(pp, mm, ww, [lbb + fB + 1], baseB)[0]
+        # removed strips (window coordinates), for the exact area defect
+        stripA = coords(pa, ma, wa, np.arange(la - bA, la + fA + 2), base_a)
+        stripB = coords(pp, mm, ww, np.arange(lbb - bB, lbb + fB + 2), baseB)
+        poly = np.concatenate([stripA[:1], stripB[::-1], stripA[:0:-1]])
+        # poly = P_start, Q_end, ..., Q_start, P_end, ..., (A interior reversed) -> P_start
+        defect = _shoelace(poly, poly[0])
+        where = 0.5 * (coords(pa, ma, wa, [la], base_a)[0] + coords(pp, mm, ww, [lbb], baseB)[0])
+        zone_len = max(
+            float(np.sum(np.hypot(*np.diff(stripA, axis=0).T))),
+            float(np.sum(np.hypot(*np.diff(stripB, axis=0).T))),
+        )
+        # ---- build the new curves
+        if not same:
+            chainA = coords(pa, ma, wa, np.arange(la + fA + 1, la - bA + ma + 1), base_a)
+            # chain B placed so that P_start(lifted once round A) -> Q_end is the short edge
+            shiftB = chainA[-1] - P_start
+            chainB = coords(pb, mb, wb, np.arange(lbb + fB + 1, lbb - bB + mb + 1), baseB) + shiftB
+            newp = np.concatenate([chainA, chainB])
+            end = newp[-1] + (P_end - Q_start)
+            W = (end - newp[0]) / L
+            Wi = np.rint(W).astype(np.int64)
+            if np.max(np.abs(W - Wi)) > 1e-6:
+                return None
+            pieces = [(newp, Wi, [chainA.shape[0] - 1, chainA.shape[0], newp.shape[0] - 1, 0])]
+        else:
+            ch1 = coords(pa, ma, wa, np.arange(la + fA + 1, lb - bB + 1), base_a)
+            end1 = ch1[-1] + (P_end - Q_start)
+            ch2 = coords(pa, ma, wa, np.arange(lb + fB + 1, la - bA + m + 1), base_a)
+            end2 = ch2[-1] + (Q_end - P_start)
+            pieces = []
+            for ch, end in ((ch1, end1), (ch2, end2)):
+                W = (end - ch[0]) / L
+                Wi = np.rint(W).astype(np.int64)
+                if np.max(np.abs(W - Wi)) > 1e-6:
+                    return None
+                pieces.append((ch, Wi, [ch.shape[0] - 1, 0]))
+        # ---- drop degenerate pieces (< 3 markers; their area is counted in the defect)
+        kept = [(p, w, jn) for (p, w, jn) in pieces if p.shape[0] >= 3]
+        for p, w, _ in pieces:
+            if p.shape[0] < 3 and np.any(w != 0):
+                return None  # a wrapping curve cannot degenerate
+        if not kept:
+            return None
+        # exact change of the precipitate area (mod L^2: the sum of curve areas may jump by a
+        # multiple of L^2 when the wrapping state changes; the background fix-up handles that)
+        old = _curve_area(pa, L * wa) + (0.0 if same else _curve_area(pb, L * wb))
+        new = sum(_curve_area(p, L * w) for (p, w, _) in kept)
+        L2 = L * L
+        defect_f = new - old
+        defect_f -= L2 * round(defect_f / L2)
+        if abs(defect_f - defect) > 1e-6 * max(abs(defect), h * h):
+            # the local polygon and the curve-area formula must agree; if not, do nothing
+            return None
+        # ---- restore the precipitate area: -defect spread near the junctions
+        _compensate(kept, -defect_f, max(self.spread * zone_len, 4.0 * h), L)
+        out = []
+        for p, w, _ in kept:
+            sh = L * np.floor(p[0] / L)
+            out.append(_Curve(p - sh, w, -1))
+        kind, info = _classify(front, a, b, same, out, S, L)
+        return out, kind, where, info
+
+
+def _trim_pair(x, y, limit):
+    """Reduce x, y >= 0 (the larger first) until x + y <= max(limit, 0)."""
+    limit = max(int(limit), 0)
+    while x + y > limit:
+        if x >= y and x > 0:
+            x -= 1
+        elif y > 0:
+            y -= 1
+        else:
+            break
+    return x, y
+
+
+def _compensate(pieces, target, radius, L):
+    """Change the total signed area of ``pieces`` by ``target`` via exact single-marker moves.
+
+    Markers within arc distance ``radius`` of each junction (the junction markers themselves
+    excluded when possible) are moved one at a time along the normal of their chord
+    :math:`c = p_{k+1} - p_{k-1}`; moving one marker by :math:`\\delta` changes the area by
+    exactly :math:`\\tfrac12 \\delta \\times c`, so every move realises its share.
+    """
+    if target == 0.0:
+        return
+    cand = []  # (piece index, marker index, weight)
+    for q, (p, w, junction) in enumerate(pieces):
+        m = p.shape[0]
+        if m <= 6:
+            for k in range(m):
+                cand.append((q, k, 1.0))
+            continue
+        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
+        # arc distance of every marker from each junction marker
+        cum = np.concatenate([[0.0], np.cumsum(seg)])[:m]
+        P = float(seg.sum())
+        best = np.full(m, np.inf)
+        for jk in junction:
+            dd = np.abs(cum - cum[jk])
+            dd = np.minimum(dd, P - dd)
+            best = np.minimum(best, dd)
+        sel = np.flatnonzero(best <= radius)
+        jset = set(junction)
+        for k in sel:
+            if k in jset:
+                continue
+            cand.append((q, int(k), max(1.0 - best[k] / (radius * 1.0001), 0.05)))
+        if not sel.size:
+            for k in range(m):
+                cand.append((q, k, 1.0))
+    if not cand:
+        return
+    wsum = sum(c[2] for c in cand)
+    remaining = target
+    for n_pass in range(3):
+        for q, k, wt in cand:
+            p, w, _ = pieces[q]
+            m = p.shape[0]
+            prev = p[k - 1] if k > 0 else p[m - 1] - L * w
+            nxt = p[k + 1] if k + 1 < m else p[0] + L * w
+            c = nxt - prev
+            cc = float(c @ c)
+            if cc == 0.0:
+                continue
+            share = remaining if n_pass else target * wt / wsum
+            alpha = 2.0 * share / cc
+            delta = alpha * np.array([c[1], -c[0]])
+            # exact area change of this move (recomputed, not assumed)
+            old = _local_terms(prev, p[k], nxt)
+            p[k] = p[k] + delta
+            new = _local_terms(prev, p[k], nxt)
+            remaining -= new - old
+            if n_pass:
+                break
+        if abs(remaining) <= 1e-15 * max(abs(target), 1.0):
+            break
+
+
+def _local_terms(prev, x, nxt):
+    """Half shoelace terms involving marker x: (prev x x + x x next) / 2."""
+    return 0.5 * (prev[0] * x[1] - prev[1] * x[0] + x[0] * nxt[1] - x[1] * nxt[0])
+
+
+def _classify(front, a, b, same, out, S, L):
+    """Event kind and info for a reconnection of curves a, b into ``out``."""
+    wa = front.winding[a]
+    wb = front.winding[b]
+    areas_out = [_curve_area(c.p, L * c.w) for c in out]
+    wrap_out = [bool(np.any(c.w != 0)) for c in out]
+    across = bool(np.any(S != 0))
+    info = "across boundary" if across else ""
+    if not same:
+        pa = _curve_area(front.curve(a), L * wa)
+        pb = _curve_area(front.curve(b), L * wb)
+        if np.any(wa != 0) or np.any(wb != 0):
+            kind = "unwrap" if not any(wrap_out) else "merge"
+            return kind, (info + " rims").strip()
+        if pa > 0 and pb > 0:
+            return "merge", info
+        if pa < 0 and pb < 0:
+            return "merge", (info + " holes").strip()
+        return "hole_escape", info
+    if any(wrap_out) and not np.any(wa != 0):
+        return "wrap", info
+    if np.any(wa != 0):
+        return ("split" if any(not w for w in wrap_out) else "other"), (info + " rim").strip()
+    signs = [np.sign(x) for x in areas_out]
+    parent = _curve_area(front.curve(a), L * wa)
+    if len(out) == 2 and parent > 0 and signs.count(-1) == 1:
+        return "merge_hole", info
+    return "split", info
