@@ -519,6 +519,7 @@ class _Engine:
             self.owned, self.kind, self.window = True, "processes", self.workers
         elif executor == "serial":
             self.ex, self.owned, self.kind, self.workers = SerialExecutor(), True, "serial", 1
+            self.window = 1  # one at a time, so the progress bar and Ctrl-C act per task
         elif isinstance(executor, str):
             try:
                 from distributed import Client
@@ -564,9 +565,16 @@ class _Engine:
         self.ex = _process_pool(self.workers)
         self.owned = True
 
-    def close(self) -> None:
+    def close(self, cancel: bool = False) -> None:
+        """Shut down what the sweep owns (``cancel``: do not wait for running tasks)."""
         if self.owned:
-            self.ex.shutdown(wait=True)
+            if cancel:
+                try:
+                    self.ex.shutdown(wait=False, cancel_futures=True)
+                except TypeError:  # executors without cancel_futures (Dask's)
+                    self.ex.shutdown(wait=False)
+            else:
+                self.ex.shutdown(wait=True)
         if self.client is not None:
             self.client.close()
 
@@ -879,7 +887,7 @@ def sweep(
     args = [_task_argument(params, t.point, kwargs) for t in tasks]  # validates every point
 
     definition = _definition(func_ref, params, points, seeds, base_seed, common_seeds, kwargs)
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()  # absolute: workers may run in another directory
     out.mkdir(parents=True, exist_ok=True)
     mpath = out / "manifest.json"
     if mpath.exists():
@@ -899,6 +907,13 @@ def sweep(
             raise ValueError(
                 f"out_dir = {str(out)!r} holds a different sweep (differs in: {', '.join(diff)}); "
                 "use another out_dir to run this one"
+            )
+        old_tasks = [(t.get("key"), t.get("seed")) for t in old.get("tasks", [])]
+        if old_tasks != [(t.key, t.seed) for t in tasks]:
+            raise ValueError(
+                f"out_dir = {str(out)!r} holds the same sweep definition but different task keys "
+                f"or seeds (written by sharpfront {old.get('sharpfront_version')}, format "
+                f"{old.get('format')}); use another out_dir"
             )
         manifest = old
     else:
@@ -1050,6 +1065,14 @@ def sweep(
                         n_executed += 1
                         record(t, rec)
                 engine.replace_broken()
+    except BaseException:
+        # interrupted (Ctrl-C) or an unrecoverable executor: cancel what has not started
+        for fut in inflight:
+            fut.cancel()
+        if engine is not None:
+            engine.close(cancel=True)
+            engine = None
+        raise
     finally:
         if engine is not None:
             engine.close()

@@ -16,14 +16,19 @@ import numpy as np
 from sharpfront import Params
 
 
-def noisy_mean(params, seed, out_dir, *, n=200, fail_file=None, crash_file=None, bad_L=None):
+def noisy_mean(
+    params, seed, out_dir, *, n=200, fail_file=None, crash_file=None, interrupt_file=None,
+    bad_L=None,
+):  # fmt: skip
     """Mean of ``n`` normal samples scaled by L; raises / kills the worker on demand.
 
-    ``bad_L``: for this L, raise ValueError if ``fail_file`` exists, and kill the worker
-    process (``os._exit``) if ``crash_file`` exists.
+    ``bad_L``: for this L, raise ValueError if ``fail_file`` exists, kill the worker process
+    (``os._exit``) if ``crash_file`` exists, raise KeyboardInterrupt if ``interrupt_file`` exists.
     """
     L = params.L if isinstance(params, Params) else float(params["L"])
     if bad_L is not None and L == bad_L:
+        if interrupt_file is not None and Path(interrupt_file).exists():
+            raise KeyboardInterrupt
         if crash_file is not None and Path(crash_file).exists():
             os._exit(17)
         if fail_file is not None and Path(fail_file).exists():

@@ -310,6 +310,35 @@ def test_resume_refuses_a_different_sweep(tmp_path):
         sweep(sweep_tasks.echo, grid={"L": [1.0]}, params=P0, out_dir=tmp_path, resume=False)
 
 
+def test_interrupted_sweep_keeps_finished_tasks_and_resumes(tmp_path):
+    stop = tmp_path / "STOP"
+    stop.touch()
+    spec = dict(
+        grid={"L": [1.0, 2.0, 3.0]},
+        params=P0,
+        kwargs={"interrupt_file": str(stop), "bad_L": 2.0},
+        executor="serial",
+        out_dir=tmp_path / "s",
+    )
+    with pytest.raises(KeyboardInterrupt):
+        sweep(sweep_tasks.noisy_mean, **spec)
+    partial = load_sweep(tmp_path / "s")
+    assert [r["L"] for r in partial.table] == [1.0] and not partial.complete
+    assert json.loads((tmp_path / "s" / "results.json").read_text()) == partial.table
+    stop.unlink()
+    res = sweep(sweep_tasks.noisy_mean, **spec)
+    assert res.n_skipped == 1 and res.n_run == 2 and res.complete
+
+
+def test_resume_refuses_changed_task_list(tmp_path):
+    sweep(sweep_tasks.echo, grid={"L": [1.0]}, params=P0, out_dir=tmp_path, executor="serial")
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    m["tasks"][0]["seed"] += 1  # as if written by a version that derived seeds differently
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(ValueError, match="different task keys or seeds"):
+        sweep(sweep_tasks.echo, grid={"L": [1.0]}, params=P0, out_dir=tmp_path)
+
+
 def test_worker_crash_is_isolated_and_resumable(tmp_path):
     """A task that kills its worker process loses nothing else; resume completes the sweep."""
     crash = tmp_path / "CRASH"
