@@ -218,7 +218,7 @@ def test_hole_reservoir_fate_and_time_rk4(R0, r0, d, fate):
             t_ev = t + dt + r * r / 2 - m * r**3 / 3
             break
         y, t = y2, t + dt
-    assert h.t_event == pytest.approx(t_ev, abs=5 * dt)
+    assert h.t_event == pytest.approx(t_ev, abs=2e-5)
 
 
 def test_concentric_hole_never_escapes_under_reservoir(rng):
@@ -347,3 +347,37 @@ def test_stripe_q0_and_width():
 def test_invalid(call, exc, match):
     with pytest.raises(exc, match=match):
         call()
+
+
+# ---------------------------------------------------------------------------- docs/theory.md §3
+@pytest.mark.parametrize("n_star", [0.05, 0.2, 0.5, 0.9])
+def test_mobility_integrals_closed_form(n_star):
+    """Both halves of int sqrt(-2 Phi) dn equal n*^(3/2) J times the interval, J = (3 sqrt3 - 2)/(5 sqrt3)."""
+    C = 1.0
+    m = 1 - n_star
+    ng_eq = n_star**3 / (C * m**3)
+
+    def Phi(n):  # primitive of phi at ng_eq, written out piecewise
+        if n <= n_star:
+            return n**3 / 3 - n_star * n**2 / 2
+        w = n - n_star
+        return -(n_star**3) / 6 + C * ng_eq * (m * w * w / 2 - w**3 / 3)
+
+    J = (3 * math.sqrt(3) - 2) / (5 * math.sqrt(3))
+    dil = quad(lambda n: math.sqrt(max(-2 * Phi(n), 0.0)), 0, n_star, epsabs=0, epsrel=1e-13)[0]
+    den = quad(lambda n: math.sqrt(max(-2 * Phi(n), 0.0)), n_star, 1, epsabs=0, epsrel=1e-13)[0]
+    assert dil == pytest.approx(n_star**2.5 * J, rel=1e-10)
+    assert den == pytest.approx(n_star**1.5 * m * J, rel=1e-10)
+    assert 1 / (6 * J) == pytest.approx(5 * (9 + 2 * math.sqrt(3)) / 138, rel=1e-15)
+    # the potential is the same function of the scaled distance from either stable state
+    u = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(
+        [Phi(n_star * x) for x in u], [Phi(1 - m * x) for x in u], rtol=1e-12, atol=1e-15
+    )
+    p = (
+        Params(n_star=n_star, C=C, eps=0.999 if ng_eq < 0.999 else 0.9999, L=10.0)
+        if ng_eq < 0.999
+        else None
+    )
+    if p is not None:
+        assert C * m**3 / 6 / (dil + den) == pytest.approx(p.mu, rel=1e-10)
