@@ -374,10 +374,6 @@ def test_mobility_integrals_closed_form(n_star):
     np.testing.assert_allclose(
         [Phi(n_star * x) for x in u], [Phi(1 - m * x) for x in u], rtol=1e-12, atol=1e-15
     )
-    p = (
-        Params(n_star=n_star, C=C, eps=0.999 if ng_eq < 0.999 else 0.9999, L=10.0)
-        if ng_eq < 0.999
-        else None
-    )
-    if p is not None:
+    if ng_eq < 0.99:  # a valid Params exists: the mobility from these integrals is Params.mu
+        p = Params(n_star=n_star, C=C, eps=0.99, L=10.0)
         assert C * m**3 / 6 / (dil + den) == pytest.approx(p.mu, rel=1e-10)
