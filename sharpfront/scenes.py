@@ -48,6 +48,7 @@ __all__ = [
     "polygons",
     "random_circles",
     "ring_of_clusters",
+    "spiral",
     "stripe",
     "two_circles",
 ]
@@ -602,7 +603,9 @@ def dumbbell(
     return FrontState.from_curves([p], L)
 
 
-def two_circles(L, R1, R2, gap, center=None, angle=0.0, spacing=None, n_markers=None) -> FrontState:
+def two_circles(
+    L, R1, R2, gap, center=None, angle=0.0, spacing=None, n_markers=None, allow_overlap=False
+) -> FrontState:
     r"""Two circular clusters with the given gap between their rims (Ostwald pair, merger).
 
     Parameters
@@ -613,7 +616,11 @@ def two_circles(L, R1, R2, gap, center=None, angle=0.0, spacing=None, n_markers=
     R1, R2 : float
         Radii, ``> 0``.
     gap : float
-        Distance between the rims, ``> 0``; centres are ``R1 + R2 + gap`` apart.
+        Distance between the rims; centres are ``R1 + R2 + gap`` apart. ``gap >= 0`` (0: the
+        circles touch, and so do the polygons, which share the contact point as a vertex
+        when, as with the default phases, a vertex of each lies there); with ``allow_overlap=True``
+        also ``gap > -2 min(R1, R2)`` (overlapping discs — *not* a valid front, for tests of
+        the topology's initial merge).
     center, angle : optional
         Midpoint of the two centres (default box centre) and direction from circle 0 to 1.
     spacing, n_markers : optional
@@ -627,7 +634,11 @@ def two_circles(L, R1, R2, gap, center=None, angle=0.0, spacing=None, n_markers=
     L = _box(L)
     R1 = _positive("R1", R1)
     R2 = _positive("R2", R2)
-    g = _positive("gap", gap)
+    g = _real("gap", gap, "gap >= 0")
+    lo = -2 * min(R1, R2) if allow_overlap else 0.0
+    if not (g > lo if allow_overlap else g >= 0.0):
+        allowed = f"gap > {lo!r} (allow_overlap=True)" if allow_overlap else "gap >= 0"
+        raise ValueError(f"gap = {g!r} is out of range; allowed range: {allowed}")
     span = 2 * R1 + 2 * R2 + g
     if not span < L:
         raise ValueError(f"two_circles: span 2 R1 + 2 R2 + gap = {span!r} must be below L = {L!r}")
@@ -694,6 +705,120 @@ def ring_of_clusters(
     th = 2 * math.pi * np.arange(n) / n
     ctr = c + rho * np.column_stack((np.cos(th), np.sin(th)))
     return circles(L, ctr, np.full(n, R), spacing=spacing, n_markers=n_markers)
+
+
+def spiral(
+    L,
+    turns,
+    width,
+    pitch,
+    inner_radius=None,
+    center=None,
+    angle=0.0,
+    spacing=None,
+    n_markers=None,
+) -> FrontState:
+    r"""A thick Archimedean spiral arm with round ends (a highly non-convex cluster).
+
+    The centre line is :math:`c(\theta) = (r_0 + b\theta)(\cos\theta, \sin\theta)`,
+    :math:`\theta\in[0, 2\pi\,\mathrm{turns}]`, :math:`b = \mathrm{pitch}/2\pi`; the cluster is the
+    set of points within ``width/2`` of it (a tube with two half-disc caps).
+
+    Parameters
+    ----------
+    L : float
+        Box side; the extent :math:`2(r_0 + 2\pi b\,\mathrm{turns} + w/2)` must be below ``L``.
+    turns : float
+        Number of turns, ``> 0``.
+    width : float
+        Arm width ``w``, ``> 0``.
+    pitch : float
+        Distance between successive arms' centre lines, ``> width`` (the gap between arms is
+        ``pitch - width``).
+    inner_radius : float, optional
+        :math:`r_0`, default ``width``. The centre line's radius of curvature must exceed
+        ``w/2`` everywhere (checked), so the tube does not fold.
+    center, angle : optional
+        Spiral centre (default box centre) and rotation.
+    spacing, n_markers : optional
+        Marker resolution (with ``n_markers`` the total, at least 16).
+
+    Returns
+    -------
+    FrontState
+        One CCW curve. Exact area :math:`w\,\ell + \pi w^2/4`, :math:`\ell` the centre-line
+        length (Steiner's tube formula: the tube area is exactly :math:`w\ell` when the
+        curvature radius exceeds :math:`w/2`).
+    """
+    L = _box(L)
+    turns = _positive("turns", turns)
+    w = _positive("width", width)
+    pitch = _positive("pitch", pitch)
+    if not pitch > w:
+        raise ValueError(
+            f"pitch = {pitch!r} is out of range; allowed range: pitch > width = {w!r} "
+            "(arms would touch)"
+        )
+    r0 = w if inner_radius is None else _nonneg("inner_radius", inner_radius)
+    al = _real("angle", angle, "any")
+    b = pitch / (2 * math.pi)
+    th1 = 2 * math.pi * turns
+    h = 0.5 * w
+    _fits("spiral", 2 * (r0 + b * th1 + h), 2 * (r0 + b * th1 + h), L)
+    c = _center(center, L)
+    sp, nm = _resolution(spacing, n_markers)
+    # curvature radius of the Archimedean centre line, (r^2 + b^2)^(3/2) / (r^2 + 2 b^2)
+    rr = r0 + b * np.linspace(0.0, th1, 2001)
+    rho = (rr * rr + b * b) ** 1.5 / (rr * rr + 2 * b * b)
+    if not rho.min() > h:
+        raise ValueError(
+            f"inner_radius = {r0!r} is too small: the centre line's radius of curvature "
+            f"{rho.min()!r} must exceed width/2 = {h!r}; increase inner_radius or pitch"
+        )
+
+    def centre(t):
+        r = r0 + b * t
+        return np.column_stack((r * np.cos(t + al), r * np.sin(t + al)))
+
+    def normal(t):  # left unit normal of the centre line
+        r = r0 + b * t
+        dx = b * np.cos(t + al) - r * np.sin(t + al)
+        dy = b * np.sin(t + al) + r * np.cos(t + al)
+        n = np.hypot(dx, dy)
+        return np.column_stack((-dy / n, dx / n))
+
+    n1 = normal(np.array([th1]))[0]
+    n0 = normal(np.array([0.0]))[0]
+    e1 = centre(np.array([th1]))[0]
+    e0 = centre(np.array([0.0]))[0]
+    phi_end = math.atan2(-n1[1], -n1[0])  # cap at the outer end: from -N through T to +N
+    phi_start = math.atan2(n0[1], n0[0])  # cap at the inner end: from +N through -T to -N
+    pieces = [
+        (lambda t: centre(t) - h * normal(t), 0.0, th1),
+        (lambda t: e1 + h * np.column_stack((np.cos(t), np.sin(t))), phi_end, phi_end + math.pi),
+        (lambda t: centre(th1 - t) + h * normal(th1 - t), 0.0, th1),
+        (
+            lambda t: e0 + h * np.column_stack((np.cos(t), np.sin(t))),
+            phi_start,
+            phi_start + math.pi,
+        ),
+    ]
+    lengths = [_arclength_params(f, t0, t1, 8, n_fine=8192)[1] for f, t0, t1 in pieces]
+    total = sum(lengths)
+    if nm is not None:
+        if nm < 16:
+            raise ValueError(f"n_markers = {nm!r} is out of range; allowed range: n_markers >= 16")
+        m = nm
+    else:
+        m = max(2 * MIN_MARKERS, int(math.ceil(total / sp - 1e-9)))
+    counts = [max(3, int(round(m * ell / total))) for ell in lengths]
+    counts[0] += m - sum(counts)
+    out = []
+    for (f, t0, t1), k in zip(pieces, counts):
+        t, _ = _arclength_params(f, t0, t1, k)
+        out.append(f(t))
+    p = np.concatenate(out) + c
+    return FrontState.from_curves([p], L)
 
 
 # ---------------------------------------------------------------------- random placements
@@ -767,6 +892,7 @@ def random_circles(
     spacing=None,
     n_markers=None,
     max_tries=100_000,
+    overlap=False,
 ):
     r"""Random non-overlapping circular clusters on the torus.
 
@@ -797,6 +923,10 @@ def random_circles(
         Polygon resolution.
     max_tries : int, optional
         See :func:`place_circles`.
+    overlap : bool, optional
+        If True, centres are independent and uniform (circles may touch and overlap; as
+        polygons this is *not* a valid front — meant for the topology's initial-merge tests and
+        for the circle ensemble with coalescence). ``min_gap`` must then be 0.
 
     Returns
     -------
@@ -846,7 +976,12 @@ def random_circles(
         rad *= math.sqrt(target / float(np.sum(math.pi * rad * rad)))
     if not np.all(2 * rad < L):
         raise ValueError(f"a radius {rad.max()!r} is too large; allowed range: r < L/2 = {L / 2!r}")
-    centers = place_circles(L, rad, rng, min_gap=min_gap, max_tries=max_tries)
+    if overlap:
+        if _nonneg("min_gap", min_gap) != 0.0:
+            raise ValueError("min_gap must be 0 with overlap=True")
+        centers = rng.uniform(0.0, L, size=(rad.size, 2))
+    else:
+        centers = place_circles(L, rad, rng, min_gap=min_gap, max_tries=max_tries)
     if not as_polygons:
         return centers, rad
     return circles(L, centers, rad, spacing=spacing, n_markers=n_markers)

@@ -198,6 +198,43 @@ def test_two_circles_and_ring():
     )
 
 
+def test_spiral_tube_area_and_simplicity():
+    from shapely.geometry import LinearRing
+
+    turns, w, pitch, r0 = 2.5, 6.0, 14.0, 6.0
+    f = scenes.spiral(200.0, turns, w, pitch, center=(10.0, 190.0), angle=1.0, spacing=0.2)
+    b = pitch / (2 * math.pi)
+    ell = quad(lambda t: math.hypot(r0 + b * t, b), 0, 2 * math.pi * turns, limit=200)[0]
+    exact = w * ell + math.pi * w * w / 4  # Steiner tube formula + two half-disc caps
+    A = f.precipitate_area()
+    assert A < exact
+    assert A == pytest.approx(exact, rel=2e-5)
+    assert LinearRing(f.points).is_simple
+    seg = np.hypot(*np.diff(np.vstack([f.points, f.points[:1]]), axis=0).T)
+    assert seg.max() <= 0.2 * 1.01 and seg.min() >= 0.2 * 0.98
+    g = scenes.spiral(200.0, turns, w, pitch, n_markers=500)
+    assert g.n_markers == 500 and g.signed_areas()[0] > 0
+
+
+def test_two_circles_touching_and_overlapping():
+    f = scenes.two_circles(100.0, 10.0, 6.0, 0.0, n_markers=64)
+    from shapely.geometry import Polygon
+
+    a, b = Polygon(f.curve(0)), Polygon(f.curve(1))
+    assert a.touches(b) and a.intersection(b).area == 0.0
+    g = scenes.two_circles(100.0, 10.0, 6.0, -3.0, n_markers=64, allow_overlap=True)
+    assert Polygon(g.curve(0)).intersects(Polygon(g.curve(1)))
+
+
+def test_random_circles_overlap_option(rng):
+    centers, radii = scenes.random_circles(
+        50.0, 0.3, radii=np.full(30, 2.0), rng=rng, overlap=True, as_polygons=False
+    )
+    assert torus_min_gaps(50.0, centers, radii) < 0  # some overlap at this density
+    with pytest.raises(ValueError, match="min_gap"):
+        scenes.random_circles(50.0, 0.3, radii=[1.0], rng=rng, overlap=True, min_gap=1.0)
+
+
 # ---------------------------------------------------------------------------- random placements
 def test_rsa_kernel_matches_naive(rng):
     from sharpfront._scenes_kernels import place_rsa
@@ -382,7 +419,8 @@ def test_polygons_overlapping_rejected():
         (lambda: scenes.dumbbell(100.0, 10.0, 25.0, 30.0), ValueError, "neck_width"),
         (lambda: scenes.dumbbell(100.0, 10.0, 4.0, 15.0), ValueError, "separation"),
         (lambda: scenes.two_circles(100.0, 30.0, 20.0, 1.0), ValueError, "span"),
-        (lambda: scenes.two_circles(100.0, 3.0, 2.0, 0.0), ValueError, "gap"),
+        (lambda: scenes.two_circles(100.0, 3.0, 2.0, -0.1), ValueError, "gap"),
+        (lambda: scenes.two_circles(100.0, 3.0, 2.0, -4.0, allow_overlap=True), ValueError, "gap"),
         (lambda: scenes.ring_of_clusters(100.0, 6, 5.0), ValueError, "exactly one"),
         (
             lambda: scenes.ring_of_clusters(100.0, 6, 5.0, ring_radius=6.0),
@@ -439,6 +477,9 @@ def test_polygons_overlapping_rejected():
         ),
         (lambda: scenes.holes_in_precipitate(100.0, 3, (1.0, 2.0), None), TypeError, "rng"),
         (lambda: scenes.polygons([SQ], 100.0, background=2), ValueError, "background"),
+        (lambda: scenes.spiral(100.0, 2, 6.0, 5.0), ValueError, "pitch"),
+        (lambda: scenes.spiral(100.0, 2, 6.0, 14.0, inner_radius=0.5), ValueError, "inner_radius"),
+        (lambda: scenes.spiral(100.0, 5, 6.0, 14.0), ValueError, "extent"),
         (lambda: scenes.circles(100.0, [[1, 2]], [1.0, 2.0]), ValueError, "radii"),
     ],
 )
