@@ -137,3 +137,118 @@ def precipitate_area_raster(front, n=400):
             path = mpath.Path(p + L * np.array([sx, sy]))
             ind += sign * path.contains_points(pts).reshape(X.shape)
     return ind, float(ind.sum()) * (L / n) ** 2
+
+
+# ---------------------------------------------------------------------- random scenes
+def _closed(c, R, n, kind, rng, cw=False):
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False) + rng.uniform(0, 2 * np.pi)
+    if kind == "circle":
+        r = np.full(n, R)
+    elif kind == "wobbly":
+        k = int(rng.integers(2, 6))
+        r = R * (1.0 + 0.15 * np.sin(k * t + rng.uniform(0, 6)))
+    elif kind == "square":
+        # square of half-side R / sqrt(2) sampled along its edges
+        s = R / np.sqrt(2.0)
+        per = np.linspace(0.0, 8.0 * s, n, endpoint=False)
+        side = (per // (2 * s)).astype(int)
+        u = per - side * 2 * s - s
+        pts = np.empty((n, 2))
+        pts[side == 0] = np.c_[u[side == 0], -s + 0 * u[side == 0]]
+        pts[side == 1] = np.c_[s + 0 * u[side == 1], u[side == 1]]
+        pts[side == 2] = np.c_[-u[side == 2], s + 0 * u[side == 2]]
+        pts[side == 3] = np.c_[-s + 0 * u[side == 3], -u[side == 3]]
+        p = c + pts
+        return p[::-1].copy() if cw else p
+    else:  # random convex-ish polygon: jittered angles
+        r = R * (1.0 + 0.05 * rng.uniform(-1, 1, n))
+    p = np.c_[c[0] + r * np.cos(t), c[1] + r * np.sin(t)]
+    return p[::-1].copy() if cw else p
+
+
+def random_scene(rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_stripe=True):
+    """A random front rich in contacts: clusters (circles, wobbly, squares, polygons) placed at
+    random or snapped next to each other (gap in ``[-max_overlap, 1.5]`` times d, across the
+    periodic boundary too), holes near their cluster's rim, optionally a stripe, optionally
+    inverted (holes in a box-filling precipitate).
+
+    Returns ``(front, info)``; shallow overlaps (depth <= max_overlap * d) make the initial front
+    cross itself on purpose: the surgery must resolve them.
+    """
+    from sharpfront.front import FrontState
+
+    d = h if d is None else d
+    kinds = ("circle", "wobbly", "square", "polygon")
+    placed = []  # (center, R_outer_max)
+    curves = []
+    winding = []
+    stripe = bool(allow_stripe and rng.uniform() < 0.2)
+    if stripe:
+        y0 = rng.uniform(0, L)
+        wid = rng.uniform(3.0, 10.0)
+        n = int(L / (h * rng.uniform(0.7, 1.3)))
+        x = np.linspace(0, L, n, endpoint=False)
+        amp = rng.uniform(0, 0.3) * wid
+        bot = np.c_[x, y0 - wid / 2 + amp * np.sin(2 * np.pi * x / L + rng.uniform(0, 6))]
+        top = np.c_[L - x, y0 + wid / 2 + amp * np.sin(2 * np.pi * (L - x) / L)]
+        curves += [bot, top]
+        winding += [[1, 0], [-1, 0]]
+        stripe = (y0, wid / 2 + amp)
+    n_cl = int(rng.integers(1, n_max + 1))
+    for _ in range(60):
+        if len(placed) >= n_cl:
+            break
+        kind = kinds[int(rng.integers(0, 4))]
+        R = rng.uniform(2.0, 0.2 * L)
+        Rmax = R * (1.16 if kind == "wobbly" else 1.06)
+        if placed and rng.uniform() < 0.6:
+            c0, R0 = placed[int(rng.integers(0, len(placed)))]
+            ang = rng.uniform(0, 2 * np.pi)
+            gap = rng.uniform(-max_overlap, 1.5) * d
+            if rng.uniform() < 0.1:
+                gap = 1e-9 * d  # near-coincident
+            c = c0 + (R0 + Rmax + gap) * np.array([np.cos(ang), np.sin(ang)])
+        else:
+            c = rng.uniform(0, L, 2)
+        ok = True
+        # the snapped partner may overlap by design; others must not overlap deeper
+        for c1, R1 in placed:
+            dv = c - c1
+            dv -= L * np.round(dv / L)
+            if np.hypot(*dv) < R1 + Rmax - max_overlap * d:
+                ok = False
+        if Rmax > 0.45 * L:
+            ok = False
+        if stripe:
+            dy = (c[1] - stripe[0] + L / 2) % L - L / 2
+            if abs(dy) < stripe[1] + Rmax + 0.5 * d:
+                ok = False
+        if not ok:
+            continue
+        n = max(8, int(2 * np.pi * R / (h * rng.uniform(0.7, 1.3))))
+        curves.append(_closed(c, R, n, kind, rng))
+        winding.append([0, 0])
+        placed.append((c, Rmax))
+        if R > 4.0 and rng.uniform() < 0.35 and kind != "square":
+            r = rng.uniform(1.0, R - 3.0)
+            Rmin = R * (0.84 if kind == "wobbly" else 0.94)
+            off = rng.uniform(0.0, max(Rmin - r + max_overlap * d * 0.9, 0.0))
+            ang = rng.uniform(0, 2 * np.pi)
+            ch = c + off * np.array([np.cos(ang), np.sin(ang)])
+            nh = max(8, int(2 * np.pi * r / (h * rng.uniform(0.7, 1.3))))
+            curves.append(_closed(ch, r, nh, "circle", rng, cw=True))
+            winding.append([0, 0])
+    invert = (not stripe) and rng.uniform() < 0.3
+    bg = 0
+    if invert:
+        curves = [c[::-1].copy() for c in curves]
+        bg = 1
+    if stripe and rng.uniform() < 0.3:
+        # empty band in precipitate: reverse the rims only when no clusters were placed
+        if not placed:
+            curves = [c[::-1].copy() for c in curves]
+            winding = [[-w[0], -w[1]] for w in winding]
+    front = FrontState.from_curves(
+        curves, L, winding=np.array(winding).reshape(-1, 2), background=bg
+    )
+    return front, {"stripe": bool(stripe), "inverted": invert, "n_clusters": len(placed)}

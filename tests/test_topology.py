@@ -1,0 +1,290 @@
+"""Topology surgery: every event kind, exact area conservation, validity, ids, circle hand-off,
+and property-based robustness over random scenes (also through the Simulation)."""
+
+import math
+
+import naive_topology as naive
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sharpfront.events import EventLog
+from sharpfront.front import FrontState
+from sharpfront.topology import Topology
+from sharpfront.validity import check_front
+
+L = 100.0
+H = 1.0
+
+
+def circle(c, r, n=None, cw=False):
+    n = n or max(8, int(round(2 * np.pi * r / H)))
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    if cw:
+        t = -t
+    return np.c_[c[0] + r * np.cos(t), c[1] + r * np.sin(t)]
+
+
+def total_area(front, circles):
+    return front.precipitate_area() + float(np.sum(circles["sign"] * np.pi * circles["radii"] ** 2))
+
+
+def surgery(front, **kw):
+    """Apply the hook once; check conservation, validity and completeness; return results."""
+    top = Topology(**kw)
+    log = EventLog()
+    assert top.needs_surgery(front, H)
+    A0 = front.precipitate_area()
+    g, circ = top.apply(front, 1.5, log)
+    assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+    assert check_front(g) == []
+    assert not top.needs_surgery(g, H)
+    assert np.unique(g.ids).size == g.n_curves
+    assert g.next_id > max([*front.ids.tolist(), *g.ids.tolist()], default=-1)
+    return g, circ, log
+
+
+def region(front):
+    """Shapely region of the precipitate of a non-wrapping front (for shape comparisons)."""
+    out = shapely.Polygon()
+    areas = front.signed_areas()
+    for c in np.argsort(-np.abs(areas)):
+        poly = shapely.Polygon(front.curve(c)).buffer(0)
+        out = out.union(poly) if areas[c] > 0 else out.difference(poly)
+    return out
+
+
+def test_two_touching_clusters_merge():
+    f = FrontState.from_curves([circle((30, 50), 20), circle((70.6, 50), 20)], L)
+    g, circ, log = surgery(f)
+    assert log.kind == ["merge"] and log.parents == [(0, 1)] and log.children == [(2,)]
+    assert log.time == [1.5]
+    assert log.x[0] == pytest.approx(50.3, abs=0.6) and log.y[0] == pytest.approx(50, abs=1.0)
+    assert g.n_curves == 1 and g.ids.tolist() == [2] and circ["radii"].size == 0
+    # the merged shape is the union up to a thin band at the neck
+    ref = region(f)
+    diff = region(g).symmetric_difference(ref).area
+    assert diff < 10 * H * H
+
+
+def test_merge_across_periodic_boundary():
+    f = FrontState.from_curves([circle((10, 95), 12), circle((10 + 24.5 - L, 95), 12)], L)
+    g, _, log = surgery(f)
+    assert log.kind == ["merge"] and "across" in log.info[0]
+    assert g.n_curves == 1 and np.all(g.winding == 0)
+    f = FrontState.from_curves([circle((3, 3), 6), circle((L - 5.5, L - 5.5), 6.2)], L)
+    g, _, log = surgery(f)
+    assert log.kind == ["merge"]
+
+
+def test_shallow_overlap_is_merged():
+    f = FrontState.from_curves([circle((30, 50), 20), circle((69.7, 50), 20)], L)
+    assert any("intersect" in p for p in check_front(f))
+    g, _, log = surgery(f)
+    assert log.kind == ["merge"] and g.n_curves == 1
+
+
+def test_near_coincident_edges_merge():
+    sq = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [3, 1], [3, 2], [3, 3], [2, 3], [1, 3], [0, 3],
+                   [0, 2], [0, 1]], float)  # fmt: skip
+    a = sq * 3 + 20
+    b = sq * 3 + [29.0 + 1e-9, 20.0]
+    g, _, log = surgery(FrontState.from_curves([a, b], L))
+    assert log.kind == ["merge"]
+    assert g.precipitate_area() == pytest.approx(2 * 81.0, rel=1e-13)
+
+
+def dumbbell(neck):
+    t = np.linspace(0, 2 * np.pi, 300, endpoint=False)
+    x = 30 * np.cos(t)
+    y = np.sin(t) * (neck / 2 + 12 * (x / 30) ** 2)
+    return FrontState.from_curves([np.c_[50 + x, 50 + y]], L)
+
+
+def test_dumbbell_neck_pinches():
+    g, _, log = surgery(dumbbell(0.8))
+    assert log.kind == ["split"] and log.parents == [(0,)] and sorted(log.children[0]) == [1, 2]
+    assert g.n_curves == 2 and np.all(g.signed_areas() > 0)
+    cx = [g.curve(c)[:, 0].mean() for c in range(2)]
+    assert min(cx) < 50 < max(cx)
+
+
+def test_hole_escapes_through_rim():
+    f = FrontState.from_curves([circle((50, 50), 30), circle((50, 70.4), 9.2, cw=True)], L)
+    g, _, log = surgery(f)
+    assert log.kind == ["hole_escape"] and g.n_curves == 1
+    assert g.signed_areas()[0] > 0
+
+
+def test_merger_enclosing_empty_plate():
+    th = np.linspace(0.03, 2 * np.pi - 0.03, 300)
+    outer = np.c_[50 + 20 * np.cos(th), 50 + 20 * np.sin(th)]
+    inner = np.c_[50 + 12 * np.cos(th[::-1]), 50 + 12 * np.sin(th[::-1])]
+    g, _, log = surgery(FrontState.from_curves([np.vstack([outer, inner])], L))
+    assert log.kind == ["merge_hole"]
+    a = np.sort(g.signed_areas())
+    assert a[0] < 0 < a[1]
+
+
+def test_ring_of_clusters_encloses_a_hole():
+    n, R = 8, 20.0
+    r = R * np.sin(np.pi / n) + 0.3
+    cs = [
+        (50 + R * np.cos(2 * np.pi * k / n), 50 + R * np.sin(2 * np.pi * k / n)) for k in range(n)
+    ]
+    g, _, log = surgery(FrontState.from_curves([circle(c, r) for c in cs], L))
+    assert log.kind.count("merge") == n - 1 and log.kind.count("merge_hole") == 1
+    assert g.n_curves == 2
+    assert sorted(np.sign(g.signed_areas())) == [-1, 1]
+
+
+def test_cluster_grows_into_band_and_band_breaks():
+    t = np.linspace(0, 2 * np.pi, 320, endpoint=False)
+    g, _, log = surgery(
+        FrontState.from_curves([np.c_[50 + 49.6 * np.cos(t), 50 + 20 * np.sin(t)]], L)
+    )
+    assert log.kind == ["wrap"]
+    assert sorted(map(tuple, g.winding.tolist())) == [(-1, 0), (1, 0)]
+    # a stripe with a thin neck breaks back into a closed loop (both phase assignments)
+    x = np.linspace(0, L, 200, endpoint=False)
+    w = 10 - 9.6 * np.exp(-(((x - 50) / 8) ** 2))
+    bot = np.c_[x, 50 - w / 2]
+    top = np.c_[L - x, (50 + w / 2)[::-1]]
+    g, _, log = surgery(FrontState.from_curves([bot, top], L, winding=[[1, 0], [-1, 0]]))
+    assert log.kind == ["unwrap"] and g.background == 0 and g.signed_areas()[0] > 0
+    e = FrontState.from_curves([bot[::-1].copy(), top[::-1].copy()], L, winding=[[-1, 0], [1, 0]])
+    g, _, log = surgery(e)
+    assert log.kind == ["unwrap"] and g.background == 1 and g.signed_areas()[0] < 0
+
+
+def test_holes_merge_and_precipitate_falls_apart():
+    f = FrontState.from_curves(
+        [circle((30, 50), 20, cw=True), circle((70.6, 50), 20, cw=True)], L, background=1
+    )
+    g, _, log = surgery(f)
+    assert log.kind == ["merge"] and "holes" in log.info[0] and g.background == 1
+    # a C-shaped hole closing round an island of precipitate
+    th = np.linspace(0.03, 2 * np.pi - 0.03, 300)
+    outer = np.c_[50 + 20 * np.cos(th), 50 + 20 * np.sin(th)]
+    inner = np.c_[50 + 12 * np.cos(th[::-1]), 50 + 12 * np.sin(th[::-1])]
+    c = np.vstack([outer, inner])[::-1].copy()
+    g, _, log = surgery(FrontState.from_curves([c], L, background=1))
+    assert log.kind == ["split"]
+    assert sorted(np.sign(g.signed_areas())) == [-1, 1]
+    # a hole growing into an empty band round the box
+    t = np.linspace(0, 2 * np.pi, 320, endpoint=False)
+    e = np.c_[50 + 20 * np.cos(-t), 50 + 49.6 * np.sin(-t)]
+    g, _, log = surgery(FrontState.from_curves([e], L, background=1))
+    assert log.kind == ["wrap"] and sorted(map(tuple, g.winding.tolist())) == [(0, -1), (0, 1)]
+
+
+def test_untouched_curves_keep_ids_and_markers():
+    far = circle((80, 20), 7)
+    f = FrontState.from_curves(
+        [circle((30, 50), 20), far, circle((62.6, 50), 12)], L, ids=[5, 9, 3]
+    )
+    g, _, log = surgery(f)
+    assert log.parents == [(5, 3)] and log.children == [(10,)]
+    k = int(np.flatnonzero(g.ids == 9)[0])
+    assert np.array_equal(g.curve(k), far)
+
+
+def test_small_round_loop_goes_to_circle_law():
+    f = FrontState.from_curves([circle((50, 50), 20), circle((90, 10), 1.4, n=9, cw=False)], L)
+    g, circ, log = surgery(f)
+    assert log.kind == ["demote"] and log.parents == [(1,)] and log.children == [(1,)]
+    a = f.signed_areas()[1]
+    assert circ["radii"][0] == pytest.approx(math.sqrt(a / math.pi), rel=1e-14)
+    assert circ["sign"].tolist() == [1] and circ["ids"].tolist() == [1]
+    np.testing.assert_allclose(circ["centers"][0], [90, 10], atol=1e-12)
+    # a small hole gives a negative circle
+    f = FrontState.from_curves([circle((50, 50), 20), circle((50, 50), 1.2, n=8, cw=True)], L)
+    g, circ, log = surgery(f)
+    assert log.kind == ["demote"] and circ["sign"].tolist() == [-1]
+
+
+def test_non_round_small_loop_waits_unless_forced():
+    t = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ell = np.c_[50 + 3.2 * np.cos(t), 50 + 0.9 * np.sin(t)]  # area ~ pi*1.7^2, iso ~ 0.75
+    f = FrontState.from_curves([ell], L)
+    top = Topology()
+    assert not top.needs_surgery(f, H)
+    # an explicit vanish radius hands off every loop below it, round or not
+    g, circ, log = surgery(f, vanish_radius=2.0)
+    assert g.n_curves == 0 and circ["radii"].size == 1
+    # too few markers
+    tri = FrontState.from_curves([circle((50, 50), 10, n=4)], L)
+    g, circ, log = surgery(tri)
+    assert g.n_curves == 0 and log.kind == ["demote"]
+
+
+def test_arguments_are_validated():
+    with pytest.raises(ValueError, match="contact_distance"):
+        Topology(contact_distance=-1.0)
+    with pytest.raises(TypeError, match="vanish_radius"):
+        Topology(vanish_radius="big")
+    with pytest.raises(ValueError, match="roundness"):
+        Topology(roundness=1.5)
+    with pytest.raises(ValueError, match="min_markers"):
+        Topology(min_markers=2)
+    with pytest.raises(ValueError, match="arc_factor"):
+        Topology(arc_factor=0.5)
+    with pytest.raises(ValueError, match="spacing"):
+        Topology().needs_surgery(FrontState.empty(L), 0.0)
+    with pytest.raises(TypeError, match="log"):
+        Topology().apply(FrontState.empty(L), 0.0, [])
+    top = Topology(contact_distance=0.8)
+    assert top.max_step_displacement(2.0) == pytest.approx(0.2)
+    assert Topology().max_step_displacement(2.0) == pytest.approx(0.5)
+
+
+def test_separated_scene_needs_nothing():
+    f = FrontState.from_curves([circle((30, 50), 20), circle((72, 50), 20)], L)
+    top = Topology()
+    assert not top.needs_surgery(f, H)
+    log = EventLog()
+    g, circ = top.apply(f, 0.0, log, spacing=H)
+    assert len(log.kind) == 0 and g.n_curves == 2 and np.array_equal(g.points, f.points)
+
+
+# ---------------------------------------------------------------------- property-based
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), overlap=st.sampled_from([0.0, 0.2, 0.4]))
+def test_random_scenes_surgery(seed, overlap):
+    rng = np.random.default_rng(seed)
+    f, _ = naive.random_scene(rng, L=60.0, h=H, max_overlap=overlap)
+    top = Topology()
+    log = EventLog()
+    A0 = f.precipitate_area()
+    g, circ = top.apply(f, 0.0, log, spacing=H)
+    assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+    assert check_front(g) == []
+    assert not top.needs_surgery(g, H)
+    assert np.unique(np.concatenate([g.ids, circ["ids"]])).size == g.n_curves + circ["ids"].size
+    assert all(k in ("merge", "hole_escape", "split", "merge_hole", "demote", "wrap", "unwrap")
+               for k in log.kind)  # fmt: skip
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), closure=st.sampled_from(["area", "reservoir"]))
+def test_random_scenes_through_simulation(seed, closure):
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation
+
+    rng = np.random.default_rng(seed)
+    Lb = 60.0
+    f, _ = naive.random_scene(rng, L=Lb, h=H, max_overlap=0.2)
+    top = Topology(validate=True)  # check_front after every surgery
+    f, circ = top.apply(f, 0.0, EventLog(), spacing=H)
+    A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
+    eps = min(0.9, A / Lb**2 + 0.05 + rng.uniform(0.0, 0.15))
+    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
+    sim = Simulation(f, p, closure=closure, spacing=H, topology=top, circles=circ)
+    r = sim.run(300.0)
+    assert r.status == "finished", r.message
+    cons = r.area + (r.ng * Lb**2 if closure == "reservoir" else 0.0)
+    assert np.max(np.abs(cons - cons[0])) <= 1e-10 * cons[0]
+    assert check_front(sim.front) == []
