@@ -73,17 +73,8 @@ def _as_display(obj) -> dict:
     raise TypeError(f"cannot draw a {type(obj).__name__}: give a FrontState, snapshot or tuple")
 
 
-def _circle_polygon(c, r, sign, n=None) -> np.ndarray:
-    if n is None:
-        n = int(min(96, max(12, 2 * math.pi * r / 1.5)))
-    th = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
-    if sign < 0:
-        th = th[::-1]
-    return np.column_stack([c[0] + r * np.cos(th), c[1] + r * np.sin(th)])
-
-
 def _loops_for_view(disp: dict, L: float):
-    """Closed loops (arrays (m, 2)) covering the view [0, L]^2, and whether any curve wraps.
+    """Closed loops (arrays (m, 2), or blocks (k, m, 2)) covering the view, and whether any wraps.
 
     Closed curves are repeated at the periodic images that meet the view; wrapping curves are
     drawn over five periods and closed far away on the left of their canonical direction.
@@ -123,23 +114,43 @@ def _loops_for_view(disp: dict, L: float):
         centers = np.asarray(centers, float).reshape(-1, 2)
         radii = np.asarray(disp["circle_radii"], float).ravel()
         sign = np.asarray(disp.get("circle_sign", np.ones(radii.size)), np.int64).ravel()
-        for cc, r, s in zip(centers, radii, sign):
-            if not r > 0:
-                continue
-            cw = np.mod(cc, L)
-            for i in (-1, 0, 1):
-                for j in (-1, 0, 1):
-                    q = cw + L * np.array([i, j])
-                    if -r < q[0] < L + r and -r < q[1] < L + r:
-                        loops.append(_circle_polygon(q, r, s))
+        loops.extend(_circle_blocks(centers, radii, sign, L))
     return loops, wraps
+
+
+def _circle_blocks(centers, radii, sign, L):
+    """Polygons of all circles and their periodic images meeting the view, as (k, n, 2) blocks
+    of equal vertex count n (vectorised: 10^4 circles are cheap)."""
+    ok = radii > 0
+    c, r, s = np.mod(centers[ok], L), radii[ok], sign[ok]
+    cs, rs, ss = [], [], []
+    for i in (-1, 0, 1):
+        for j in (-1, 0, 1):
+            q = c + L * np.array([i, j], float)
+            m = (q[:, 0] > -r) & (q[:, 0] < L + r) & (q[:, 1] > -r) & (q[:, 1] < L + r)
+            cs.append(q[m])
+            rs.append(r[m])
+            ss.append(s[m])
+    c, r, s = np.concatenate(cs), np.concatenate(rs), np.concatenate(ss)
+    n = np.clip(np.ceil(2 * math.pi * r / 1.5), 12, 96).astype(np.int64)
+    n = np.where(n > 24, 24 * np.ceil(n / 24), n).astype(np.int64)  # few distinct counts
+    blocks = []
+    for k in np.unique(n):
+        m = n == k
+        th = np.linspace(0.0, 2 * math.pi, int(k), endpoint=False)
+        ang = np.where(s[m][:, None] < 0, -th[None, :], th[None, :])
+        xy = np.stack(
+            [c[m, 0:1] + r[m, None] * np.cos(ang), c[m, 1:2] + r[m, None] * np.sin(ang)], axis=-1
+        )
+        blocks.append(xy)
+    return blocks
 
 
 def _winding_count(points: np.ndarray, loops) -> np.ndarray:
     """Sum over closed loops of the winding number of each point (Sunday's algorithm)."""
     x, y = points[:, 0][:, None], points[:, 1][:, None]
     total = np.zeros(points.shape[0], np.int64)
-    for lp in loops:
+    for lp in (x for block in loops for x in (block if block.ndim == 3 else [block])):
         a = lp
         b = np.roll(lp, -1, axis=0)
         ax_, ay, bx, by = a[:, 0][None], a[:, 1][None], b[:, 0][None], b[:, 1][None]
@@ -207,12 +218,13 @@ def front_path(obj, L: float | None = None):
         return MPath(np.zeros((0, 2)))
     verts, codes = [], []
     for lp in loops:
-        verts.append(lp)
-        verts.append(lp[:1])
-        c = np.full(lp.shape[0] + 1, MPath.LINETO, dtype=np.uint8)
-        c[0] = MPath.MOVETO
-        c[-1] = MPath.CLOSEPOLY
-        codes.append(c)
+        block = lp if lp.ndim == 3 else lp[None]
+        k, n = block.shape[:2]
+        verts.append(np.concatenate([block, block[:, :1]], axis=1).reshape(-1, 2))
+        c = np.full((k, n + 1), MPath.LINETO, dtype=np.uint8)
+        c[:, 0] = MPath.MOVETO
+        c[:, -1] = MPath.CLOSEPOLY
+        codes.append(c.ravel())
     return MPath(np.concatenate(verts), np.concatenate(codes))
 
 
@@ -253,7 +265,7 @@ def plot_front(obj, ax=None, L=None, color=_WHITE, background=_BLACK, title=None
     ax = _new_ax(ax)
     ax.set_facecolor(background)
     patch = PathPatch(path, facecolor=color, edgecolor="none", lw=0, **kwargs)
-    ax.add_patch(patch)
+    ax.add_artist(patch)  # not add_patch: its data-limit update walks every segment
     ax.set_xlim(0, L)
     ax.set_ylim(0, L)
     ax.set_aspect("equal")
@@ -308,7 +320,7 @@ def plot_snapshots(snapshots, L=None, ncols=3, panel_size=2.6):
 _VANISH_KINDS = ("vanish", "hole_vanish")
 
 
-def plot_ng(series: dict, events=None, params=None, ax=None, **kwargs):
+def plot_ng(series: dict, events=None, params=None, ax=None, log_t=None, **kwargs):
     """n_g(t) with cluster disappearances marked (paper Fig. 1).
 
     Parameters
@@ -320,6 +332,8 @@ def plot_ng(series: dict, events=None, params=None, ax=None, **kwargs):
     params : Params, optional
         Draws the area-rule value ``ng_eq``.
     ax : Axes, optional
+    log_t : bool, optional
+        Logarithmic time axis (default: when the times span more than two decades).
 
     Returns
     -------
@@ -332,7 +346,12 @@ def plot_ng(series: dict, events=None, params=None, ax=None, **kwargs):
         te = np.array([ti for ti, k in zip(events.time, events.kind) if k in _VANISH_KINDS])
         if te.size and t.size:
             ye = np.interp(te, t, ng)
-            ax.plot(te, ye, "v", ms=4, color="C3", label=f"disappearances ({te.size})")
+            ax.plot(te, ye, "|", ms=6, color="C3", alpha=0.6, label=f"disappearances ({te.size})")
+    pos = t[t > 0]
+    if log_t is None:
+        log_t = pos.size > 2 and pos[-1] / pos[0] > 100
+    if log_t:
+        ax.set_xscale("log")
     if params is not None:
         ax.axhline(params.ng_eq, color="0.5", ls="--", lw=1, label=r"$n_g^{eq}$")
     ax.set_xlabel("t")
@@ -362,15 +381,17 @@ def fit_power_law(t, y, t_min=None, t_max=None) -> tuple[float, float]:
 
 
 def _fit_window(series: dict, min_clusters: int):
+    """The scaling window: after the cluster count fell to a quarter of its initial value
+    (the transient from the initial distribution is over), while >= ``min_clusters`` remain."""
     t = np.asarray(series["t"], float)
     n = np.asarray(series["clusters"], float)
-    ok = (t > 0) & (n >= min_clusters)
+    if n.size == 0:
+        return None, None
+    ok = (t > 0) & (n >= min_clusters) & (n <= 0.25 * n[0])
     if ok.sum() < 3:
         return None, None
     tt = t[ok]
-    # The late-time half of the usable range in log t (the scaling regime, if any).
-    lo = math.exp(0.5 * (math.log(tt[0]) + math.log(tt[-1])))
-    return lo, tt[-1]
+    return tt[0], tt[-1]
 
 
 def _plot_loglog(series, key, label, ax, min_clusters, expected, **kwargs):
@@ -396,7 +417,8 @@ def _plot_loglog(series, key, label, ax, min_clusters, expected, **kwargs):
 def plot_cluster_count(series: dict, ax=None, min_clusters=10, **kwargs):
     """Log-log number of clusters against t with the fitted exponent (expected -1).
 
-    The fit uses the late half (in log t) of the times with at least ``min_clusters`` clusters.
+    The fit uses the times after the count fell to a quarter of its initial value and while at
+    least ``min_clusters`` clusters remain (the scaling regime, if the run reached it).
     The returned ``Line2D`` carries ``fitted_exponent`` and ``fitted_prefactor`` when a fit was made.
     """
     return _plot_loglog(series, "clusters", "clusters", ax, min_clusters, "-1", **kwargs)
@@ -565,13 +587,15 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
     except FileNotFoundError:
         if snaps:
             last = folder.load_snapshot(-1)
-    if last is not None:
-        radii = _snapshot_radii(last)
+    dist = _distribution_snapshot(folder, series)
+    if dist is not None:
+        radii = _snapshot_radii(dist)
         if radii.size >= 10:
             fig, ax = plt.subplots(figsize=(5, 4))
             plot_size_distribution(radii, ax=ax)
-            ax.set_title(f"t = {float(last['t']):.4g}", fontsize=9)
+            ax.set_title(f"t = {float(dist['t']):.4g}", fontsize=9)
             save(fig, "size_distribution.png")
+    if last is not None:
         if _has_geometry(last):
             fig, ax = plt.subplots(figsize=(5, 5))
             plot_snapshot(last, ax=ax, L=L)
@@ -580,6 +604,23 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
     if animation and snaps:
         written.extend(animate_run(folder.path, max_frames=max_frames))
     return written
+
+
+def _distribution_snapshot(folder, series):
+    """The latest snapshot that still has enough clusters for a histogram: >= 100 (>= 10 when
+    the run never had 200)."""
+    snaps = folder.list_snapshots()
+    if not snaps:
+        return None
+    n = np.asarray(series["clusters"], float)
+    t = np.asarray(series["t"], float)
+    if n.size == 0:
+        return folder.load_snapshot(-1)
+    need = 100 if n.max() >= 200 else 10
+    times = folder.snapshot_times()
+    counts = np.interp(times, t, n)
+    ok = np.flatnonzero(counts >= need)
+    return folder.load_snapshot(int(ok[-1]) if ok.size else -1)
 
 
 def _has_geometry(snap: dict) -> bool:
@@ -633,7 +674,7 @@ def animate_run(run_dir, path=None, fps=6, max_frames=60, mp4=None) -> list[Path
         ax.clear()
         s = frames[k]
         plot_front(s, ax=ax, L=L, title=f"t = {float(s['t']):.4g}   n_g = {float(s['ng']):.4f}")
-        return ax.patches
+        return ax.artists
 
     anim = animation.FuncAnimation(fig, draw, frames=len(frames), blit=False)
     path = Path(path) if path is not None else folder.path / RunFolder.PLOTS / "animation.gif"

@@ -325,7 +325,9 @@ def _progress_bar(scene: dict, enabled, t0: float):
 
 
 # ---------------------------------------------------------------------------------------- running
-def run_scene(scene=None, out_dir=None, progress=True, plots=None, command=None) -> RunResult:
+def run_scene(
+    scene=None, out_dir=None, progress=True, plots=None, command=None, trackers=()
+) -> RunResult:
     """Run a scene and write its run folder.
 
     Parameters
@@ -340,6 +342,9 @@ def run_scene(scene=None, out_dir=None, progress=True, plots=None, command=None)
         Make the figures at the end (default: the scene's ``output.plots``).
     command : str, optional
         Recorded in the metadata (default: this process's command line).
+    trackers : sequence of Tracker, optional
+        Extra trackers (Python only). Their interrupt times are extra stops of the integrator,
+        so give the same ones again to :func:`resume` for an identical continuation.
 
     Returns
     -------
@@ -373,10 +378,10 @@ def run_scene(scene=None, out_dir=None, progress=True, plots=None, command=None)
         "resumed": [],
     }
     folder = RunFolder.create(run_dir, meta, scene)
-    return _execute(folder, scene, params, kind, model, None, progress, plots)
+    return _execute(folder, scene, params, kind, model, None, progress, plots, trackers)
 
 
-def resume(run_dir, progress=True, plots=None, command=None) -> RunResult:
+def resume(run_dir, progress=True, plots=None, command=None, trackers=()) -> RunResult:
     """Continue a run from its last complete snapshot (after a crash or interruption).
 
     The files are cut back to the snapshot's time and the run goes on with the same remaining
@@ -387,7 +392,7 @@ def resume(run_dir, progress=True, plots=None, command=None) -> RunResult:
     ----------
     run_dir : str or Path
         A run folder written by :func:`run_scene`.
-    progress, plots, command
+    progress, plots, command, trackers
         As in :func:`run_scene`.
     """
     folder = RunFolder(run_dir)
@@ -425,10 +430,12 @@ def resume(run_dir, progress=True, plots=None, command=None) -> RunResult:
     )
     meta["status"] = "running"
     folder.write_metadata(meta)
-    return _execute(folder, scene, params, kind, model, t_snap, progress, plots)
+    return _execute(folder, scene, params, kind, model, t_snap, progress, plots, trackers)
 
 
-def _execute(folder, scene, params, kind, model, resume_from, progress, plots) -> RunResult:
+def _execute(
+    folder, scene, params, kind, model, resume_from, progress, plots, trackers=()
+) -> RunResult:
     times = output_times(scene)
     bar = _progress_bar(scene, progress, 0.0 if resume_from is None else resume_from)
     tracker = StorageTracker(
@@ -439,7 +446,7 @@ def _execute(folder, scene, params, kind, model, resume_from, progress, plots) -
         progress=bar,
         resume_from=resume_from,
     )
-    kwargs = {"t_end": float(scene["run"]["t_end"]), "trackers": [tracker]}
+    kwargs = {"t_end": float(scene["run"]["t_end"]), "trackers": [tracker, *trackers]}
     if kind == "circles" and scene["run"]["n_stop"] is not None:
         kwargs["n_stop"] = scene["run"]["n_stop"]
     start = time.perf_counter()

@@ -281,7 +281,9 @@ def validate_scene(scene: dict, source: str | None = None) -> dict:
                 problems.append(_unknown(f"{table}.", name, keys))
         for name, key in keys.items():
             path = f"{table}.{name}"
-            if name in given:
+            if name in given and given[name] is None and key.default is None:
+                sec[name] = None  # "not set" (a validated dict passed again)
+            elif name in given:
                 sec[name] = _check_value(path, key, given[name], problems)
             elif key.default is _NO_DEFAULT:
                 if table in scene:

@@ -303,13 +303,15 @@ class StorageTracker(Tracker):
         ``display(model) -> dict`` of display arrays stored in each snapshot.
     progress : object, optional
         A :class:`sharpfront.progress.Progress`-like bar; ``set(t, clusters=...)`` is called at
-        outputs and events (never adding interrupts: progress cannot change the run).
+        outputs (never adding interrupts: progress cannot change the run).
     resume_from : float, optional
         On resume: the time of the snapshot restarted from; outputs at ``t <= resume_from`` are
         already on disk and are not written again.
 
     Notes
     -----
+    New events are written at each output time (and at the end), not in ``on_event``: models may
+    build their event log on demand, and a resume cuts the log back to the snapshot's time anyway.
     Progress and storage add no interrupt times beyond ``times``, so a run gives the same numbers
     whether or not it is stored or shows progress, and a resumed run sees the same interrupts as
     the uninterrupted one.
@@ -370,11 +372,6 @@ class StorageTracker(Tracker):
             self.folder.write_snapshot(self.folder.snapshot_path(i), snapshot_payload(model, disp))
         self.n_written += 1
         self._progress(model, obs)
-
-    def on_event(self, model, first_new_event: int) -> None:
-        self._write_events(model)
-        if self.progress is not None:
-            self._progress(model, model.observables())
 
     def finalize(self, model) -> None:
         if self._events is not None:

@@ -50,6 +50,10 @@ def test_defaults_filled_and_validated_copy():
     assert s["model"]["closure"] == "area" and s["model"]["kind"] == "auto"
     assert s["run"]["seed"] == 0 and s["output"]["plots"] is True
     assert "model" not in raw  # input not modified
+    assert validate_scene(s) == s  # idempotent: a validated scene validates to itself
+    for name in builtin_scenes():
+        v = load_scene(name)
+        assert validate_scene(v) == v
     assert params_from_scene(s).ng_eq == pytest.approx(0.05)
 
 

@@ -1,0 +1,163 @@
+"""run_scene / resume / the run, resume and plot commands, on the real models."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from sharpfront.cli import main
+from sharpfront.runner import resume, run_scene
+from sharpfront.scenefile import dumps, load_scene, validate_scene
+from sharpfront.storage import RunFolder
+from sharpfront.trackers import Tracker
+
+
+def ensemble_scene(**run):
+    return {
+        "scene": {"name": "small", "description": "test ensemble"},
+        "params": {"n_star": 0.2, "C": 0.3125, "eps": 0.3, "L": 600.0},
+        "initial": {
+            "generator": "random_circles",
+            "args": {
+                "area_fraction": 0.1,
+                "radius_sampler": {"distribution": "uniform", "low": 4.0, "high": 12.0},
+            },
+        },
+        "model": {"kind": "circles", "closure": "area"},
+        "run": {"t_end": 3000.0, "seed": 4, "output": "log", "t_first": 1.0, "factor": 1.15, **run},
+        "output": {"plots": False, "animation": False},
+    }
+
+
+class Crash(Tracker):
+    def __init__(self, t):
+        super().__init__([t])
+
+    def handle(self, model, t):
+        raise KeyboardInterrupt("simulated crash")
+
+
+def assert_same_folders(a, b):
+    for name in ("series.csv", "events.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    fa, fb = RunFolder(a), RunFolder(b)
+    assert [i for i, _ in fa.list_snapshots()] == [i for i, _ in fb.list_snapshots()]
+    for which in (-1, "final"):
+        sa, sb = fa.load_snapshot(which), fb.load_snapshot(which)
+        assert sa.keys() == sb.keys()
+        for k in sa:
+            np.testing.assert_array_equal(sa[k], sb[k], err_msg=k)
+
+
+def test_ensemble_run_folder_contents(tmp_path):
+    res = run_scene(ensemble_scene(), out_dir=tmp_path / "r", progress=False, command="test")
+    assert res.status == "finished" and res.success and res.model == "circles"
+    meta = json.loads((tmp_path / "r" / "metadata.json").read_text())
+    for key in ("params", "derived", "seed", "sharpfront_version", "command", "machine", "initial"):
+        assert key in meta
+    assert meta["status"] == "finished" and meta["command"] == "test" and meta["seed"] == 4
+    assert meta["derived"]["ng_eq"] == pytest.approx(0.05)
+    s = res.series
+    n0 = meta["initial"]["n"]
+    assert s["clusters"][0] == n0 and s["clusters"][-1] < n0 / 5
+    assert np.all(np.diff(s["clusters"]) <= 0)
+    # area closure: the area column is conserved; n_g stays above ng_eq (curvature)
+    np.testing.assert_allclose(s["area"], s["area"][0], rtol=1e-12)
+    assert np.all(s["ng"] > 0.05)
+    assert len(res.events) == n0 - s["clusters"][-1]  # every vanishing logged (no coalescence)
+    assert set(res.events.kind) == {"vanish"}
+    # snapshots: circles with centres, restart state, and the stored scene round-trips
+    snap = res.load_snapshot(-1)
+    assert float(snap["t"]) == 3000.0 and snap["circle_radii"].size == s["clusters"][-1]
+    assert "state__S" in snap
+    np.testing.assert_allclose(np.pi * np.sum(snap["circle_radii"] ** 2), s["area"][-1], rtol=1e-12)
+    assert RunFolder(res.run_dir).read_scene() == validate_scene(ensemble_scene())
+
+
+def test_ensemble_resume_after_crash_is_bitwise_identical(tmp_path):
+    scene = ensemble_scene()
+    run_scene(scene, out_dir=tmp_path / "a", progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out_dir=tmp_path / "b", progress=False, trackers=[Crash(700.0)])
+    meta = RunFolder(tmp_path / "b").read_metadata()
+    assert meta["status"] == "interrupted"
+    res = resume(tmp_path / "b", progress=False)
+    assert res.status == "finished"
+    assert RunFolder(tmp_path / "b").read_metadata()["resumed"][0]["from_t"] < 700.0
+    assert_same_folders(tmp_path / "a", tmp_path / "b")
+    # resuming a finished run does nothing
+    again = resume(tmp_path / "b", progress=False)
+    assert again.status == "finished" and again.model_result is None
+
+
+def test_reservoir_and_radii_generator_and_n_stop(tmp_path):
+    scene = ensemble_scene(n_stop=20)
+    scene["initial"] = {
+        "generator": "radii",
+        "args": {"n": 300, "radius_sampler": {"distribution": "uniform", "low": 4.0, "high": 12.0}},
+    }
+    scene["model"]["closure"] = "reservoir"
+    scene["run"]["t_end"] = 1e6
+    res = run_scene(scene, out_dir=tmp_path / "r", progress=False)
+    assert res.status == "n_stop" and res.success
+    s = res.series
+    L2 = 600.0**2
+    np.testing.assert_allclose(s["area"] / L2 + s["ng"], 0.3, rtol=1e-12)
+    assert "circle_centers" not in res.load_snapshot(-1)
+
+
+def test_cli_run_resume_plot(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(dumps(validate_scene(ensemble_scene())))
+    out = tmp_path / "run"
+    rc = main(["run", str(path), "--out", str(out), "--no-progress", "--no-animation",
+               "--set", "run.t_end=500.0", "--set", "output.plots=true"])  # fmt: skip
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "status     : finished" in text and "ng.png" in text
+    assert RunFolder(out).read_scene()["run"]["t_end"] == 500.0
+    assert main(["resume", str(out), "--no-progress"]) == 0
+    assert main(["plot", str(out), "--no-animation"]) == 0
+    assert "scaling.png" in capsys.readouterr().out
+    # an existing folder is refused with a clear message
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 2
+    assert "exists and is not empty" in capsys.readouterr().err
+
+
+def test_cli_errors_name_the_key(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    scene = ensemble_scene()
+    scene["run"]["t_end"] = -3.0
+    scene["model"]["closur"] = "area"
+    path.write_text(dumps(scene))
+    assert main(["run", str(path), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "run.t_end = -3.0" in err and "did you mean 'closure'" in err
+    assert main(["run", "no_such_scene", "--no-progress"]) == 2
+    assert "built-in scenes" in capsys.readouterr().err
+    assert main(["run", "--set", "t_end=4", "--print-scene"]) == 2
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "not a run folder" in capsys.readouterr().err
+
+
+def test_cli_list_and_print_scene(capsys):
+    assert main(["run", "--list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("default", "ostwald", "upquench", "single_cluster", "hole_escape"):
+        assert name in out
+    assert main(["run", "--print-scene", "--set", "run.seed=9"]) == 0
+    import tomllib
+
+    printed = tomllib.loads(capsys.readouterr().out)
+    assert printed["run"]["seed"] == 9
+    assert validate_scene(printed)["scene"]["name"] == "default"
+
+
+def test_default_scene_runs_and_shows_ripening(tmp_path):
+    res = run_scene(None, out_dir=tmp_path / "d", progress=False, plots=False)
+    assert res.success
+    s = res.series
+    assert s["clusters"][-1] < s["clusters"][0] / 10  # coarsening happened
+    assert s["ng"][-1] < s["ng"][0]  # n_g relaxes towards ng_eq
+    assert math.isclose(load_scene("default")["run"]["t_end"], s["t"][-1])
