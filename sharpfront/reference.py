@@ -221,6 +221,9 @@ def circles(
 
     Notes
     -----
+    One terminal event on :math:`\min_i s_i` (continuous), a restart after each vanishing:
+    meant as a reference for up to a few hundred circles (200 circles with 170 vanishings take
+    ~8 s); :class:`~sharpfront.ensemble.CircleEnsemble` is the production solver.
     This describes circles that stay apart (no merging) and, for holes, the hole inside the
     precipitate; for a hole inside one finite cluster use :func:`hole_in_cluster`, which also
     detects the escape.
@@ -259,15 +262,12 @@ def circles(
                 md = p.mu * (p.supersaturation - A / p.box_area)
             return 2.0 * (sa * md * r - 1.0)
 
-        events = []
-        for j in range(alive.size):
+        def first_vanish(_t, y):  # continuous: the smallest s among the live circles
+            return np.min(y)
 
-            def ev(_t, y, j=j):
-                return y[j]
-
-            ev.terminal = True
-            ev.direction = -1
-            events.append(ev)
+        first_vanish.terminal = True
+        first_vanish.direction = -1
+        events = [first_vanish]
         sol = solve_ivp(
             rhs, (t, t_end), s, method="DOP853", rtol=rtol, atol=atol, events=events,
             dense_output=True,
@@ -281,8 +281,7 @@ def circles(
             break
         # a circle vanished at t1: drop it (and any other at s <= 0 there)
         y1 = sol.y[:, -1]
-        hit = [j for j in range(alive.size) if sol.t_events[j].size]
-        gone = set(hit) | {j for j in range(alive.size) if y1[j] <= atol}
+        gone = {int(np.argmin(y1))} | {j for j in range(alive.size) if y1[j] <= atol}
         for j in gone:
             vanish[alive[j]] = t1
         keep = [j for j in range(alive.size) if j not in gone]

@@ -467,7 +467,9 @@ def stripe(
     phase : float, optional
         Phase :math:`\phi`.
     spacing, n_markers : optional
-        Markers per rim.
+        Markers per rim. Markers are equispaced in the along-coordinate (so the sampled
+        modulation has exactly one Fourier mode); with ``spacing`` the count makes the longest
+        segment, at the steepest slope :math:`|a| 2\pi q/L`, at most ``spacing``.
 
     Returns
     -------
@@ -475,8 +477,8 @@ def stripe(
         Two wrapping curves. ``direction="x"``: curve 0 the lower rim, running +x, winding
         ``(1, 0)``; curve 1 the upper rim, running −x, winding ``(-1, 0)``. ``direction="y"``:
         curve 0 the right rim (+y, winding ``(0, 1)``), curve 1 the left rim (−y, ``(0, -1)``).
-        Precipitate area exactly :math:`w L` (the modulation averages to zero over the period,
-        also for the polygon when ``q >= 1``).
+        Precipitate area :math:`w L` to round-off (the trapezoidal sum of a cosine over equispaced
+        nodes vanishes when the marker count is not a multiple of ``q``).
     """
     L = _box(L)
     w = _positive("width", width)
@@ -504,7 +506,10 @@ def stripe(
             v = y0 + offset_ + amp * np.cos(kq * u + ph)
             return np.column_stack((u, v) if direction == "x" else (v, u))
 
-        p = _param_curve(f, 0.0, L, sp, nm)
+        # equispaced in the along-coordinate (exact discrete Fourier content, exact area); the
+        # count makes the longest segment, at the steepest slope, at most `spacing`
+        m = nm if nm is not None else _count(L * math.hypot(1.0, amp * kq), sp, None)
+        p = f(L * np.arange(m) / m)
         if sign < 0:  # start inside the box (cosmetic)
             p[:, 0 if direction == "x" else 1] += L
         return p

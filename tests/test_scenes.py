@@ -139,10 +139,13 @@ def test_stripe_area_winding_orientation(direction, amp, amp_lo, q):
         assert f.winding.tolist() == [[1, 0], [-1, 0]]
     else:
         assert f.winding.tolist() == [[0, 1], [0, -1]]
-    # the polygon samples a zero-mean cosine at equal-ish arc length: the area is exact only
-    # when the samples are equispaced in the coordinate (amp == 0 or sampling symmetric);
-    # in general the error is O(h^2)
-    assert f.precipitate_area() == pytest.approx(w * L, rel=1e-3)
+    # equispaced samples of a zero-mean cosine: the polygon's area is exactly w L
+    assert f.precipitate_area() == pytest.approx(w * L, rel=1e-13)
+    for c in range(2):
+        p = f.curve(c)
+        q_ = np.roll(p, -1, axis=0)
+        q_[-1] = p[0] + L * f.winding[c]
+        assert np.hypot(*(q_ - p).T).max() <= scenes.DEFAULT_SPACING + 1e-12
     # the precipitate is on the left: a point inside the band, just left of a rim marker
     ax_perp = 1 if direction == "x" else 0
     for c in range(2):
