@@ -88,7 +88,9 @@ SWEEP_FORMAT = 1
 _PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(Params))
 _STATUSES = ("ok", "failed", "crashed")
 _META_COLUMNS = ("index", "key", "seed_index", "seed")
-_RUN_COLUMNS = ("status", "wall_time", "error", "attempts", "host", "pid", "started", "finished")
+_RUN_COLUMNS = (
+    "status", "wall_time", "cpu_time", "error", "attempts", "host", "pid", "started", "finished",
+)  # fmt: skip
 
 
 # ============================================================================ JSON helpers
@@ -421,6 +423,7 @@ def _execute(func, arg, seed: int, out_dir: str, kwargs: dict) -> dict:
         "traceback": None,
     }
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         path = Path(out_dir)
         path.mkdir(parents=True, exist_ok=True)
@@ -440,6 +443,7 @@ def _execute(func, arg, seed: int, out_dir: str, kwargs: dict) -> dict:
         rec["traceback"] = traceback.format_exc()
         rec["figures"] = {}
     rec["wall_time"] = time.perf_counter() - t0
+    rec["cpu_time"] = time.process_time() - c0  # this process's CPU (all its threads)
     rec["finished"] = _now()
     return rec
 
@@ -662,7 +666,8 @@ class SweepResult:
     table : list of dict
         One row per finished task, in task order: ``index, key, seed_index, seed``, the
         variation's entries, ``status`` (``"ok"``, ``"failed"`` or ``"crashed"``), ``wall_time``
-        (s, inside the worker), ``error``, ``attempts``, ``host``, ``pid``, ``started``,
+        (s, inside the worker), ``cpu_time`` (CPU seconds of the worker process during the
+        task), ``error``, ``attempts``, ``host``, ``pid``, ``started``,
         ``finished`` and the task's figures. A figure or variation named like one of these
         columns is stored as ``result.<name>`` / ``param.<name>``.
     manifest : dict
@@ -987,6 +992,7 @@ def sweep(
             "traceback": "".join(traceback.format_exception(exc)),
             "figures": {},
             "wall_time": None,
+            "cpu_time": None,
             "host": None,
             "pid": None,
             "started": None,
@@ -1120,6 +1126,8 @@ def read_sweep_file(path) -> dict:
         ``common_seeds``, ``retry_failed``, ``scene``), ``[params]`` (a :class:`Params`) or
         ``[base]`` (a dict), ``[grid]`` or ``[[points]]``, ``[kwargs]``. With ``task = "scene"``
         the base is the scene file named by ``scene`` and the task :func:`run_scene_task`.
+        Nested tables of ``[grid]`` (``params.L = [...]`` in TOML) become dotted names
+        (``"params.L"``).
 
     Returns
     -------
@@ -1190,6 +1198,8 @@ def read_sweep_file(path) -> dict:
         elif "base" in data:
             base = data["base"]
     grid = data.get("grid", data.get("points"))
+    if isinstance(grid, dict):
+        grid = _flatten(grid)  # [grid] params.L = [...] (TOML nests it) -> "params.L"
     out_dir = Path(sw.get("out_dir", f"{path.stem}_sweep"))
     if not out_dir.is_absolute():
         out_dir = here / out_dir
@@ -1207,6 +1217,16 @@ def read_sweep_file(path) -> dict:
         "kwargs": kwargs,
         "out_dir": out_dir,
     }
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def _params_from_table(tab, where: str) -> Params:

@@ -32,7 +32,7 @@ if TESTS_DIR not in sys.path:  # worker processes import the task module by name
 import sweep_tasks  # noqa: E402
 
 P0 = Params(n_star=0.2, C=0.3125, eps=0.3, L=100.0)
-RUN_COLUMNS = {"wall_time", "host", "pid", "started", "finished", "attempts"}
+RUN_COLUMNS = {"wall_time", "cpu_time", "host", "pid", "started", "finished", "attempts"}
 
 
 def strip_run_columns(table):
@@ -471,6 +471,34 @@ def test_cli_sweep_with_workers_and_scheduler(tmp_path, dask_client, capsys):
     # resume via the CLI: nothing left to do
     assert main(["sweep", str(toml), "--workers", "1"]) == 0
     assert "0 run" in capsys.readouterr().out
+
+
+def test_cli_scene_sweep_with_dotted_grid(tmp_path, capsys):
+    pytest.importorskip("sharpfront.runner")
+    from sharpfront.cli import main
+
+    (tmp_path / "two.toml").write_text(
+        '[scene]\nname = "two"\n'
+        "[params]\nn_star = 0.2\nC = 0.3125\neps = 0.3\nL = 200.0\n"
+        '[initial]\ngenerator = "radii"\n[initial.args]\nradii = [20.0, 30.0]\n'
+        '[model]\nkind = "circles"\nclosure = "area"\n'
+        "[run]\nt_end = 5.0\nseed = 1\nt_first = 1.0\nfactor = 2.0\n"
+        "[output]\nplots = false\n"
+    )
+    (tmp_path / "sw.toml").write_text(
+        '[sweep]\ntask = "scene"\nscene = "two.toml"\nseeds = 2\n'
+        "[grid]\nparams.L = [200.0, 300.0]\n"
+    )
+    assert main(["sweep", str(tmp_path / "sw.toml"), "--serial", "--no-progress"]) == 0
+    res = load_sweep(tmp_path / "sw_sweep")
+    assert res.complete and res.n_tasks == 4
+    assert {r["params.L"] for r in res.table} == {200.0, 300.0}
+    for r in res.table:  # area closure: two clusters, total area conserved
+        assert r["clusters_final"] == 2
+        assert r["area_final"] == pytest.approx(np.pi * (20.0**2 + 30.0**2), rel=1e-6)
+        assert (tmp_path / "sw_sweep" / "tasks" / r["key"] / "run").is_dir()
+    assert main(["sweep", str(tmp_path / "sw.toml"), "--dry-run"]) == 0
+    assert "4 tasks of sharpfront.sweep:run_scene_task" in capsys.readouterr().out
 
 
 def test_cli_bad_file(tmp_path, capsys):

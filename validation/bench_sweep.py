@@ -84,7 +84,8 @@ def _run_once(spec, out: Path, executor=None, workers=None):
     if not res.complete:
         raise RuntimeError(f"benchmark sweep had failures: {res.failed[:3]}")
     task_time = sum(r["wall_time"] for r in res.table)
-    return wall, task_time, res
+    cpu_time = sum(r["cpu_time"] for r in res.table)
+    return wall, task_time, cpu_time, res
 
 
 def bench(quick: bool, out_dir: Path) -> dict:
@@ -98,7 +99,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
     for kind, spec in specs.items():
         for rep in range(repeats):
             for workers in (1, 2):
-                wall, task_time, res = _run_once(spec, work / f"{kind}-{workers}", workers=workers)
+                wall, task_time, cpu, res = _run_once(spec, work / f"{kind}-{workers}",
+                                                      workers=workers)  # fmt: skip
                 tables[(kind, workers)] = res.table
                 rows.append(
                     {
@@ -109,11 +111,14 @@ def bench(quick: bool, out_dir: Path) -> dict:
                         "n_tasks": res.n_tasks,
                         "wall_s": wall,
                         "sum_task_s": task_time,
+                        "sum_task_cpu_s": cpu,
+                        "cpu_share": cpu / task_time,
                         "overhead_per_task_ms": 1e3 * (wall * workers - task_time) / res.n_tasks,
                     }
                 )
                 print(f"{kind:9s} processes x{workers}: {wall:7.2f} s wall, "
-                      f"{task_time:7.2f} s inside tasks")  # fmt: skip
+                      f"{task_time:7.2f} s inside tasks, {cpu:7.2f} s CPU in tasks, "
+                      f"load {os.getloadavg()[0]:.1f}")  # fmt: skip
     if not quick:
         try:
             from distributed import Client, LocalCluster
@@ -127,7 +132,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
                 Client(cluster) as client,
             ):
                 for kind, spec in specs.items():
-                    wall, task_time, res = _run_once(spec, work / f"{kind}-dask", executor=client)
+                    wall, task_time, cpu, res = _run_once(spec, work / f"{kind}-dask",
+                                                          executor=client)  # fmt: skip
                     tables[(kind, "dask")] = res.table
                     rows.append(
                         {
@@ -138,6 +144,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
                             "n_tasks": res.n_tasks,
                             "wall_s": wall,
                             "sum_task_s": task_time,
+                            "sum_task_cpu_s": cpu,
+                            "cpu_share": cpu / task_time,
                             "overhead_per_task_ms": 1e3 * (wall * 2 - task_time) / res.n_tasks,
                         }
                     )
@@ -145,7 +153,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
     load1 = os.getloadavg()
 
     # identical figures whatever the executor (only the run columns differ)
-    run_cols = {"wall_time", "host", "pid", "started", "finished", "attempts", "run_dir",
+    run_cols = {"wall_time", "cpu_time", "host", "pid", "started", "finished", "attempts", "run_dir",
                 "run_wall_time"}  # fmt: skip
 
     def strip(t):
@@ -162,8 +170,18 @@ def bench(quick: bool, out_dir: Path) -> dict:
                                and r["executor"] == "processes" and r["workers"] == 1)  # fmt: skip
         t2 = statistics.median(r["wall_s"] for r in rows if r["task"] == kind
                                and r["executor"] == "processes" and r["workers"] == 2)  # fmt: skip
-        summary[kind] = {"wall_1_worker_s": t1, "wall_2_workers_s": t2, "speedup": t1 / t2}
-        print(f"{kind:9s} speed-up 1 -> 2 workers: {t1 / t2:.2f} (median of {repeats})")
+        cpu_share_2 = statistics.median(r["cpu_share"] for r in rows if r["task"] == kind
+                                        and r["executor"] == "processes" and r["workers"] == 2)  # fmt: skip
+        summary[kind] = {
+            "wall_1_worker_s": t1,
+            "wall_2_workers_s": t2,
+            "speedup": t1 / t2,
+            # CPU the 2 workers got while in a task, per second of task wall time (1 = a full
+            # core each); below 1 they waited for cores the other jobs on the machine held
+            "cpu_share_2_workers": cpu_share_2,
+        }
+        print(f"{kind:9s} speed-up 1 -> 2 workers: {t1 / t2:.2f} (median of {repeats}); "
+              f"CPU share of the 2 workers {cpu_share_2:.2f}")  # fmt: skip
     _plot(rows, summary, figure_path(out_dir, "bench_sweep"))
     return {
         "description": "64-task sweep (4 variations x 16 seeds), 1 vs 2 local worker processes",
