@@ -838,8 +838,10 @@ def sweep(
     retry_failed : bool
         On resume, run failed/crashed tasks again (default) rather than keeping their records.
     progress : bool or None
-        Progress bar over tasks on ``progress_stream`` (default ``sys.stderr``); ``None`` shows
-        it only when the stream is a terminal.
+        Progress bar over tasks on ``progress_stream``; ``None`` shows it only when the stream
+        is a terminal.
+    progress_stream : file-like, optional
+        Where the progress bar is drawn (default ``sys.stderr``).
 
     Returns
     -------
@@ -962,7 +964,8 @@ def sweep(
             _atomic_write(out / "results.csv", _csv_text(rows))
             last_flush = now
 
-    attempts: dict[str, int] = {}
+    # attempts count across resumes: a retried task starts from its earlier record's count
+    attempts: dict[str, int] = {k: int(r.get("attempts") or 0) for k, r in records.items()}
     n_ok = sum(r["status"] == "ok" for r in keep.values())
     n_bad = len(keep) - n_ok
     bar = Progress(len(tasks), desc="sweep", unit="task", stream=progress_stream, enabled=progress)

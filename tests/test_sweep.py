@@ -271,6 +271,7 @@ def test_failure_is_recorded_and_resume_reruns_only_it(tmp_path):
     fail.unlink()
     res2 = sweep(sweep_tasks.noisy_mean, out_dir=tmp_path / "s", **spec)
     assert res2.n_skipped == 4 and res2.n_run == 2 and res2.complete
+    assert sorted(r["attempts"] for r in res2.table) == [1, 1, 1, 1, 2, 2]
     for r in res2.table:  # the tasks done before were not run again
         if r["key"] in good_before:
             assert r == good_before[r["key"]]
