@@ -34,6 +34,7 @@ from .params import Params
 
 __all__ = [
     "MAX_STIFFNESS_DT",
+    "ModelParams",
     "ContinuumOptions",
     "ContinuumResult",
     "ContinuumSolver",
@@ -53,6 +54,84 @@ __all__ = [
 MAX_STIFFNESS_DT = 1.0
 
 _SCHEMES = ("imex-bdf2", "imex-euler")
+
+
+# ---------------------------------------------------------------------------- model parameters
+@dataclass(frozen=True)
+class ModelParams:
+    r"""Parameters of the continuum model where :class:`~sharpfront.Params` would refuse them.
+
+    :class:`~sharpfront.Params` insists on two-phase coexistence (``eps > ng_eq``), which the
+    sharp-interface model needs; the continuum model is defined for any ``0 < eps < 1``, and a
+    scan across the coexistence window (validation/coexistence_window.py) needs exactly the cases
+    without coexistence. Every solver function accepts either class.
+
+    Parameters
+    ----------
+    n_star : float
+        ``0 < n_star < 1``.
+    C : float
+        ``C > 0``.
+    eps : float
+        ``0 < eps < 1``.
+    L : float
+        ``L > 0``.
+    """
+
+    n_star: float
+    C: float
+    eps: float
+    L: float
+
+    def __post_init__(self):
+        for name, lo, hi in (("n_star", 0.0, 1.0), ("C", 0.0, math.inf), ("eps", 0.0, 1.0)):
+            x = float(getattr(self, name))
+            if not (math.isfinite(x) and lo < x < hi):
+                raise ValueError(
+                    f"{name} = {x!r} is out of range; allowed range: {lo} < {name} < {hi}"
+                )
+            object.__setattr__(self, name, x)
+        L = float(self.L)
+        if not (math.isfinite(L) and L > 0):
+            raise ValueError(f"L = {L!r} is out of range; allowed range: L > 0")
+        object.__setattr__(self, "L", L)
+
+    @classmethod
+    def from_physical(cls, force_ratio: float, b: float, C: float, eps: float, L: float):
+        r""":math:`n_* = (1 - mg/F_0)/b`; needs ``1 < force_ratio`` and ``n_star < 1``."""
+        r = float(force_ratio)
+        if not (math.isfinite(r) and r > 1.0):
+            raise ValueError(f"force_ratio = {r!r} is out of range; allowed range: force_ratio > 1")
+        b = float(b)
+        if not (math.isfinite(b) and b > 0):
+            raise ValueError(f"b = {b!r} is out of range; allowed range: b > 0")
+        return cls(n_star=(1.0 - 1.0 / r) / b, C=C, eps=eps, L=L)
+
+    def replace(self, **changes):
+        """Copy with some fields changed (validated again)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    @property
+    def ng_eq(self) -> float:
+        r""":math:`n_*^3 / (C (1-n_*)^3)`."""
+        return self.n_star**3 / (self.C * (1.0 - self.n_star) ** 3)
+
+    @property
+    def mu(self) -> float:
+        r""":math:`\nu C (1-n_*)^3 / n_*^{3/2}`."""
+        from .params import NU
+
+        return NU * self.C * (1.0 - self.n_star) ** 3 / self.n_star**1.5
+
+
+def _check_params(params):
+    if not isinstance(params, (Params, ModelParams)):
+        raise TypeError(
+            f"params must be a sharpfront.Params or continuum.ModelParams, got {type(params).__name__}"
+        )
+    return params
 
 
 # ---------------------------------------------------------------------------- reaction term
@@ -493,9 +572,7 @@ class ContinuumSolver:
         dt_safety: float = 0.25,
         guard: bool = True,
     ):
-        if not isinstance(params, Params):
-            raise TypeError(f"params must be a sharpfront.Params, got {type(params).__name__}")
-        self.params = params
+        self.params = _check_params(params)
         self.options = ContinuumOptions(
             N=N,
             dim=dim,
