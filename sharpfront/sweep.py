@@ -55,8 +55,10 @@ import math
 import os
 import re
 import socket
+import sys
 import time
 import traceback
+import types
 import warnings
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
@@ -1486,3 +1488,19 @@ def run_scene_task(scene: dict, seed: int, out_dir, **overrides) -> dict:
         extra["command"] = "sharpfront sweep (run_scene_task)"
     result = run_scene(scene, out_dir=run_dir, **extra)
     return _figures_from_run(result)
+
+
+# ============================================================================ callable module
+class _CallableModule(types.ModuleType):
+    """Lets ``sharpfront.sweep(...)`` work once this module is imported.
+
+    ``sharpfront`` resolves its public name ``sweep`` lazily to the function, but importing the
+    submodule ``sharpfront.sweep`` binds the package attribute ``sweep`` to the module itself;
+    calling the module forwards to :func:`sweep`, so both spellings keep working.
+    """
+
+    def __call__(self, *args, **kwargs):
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

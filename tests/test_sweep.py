@@ -250,6 +250,17 @@ def test_bad_arguments_raise(tmp_path):
     assert not (tmp_path / "manifest.json").exists()  # nothing written on bad input
 
 
+def test_package_level_sweep_stays_callable(tmp_path):
+    """``sharpfront.sweep(...)`` works on every access, although importing the submodule binds
+    the package attribute to the module."""
+    import sharpfront
+    import sharpfront.sweep as mod
+
+    assert callable(sharpfront.sweep) and callable(mod)
+    res = sharpfront.sweep(sweep_tasks.echo, out_dir=tmp_path, executor="serial")
+    assert isinstance(res, SweepResult) and res.complete
+
+
 def test_string_func_reference(tmp_path):
     res = sweep("sweep_tasks:echo", out_dir=tmp_path, executor="serial", seeds=1)
     assert res.complete and res.manifest["definition"]["func"] == "sweep_tasks:echo"
