@@ -489,3 +489,58 @@ def test_polygons_overlapping_rejected():
 def test_invalid_inputs(call, exc, match):
     with pytest.raises(exc, match=match):
         call()
+
+
+# ---------------------------------------------------------------------------- property tests
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    a=st.floats(1.0, 40.0),
+    ratio=st.floats(0.05, 1.0),
+    angle=st.floats(-4.0, 4.0),
+    cx=st.floats(-200.0, 200.0),
+    cy=st.floats(-200.0, 200.0),
+    m=st.integers(3, 300),
+)
+def test_ellipse_property(a, ratio, angle, cx, cy, m):
+    from shapely.geometry import LinearRing
+
+    f = scenes.ellipse(100.0, a, a * ratio, center=(cx, cy), angle=angle, n_markers=m)
+    assert f.n_markers == m
+    assert LinearRing(f.points).is_simple
+    A = f.precipitate_area()
+    assert 0 < A <= math.pi * a * a * ratio * (1 + 1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    R0=st.floats(2.0, 30.0),
+    amp=st.floats(0.0, 0.95),
+    k=st.integers(1, 12),
+    spacing=st.floats(0.05, 2.0),
+)
+def test_flower_property(R0, amp, k, spacing):
+    from shapely.geometry import LinearRing
+
+    f = scenes.flower(100.0, R0, amp, k, spacing=spacing)
+    assert LinearRing(f.points).is_simple
+    assert f.n_markers >= scenes.MIN_MARKERS
+    seg = np.hypot(*np.diff(np.vstack([f.points, f.points[:1]]), axis=0).T)
+    assert seg.max() <= spacing * 1.02 or f.n_markers == scenes.MIN_MARKERS
+    assert 0 < f.precipitate_area() <= math.pi * R0 * R0 * (1 + amp * amp / 2) * (1 + 1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), phi=st.floats(0.01, 0.3), gap=st.floats(0.0, 0.5))
+def test_random_circles_property(seed, phi, gap):
+    L = 60.0
+    rng = np.random.default_rng(seed)
+    centers, radii = scenes.random_circles(
+        L, phi, radius_sampler=lambda g, n: g.uniform(1.0, 4.0, n), rng=rng, min_gap=gap,
+        as_polygons=False,
+    )  # fmt: skip
+    assert np.sum(math.pi * radii**2) == pytest.approx(phi * L * L, rel=1e-12)
+    assert torus_min_gaps(L, centers, radii) >= gap - 1e-9
