@@ -202,3 +202,21 @@ def test_bad_input(rng):
         s.run(None, 1.0)
     with pytest.raises(ValueError, match="t_end"):
         s.run(np.zeros((16, 16)), -1.0)
+
+
+def test_model_params_outside_coexistence():
+    """Beyond the coexistence window (eps < ng_eq) Params refuses, the continuum model runs and
+    the precipitate evaporates into the uniform gas n = 0, n_g = eps."""
+    from sharpfront.continuum import ModelParams
+
+    with pytest.raises(ValueError):
+        Params.from_physical(2.0, 8 / 9, 1.0, 0.25, 64.0)
+    p = ModelParams.from_physical(2.0, 8 / 9, 1.0, 0.25, 64.0)
+    assert p.n_star == pytest.approx(0.5625) and p.ng_eq > p.eps
+    assert p.mu == pytest.approx(Params(0.5625, 9.0, 0.5, 64.0).mu / 9.0)
+    r = ContinuumSolver(p, 128, dim=1).run(slab_field(p, 128, 12.0), 200.0)
+    assert r.final.max() < 1e-3 and abs(r.ng[-1] - p.eps) < 1e-3
+    with pytest.raises(ValueError, match="n_star"):
+        ModelParams(1.2, 1.0, 0.25, 10.0)
+    with pytest.raises(ValueError, match="force_ratio"):
+        ModelParams.from_physical(0.9, 8 / 9, 1.0, 0.25, 10.0)
