@@ -129,6 +129,9 @@ class Topology:
     spread : float
         The area defect of a reconnection is restored by markers within ``spread`` times the
         zone length (at least 4 marker spacings) of each new junction (default 3, ``> 0``).
+    check_fraction : float
+        :meth:`max_step_displacement` is ``check_fraction * d`` (default 0.25, ``0 < . <= 0.5``):
+        smaller values check more often and locate contact times more precisely.
     validate : bool
         Run :func:`sharpfront.validity.check_front` after every apply and raise
         ``RuntimeError`` on a problem (tests and stress runs).
@@ -144,6 +147,7 @@ class Topology:
         min_markers: int = 5,
         arc_factor: float = 2.0,
         spread: float = 3.0,
+        check_fraction: float = 0.25,
         validate: bool = False,
         max_events: int = 100_000,
     ):
@@ -159,6 +163,11 @@ class Topology:
             raise ValueError(f"arc_factor = {arc_factor!r}; allowed range: arc_factor >= 1")
         if not (isinstance(spread, (int, float)) and float(spread) > 0.0):
             raise ValueError(f"spread = {spread!r}; allowed range: spread > 0")
+        if not (isinstance(check_fraction, (int, float)) and 0.0 < float(check_fraction) <= 0.5):
+            raise ValueError(
+                f"check_fraction = {check_fraction!r}; allowed range: 0 < check_fraction <= 0.5"
+            )
+        self.check_fraction = float(check_fraction)
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
         if max_events < 1:
@@ -191,12 +200,13 @@ class Topology:
         return d, max(2.0 * d, rf), rf
 
     def max_step_displacement(self, spacing: float) -> float:
-        """How far a marker may move between two checks: ``d / 4``.
+        """How far a marker may move between two checks: ``check_fraction * d`` (default d/4).
 
-        Two facing fronts then close their gap by at most ``d / 2`` between checks, so no
-        crossing goes unseen and a contact is found while the gap is still ``>= d / 2``.
+        Two facing fronts then close their gap by at most ``2 check_fraction d`` (d/2) between
+        checks, so no crossing goes unseen and a contact is found while the gap is still
+        ``>= d / 2``.
         """
-        return 0.25 * self.distances(spacing)[0]
+        return self.check_fraction * self.distances(spacing)[0]
 
     def _resolve_spacing(self, front, spacing):
         if spacing is not None:
@@ -337,6 +347,7 @@ class Topology:
                     new_curves.append(pc)
                 parents = (int(front.ids[a]),) if a == b else (int(front.ids[a]), int(front.ids[b]))
                 x, y = (float(v) - L * math.floor(float(v) / L) for v in where)
+                info = (info + f" gap={float(cd[k])!r}").strip()
                 log.append(t, kind, parents, children, x, y, info)
                 did += 1
                 n_events += 1
@@ -370,7 +381,7 @@ class Topology:
                         (cid,),
                         float(cen[q, 0]),
                         float(cen[q, 1]),
-                        f"area={a:.6g} iso={4 * math.pi * abs(a) / P**2:.4f} "
+                        f"area={a!r} iso={4 * math.pi * abs(a) / P**2:.4f} "
                         f"markers={int(front.curve_sizes()[c])}",
                     )
                 keepmask = np.ones(front.n_curves, bool)
