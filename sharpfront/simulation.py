@@ -1,0 +1,835 @@
+r"""The front-tracking simulation: stepper + exact closure + remeshing + topology hook.
+
+:class:`Simulation` owns the state (polygon curves plus optional signed circles, coupled through
+the one gas density :math:`n_g`) and the run loop. The loop asks the trackers (and the snapshot
+list) for the next interrupt time, runs the compiled stepper in chunks up to it, and between
+chunks remeshes, calls the topology hook, hands circles through their vanishing exactly, or
+stops with a status (never with NaNs).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .events import EventLog
+from .front import FrontState
+from .params import Params
+
+__all__ = ["Simulation", "SimulationResult"]
+
+_CLOSURES = ("area", "reservoir")
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of :meth:`Simulation.run`.
+
+    Attributes
+    ----------
+    t, ng : ndarray, shape (T,)
+        Record times (start, every interrupt, every event, end) and the gas density there.
+    clusters, holes : ndarray, shape (T,), int
+        Number of clusters (CCW loops + cluster circles) and holes (CW loops + hole circles).
+    area, perimeter : ndarray, shape (T,)
+        Total precipitate area and total interface length (circles included).
+    mean_radius : ndarray, shape (T,)
+        Mean equivalent radius of the clusters (NaN when there is none).
+    snapshots : dict[float, FrontState]
+        Fronts at the requested ``snapshot_times`` (circles are in ``circle_snapshots``).
+    circle_snapshots : dict[float, dict]
+        Signed circles at the snapshot times.
+    events : EventLog
+        The simulation's event log (shared with the simulation).
+    status : str
+        ``"finished"``, ``"topology"`` (a topology change is due and no handler can do it),
+        ``"unstable"`` (the step could not be made stable), ``"empty"``.
+    message : str
+    success : bool
+        ``status == "finished"``.
+    n_steps : int
+        Steps taken during this run.
+    wall_time : float
+        Seconds spent in :meth:`Simulation.run`.
+    """
+
+    t: np.ndarray
+    ng: np.ndarray
+    clusters: np.ndarray
+    holes: np.ndarray
+    area: np.ndarray
+    perimeter: np.ndarray
+    mean_radius: np.ndarray
+    snapshots: dict = field(default_factory=dict)
+    circle_snapshots: dict = field(default_factory=dict)
+    events: EventLog = field(default_factory=EventLog)
+    status: str = "finished"
+    message: str = ""
+    success: bool = True
+    n_steps: int = 0
+    wall_time: float = 0.0
+
+
+def _check_pos(name, value, allow_none=False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{name} must be a real number > 0, got {type(value).__name__}")
+    x = float(value)
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{name} = {value!r} is out of range; allowed range: {name} > 0")
+    return x
+
+
+def _empty_circles():
+    return {
+        "centers": np.zeros((0, 2)),
+        "radii": np.zeros(0),
+        "ids": np.zeros(0, np.int64),
+        "sign": np.zeros(0, np.int64),
+    }
+
+
+def _check_circles(circles, L):
+    if circles is None:
+        return _empty_circles()
+    if not isinstance(circles, dict):
+        raise TypeError("circles must be a dict with keys centers, radii, ids, sign")
+    try:
+        radii = np.asarray(circles["radii"], dtype=np.float64).reshape(-1)
+        k = radii.size
+        centers = np.asarray(circles["centers"], dtype=np.float64).reshape(k, 2)
+        ids = np.asarray(circles["ids"], dtype=np.int64).reshape(k)
+        sign = np.asarray(circles["sign"], dtype=np.int64).reshape(k)
+    except KeyError as exc:
+        raise ValueError(
+            f"circles is missing the key {exc}; needs centers, radii, ids, sign"
+        ) from exc
+    except ValueError as exc:
+        raise ValueError(f"circles arrays have inconsistent shapes: {exc}") from exc
+    if not (np.all(np.isfinite(radii)) and np.all(radii > 0)):
+        raise ValueError("circles['radii'] must be finite and > 0")
+    if not np.all(np.isfinite(centers)):
+        raise ValueError("circles['centers'] must be finite")
+    if not np.all(np.isin(sign, (-1, 1))):
+        raise ValueError("circles['sign'] must be +1 (cluster) or -1 (hole)")
+    if np.unique(ids).size != k:
+        raise ValueError("circles['ids'] must be unique")
+    return {
+        "centers": centers.copy(),
+        "radii": radii.copy(),
+        "ids": ids.copy(),
+        "sign": sign.copy(),
+    }
+
+
+class Simulation:
+    r"""Sharp-interface front tracking of all interfaces of a periodic box.
+
+    Interfaces move along the precipitate's outward normal with
+    :math:`v_n = \mu (n_g - n_g^{eq}) - K`; :math:`n_g` is fixed each step by the closure,
+    solved exactly at the new time level (docs/methods.md).
+
+    Parameters
+    ----------
+    front : FrontState
+        Initial polygon curves (precipitate on the left). Must be free of self-intersections
+        and overlaps; the box side must equal ``params.L``. Curves whose segments lie outside
+        the spacing band are remeshed on entry (area-preserving).
+    params : Params
+    closure : {"area", "reservoir"}
+        ``"area"``: the precipitate area :math:`A` is fixed and :math:`n_g` is the Lagrange
+        multiplier making :math:`\oint v_n\,ds = 0`. ``"reservoir"``:
+        :math:`A/L^2 + n_g = \varepsilon` at every step.
+    spacing : float, optional
+        Target marker spacing ``h``; default: the median segment length of ``front``.
+        Segments are kept in ``[remesh_bounds[0] h, remesh_bounds[1] h]``.
+    dt : float, optional
+        Fixed time step; default: the rule :data:`sharpfront.stepper.DT_RULE`, re-evaluated at
+        every chunk.
+    topology : object, optional
+        Topology hook (:class:`sharpfront.topology.Topology` protocol: ``needs_surgery``,
+        ``apply``, ``max_step_displacement``). Without one, a due topology change stops the run
+        with ``status == "topology"`` (or, with ``small_loops="demote"``, small round loops are
+        handed to the exact circle law).
+    circles : dict, optional
+        Signed circles ``{"centers": (k, 2), "radii": (k,), "ids": (k,), "sign": (k,)}`` with
+        ``sign`` +1 (cluster, :math:`dR/dt = f - 1/R`) or -1 (hole, :math:`dr/dt = -f - 1/r`),
+        :math:`f = \mu (n_g - n_g^{eq})`.
+    bdf2 : bool
+        Second-order (variable-step BDF2) time stepping; ``False`` gives backward Euler.
+    remesh_bounds : (float, float)
+        Allowed segment lengths in units of ``spacing`` (default ``(0.5, 2.0)``).
+    vanish_radius : float, optional
+        A closed loop whose area falls below :math:`\pi r_v^2` is "small" (default
+        ``topology.vanish_radius`` if set, else ``1.5 * spacing``).
+    small_loops : {"stop", "demote"}
+        What to do with a small loop when ``topology`` is None: stop, or replace it by the
+        signed circle of the same area (logged as ``"demote"``; needs an isoperimetric ratio
+        :math:`4\pi|a|/P^2 \ge 0.9`, else the run stops).
+    """
+
+    def __init__(
+        self,
+        front: FrontState,
+        params: Params,
+        closure: str = "area",
+        spacing: float | None = None,
+        dt: float | None = None,
+        topology=None,
+        circles: dict | None = None,
+        *,
+        bdf2: bool = True,
+        remesh_bounds: tuple[float, float] = (0.5, 2.0),
+        vanish_radius: float | None = None,
+        small_loops: str = "stop",
+        _restore: dict | None = None,
+    ):
+        from .geometry import segment_intersections
+
+        if not isinstance(front, FrontState):
+            raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+        if not isinstance(params, Params):
+            raise TypeError(f"params must be a Params, got {type(params).__name__}")
+        if closure not in _CLOSURES:
+            raise ValueError(f"closure = {closure!r}; allowed values: 'area', 'reservoir'")
+        if not math.isclose(front.L, params.L, rel_tol=1e-12):
+            raise ValueError(f"front.L = {front.L!r} differs from params.L = {params.L!r}")
+        if small_loops not in ("stop", "demote"):
+            raise ValueError(f"small_loops = {small_loops!r}; allowed values: 'stop', 'demote'")
+        lo, hi = (float(b) for b in remesh_bounds)
+        if not (0 < lo < 1 < hi and hi >= 2 * lo):
+            raise ValueError(
+                f"remesh_bounds = {remesh_bounds!r}; allowed range: 0 < lo < 1 < hi, hi >= 2 lo"
+            )
+        self.params = params
+        self.closure = closure
+        self.topology = topology
+        self.bdf2 = bool(bdf2)
+        self.remesh_bounds = (lo, hi)
+        self.small_loops = small_loops
+        self._dt_user = _check_pos("dt", dt, allow_none=True)
+        if spacing is None:
+            if front.n_markers:
+                seg = np.diff(np.vstack([front.points, front.points[:1]]), axis=0)
+                # per-curve closing segments
+                lens = []
+                for c in range(front.n_curves):
+                    p = front.curve(c)
+                    q = np.roll(p, -1, axis=0)
+                    q[-1] = p[0] + front.L * front.winding[c]
+                    lens.append(np.hypot(*(q - p).T))
+                spacing = float(np.median(np.concatenate(lens)))
+                del seg
+            else:
+                spacing = 1.0
+        self.spacing = _check_pos("spacing", spacing)
+        if vanish_radius is None:
+            vr = getattr(topology, "vanish_radius", None) if topology is not None else None
+            vanish_radius = vr if vr is not None else 1.5 * self.spacing
+        self.vanish_radius = _check_pos("vanish_radius", vanish_radius)
+        self.event_log = EventLog()
+        circles = _check_circles(circles, front.L)
+        if _restore is None:
+            if front.n_markers and segment_intersections(front, 1).shape[0]:
+                pairs = segment_intersections(front, 5)
+                raise ValueError(
+                    "front has self-intersecting or overlapping polygons (intersecting segment "
+                    f"pairs, first few: {pairs.tolist()}); fix the initial curves"
+                )
+            clash = np.intersect1d(front.ids, circles["ids"])
+            if clash.size:
+                raise ValueError(f"circle ids {clash.tolist()} clash with curve ids")
+        self._set_front(front, keep_prev=None)
+        self._centers = circles["centers"]
+        self._cids = circles["ids"]
+        self.state.S = circles["radii"] ** 2
+        self.state.Sp = self.state.S.copy()
+        self.state.csign = circles["sign"].astype(np.float64)
+        self.state.chas_prev = np.zeros(self.state.S.size, np.int64)
+        self.t = 0.0
+        self.step_count = 0
+        self._n_remesh = 0
+        self._dt_scale = 1.0
+        self._next_id = int(
+            max(front.next_id, int(circles["ids"].max()) + 1 if circles["ids"].size else 0)
+        )
+        if _restore is not None:
+            self._restore_state(_restore)
+            return
+        # entry remesh (area-preserving) so the band holds from the start
+        self._remesh(force_check=True)
+        self._kA = self._compute_kA(None)
+        raw = self._raw_area()
+        self._A_target = raw + self._kA * self.params.box_area
+        self._f = self._initial_f()
+
+    # ------------------------------------------------------------------ state plumbing
+    def _set_front(self, front: FrontState, keep_prev=None):
+        from .stepper import StepperState
+
+        old = getattr(self, "state", None)
+        shift = front.L * front.winding.astype(np.float64)
+        st = StepperState(front.points, front.offsets, shift, np.zeros(0), np.zeros(0))
+        if old is not None:
+            st.S, st.Sp, st.csign, st.chas_prev = old.S, old.Sp, old.csign, old.chas_prev
+            st.dt_prev = old.dt_prev
+            if keep_prev is not None:
+                # keep history of curves that did not change (mapping new curve -> old curve)
+                for c, oc in enumerate(keep_prev):
+                    if oc >= 0:
+                        a0, a1 = st.offsets[c], st.offsets[c + 1]
+                        b0, b1 = old.offsets[oc], old.offsets[oc + 1]
+                        st.Xp[a0:a1] = old.Xp[b0:b1]
+                        st.has_prev[c] = old.has_prev[oc]
+        self.state = st
+        self._winding = front.winding.copy()
+        self._ids = front.ids.copy()
+        self._background = int(front.background)
+        self._L = float(front.L)
+
+    @property
+    def front(self) -> FrontState:
+        """The current polygon front (a new :class:`FrontState`, copied arrays)."""
+        fr = FrontState(
+            self.state.X.copy(),
+            self.state.offsets.copy(),
+            self._L,
+            self._winding.copy(),
+            self._ids.copy(),
+            self._background,
+        )
+        fr.next_id = max(fr.next_id, self._next_id)
+        return fr
+
+    @property
+    def circles(self) -> dict:
+        """The signed circles: ``centers`` (k, 2), ``radii`` (k,), ``ids`` (k,), ``sign`` (k,)."""
+        return {
+            "centers": self._centers.copy(),
+            "radii": np.sqrt(np.maximum(self.state.S, 0.0)),
+            "ids": self._cids.copy(),
+            "sign": self.state.csign.astype(np.int64),
+        }
+
+    @property
+    def ng(self) -> float:
+        """Gas density :math:`n_g = n_g^{eq} + f/\\mu` at the current time."""
+        return self.params.ng_eq + self._f / self.params.mu
+
+    @property
+    def dt(self) -> float:
+        """The step the next chunk will use (before the stability scale)."""
+        if self._dt_user is not None:
+            return self._dt_user
+        from .stepper import default_dt
+
+        return default_dt(self.spacing, self._rho())
+
+    def _rho(self) -> float:
+        from .geometry import signed_areas
+
+        rho = math.inf
+        if self.state.offsets.size > 1:
+            a = signed_areas(self.front)
+            closed = np.all(self._winding == 0, axis=1)
+            if np.any(closed):
+                rho = float(np.sqrt(np.abs(a[closed]).min() / np.pi))
+        if self.state.S.size:
+            rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
+        return rho
+
+    def _raw_area(self) -> float:
+        from ._geometry_kernels import _signed_areas
+
+        s = float(np.sum(_signed_areas(self.state.X, self.state.offsets, self.state.shift)))
+        return s + math.pi * float(np.sum(self.state.csign * self.state.S))
+
+    def _compute_kA(self, A_true) -> int:
+        """Integer k with A = raw + k L^2 (background when nothing wraps)."""
+        L2 = self.params.box_area
+        if not np.any(self._winding != 0):
+            return self._background
+        raw = self._raw_area()
+        if A_true is None:
+            return -math.floor(raw / L2)
+        return int(round((A_true - raw) / L2))
+
+    def _closure_target(self) -> tuple[float, float]:
+        L2 = self.params.box_area
+        if self.closure == "area":
+            return self._A_target - self._kA * L2, 0.0
+        p = self.params
+        return L2 * (p.eps - p.ng_eq - self._kA), L2 / p.mu
+
+    def _initial_f(self) -> float:
+        """``f = mu (n_g - ng_eq)`` consistent with the closure at the current state."""
+        p = self.params
+        if self.closure == "reservoir":
+            return p.mu * (p.eps - self.area / p.box_area - p.ng_eq)
+        from .geometry import perimeters, vertex_geometry
+
+        fr = self.front
+        P = float(np.sum(perimeters(fr))) if fr.n_curves else 0.0
+        Kint = 0.0
+        if fr.n_curves:
+            _, K, w = vertex_geometry(fr)
+            Kint = float(np.sum(K * w))
+        r = np.sqrt(np.maximum(self.state.S, 0.0))
+        P += float(np.sum(2 * math.pi * r))
+        Kint += float(np.sum(2 * math.pi * self.state.csign))
+        return Kint / P if P > 0 else 0.0
+
+    # ------------------------------------------------------------------ observables
+    @property
+    def area(self) -> float:
+        """Total precipitate area A (polygons and circles)."""
+        return self._raw_area() + self._kA * self.params.box_area
+
+    def observables(self) -> dict:
+        """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``."""
+        from ._geometry_kernels import _perimeters, _signed_areas
+
+        X, off, sh = self.state.X, self.state.offsets, self.state.shift
+        a = _signed_areas(X, off, sh)
+        P = _perimeters(X, off, sh)
+        closed = np.all(self._winding == 0, axis=1)
+        r = np.sqrt(np.maximum(self.state.S, 0.0))
+        cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])
+        holes = int(np.sum(closed & (a < 0)) + np.sum(self.state.csign < 0))
+        return {
+            "t": self.t,
+            "ng": self.ng,
+            "clusters": int(cl.size),
+            "holes": holes,
+            "bands": int(np.sum(~closed)),
+            "area": self.area,
+            "perimeter": float(P.sum() + np.sum(2 * math.pi * r)),
+            "mean_radius": float(cl.mean()) if cl.size else math.nan,
+            "n_markers": int(X.shape[0]),
+            "n_circles": int(self.state.S.size),
+        }
+
+    # ------------------------------------------------------------------ snapshots / restart
+    def snapshot_arrays(self) -> dict[str, np.ndarray]:
+        """Numpy arrays sufficient to restart bit-for-bit (see :meth:`from_snapshot_arrays`)."""
+        st = self.state
+        return {
+            "points": st.X.copy(),
+            "prev_points": st.Xp.copy(),
+            "offsets": st.offsets.copy(),
+            "winding": self._winding.copy(),
+            "ids": self._ids.copy(),
+            "L": np.float64(self._L),
+            "background": np.int64(self._background),
+            "next_id": np.int64(self._next_id),
+            "has_prev": st.has_prev.copy(),
+            "circle_S": st.S.copy(),
+            "circle_S_prev": st.Sp.copy(),
+            "circle_sign": st.csign.copy(),
+            "circle_has_prev": st.chas_prev.copy(),
+            "circle_centers": self._centers.copy(),
+            "circle_ids": self._cids.copy(),
+            "t": np.float64(self.t),
+            "f": np.float64(self._f),
+            "ng": np.float64(self.ng),
+            "dt_prev": np.float64(st.dt_prev),
+            "dt_scale": np.float64(self._dt_scale),
+            "step_count": np.int64(self.step_count),
+            "kA": np.int64(self._kA),
+            "A_target": np.float64(self._A_target),
+            "spacing": np.float64(self.spacing),
+        }
+
+    @classmethod
+    def from_snapshot_arrays(cls, arrays, params: Params, **options) -> Simulation:
+        """Rebuild a simulation from :meth:`snapshot_arrays` (same ``options`` as the original,
+        except ``spacing``, which is restored from the arrays)."""
+        front = FrontState(
+            arrays["points"],
+            arrays["offsets"],
+            float(arrays["L"]),
+            arrays["winding"],
+            arrays["ids"],
+            int(arrays["background"]),
+            int(arrays["next_id"]),
+        )
+        options = dict(options)
+        options.pop("circles", None)
+        options["spacing"] = float(arrays["spacing"])
+        return cls(front, params, _restore=dict(arrays), **options)
+
+    def _restore_state(self, a):
+        st = self.state
+        st.Xp = np.ascontiguousarray(a["prev_points"], dtype=np.float64).copy()
+        st.has_prev = np.asarray(a["has_prev"], dtype=np.int64).copy()
+        st.S = np.asarray(a["circle_S"], dtype=np.float64).copy()
+        st.Sp = np.asarray(a["circle_S_prev"], dtype=np.float64).copy()
+        st.csign = np.asarray(a["circle_sign"], dtype=np.float64).copy()
+        st.chas_prev = np.asarray(a["circle_has_prev"], dtype=np.int64).copy()
+        st.dt_prev = float(a["dt_prev"])
+        self._centers = np.asarray(a["circle_centers"], dtype=np.float64).reshape(-1, 2).copy()
+        self._cids = np.asarray(a["circle_ids"], dtype=np.int64).copy()
+        self.t = float(a["t"])
+        self._f = float(a["f"])
+        self._dt_scale = float(a["dt_scale"])
+        self.step_count = int(a["step_count"])
+        self._kA = int(a["kA"])
+        self._A_target = float(a["A_target"])
+        self._next_id = int(a["next_id"])
+
+    # ------------------------------------------------------------------ between-chunk actions
+    def _remesh(self, force_check=False) -> bool:
+        """Resample the curves whose segments left the band (areas kept to round-off)."""
+        from ._geometry_kernels import _signed_areas
+        from .remesh import N_MIN, _remesh, _restore_areas
+
+        st = self.state
+        if st.offsets.size <= 1:
+            return False
+        h = self.spacing
+        lo, hi = self.remesh_bounds
+        before = _signed_areas(st.X, st.offsets, st.shift)
+        before_p = _signed_areas(st.Xp, st.offsets, st.shift)
+        pts, prev, off, changed = _remesh(
+            st.X, st.Xp, st.offsets, st.shift, h, lo * h, hi * h, N_MIN
+        )
+        if not np.any(changed):
+            return False
+        _restore_areas(pts, off, st.shift, before, changed)
+        _restore_areas(prev, off, st.shift, before_p, changed)
+        has_prev = st.has_prev.copy()
+        front = FrontState(pts, off, self._L, self._winding, self._ids, self._background)
+        self._set_front(front, keep_prev=None)
+        self.state.Xp = prev
+        self.state.has_prev = has_prev
+        self._n_remesh += int(np.sum(changed))
+        return True
+
+    def _remove_circles(self, idx):
+        keep = np.ones(self.state.S.size, bool)
+        keep[idx] = False
+        st = self.state
+        st.S, st.Sp = st.S[keep].copy(), st.Sp[keep].copy()
+        st.csign, st.chas_prev = st.csign[keep].copy(), st.chas_prev[keep].copy()
+        self._centers, self._cids = self._centers[keep].copy(), self._cids[keep].copy()
+
+    def _add_circles(self, c):
+        c = _check_circles(c, self._L)
+        if not c["radii"].size:
+            return
+        st = self.state
+        S = c["radii"] ** 2
+        st.S = np.concatenate([st.S, S])
+        st.Sp = np.concatenate([st.Sp, S])
+        st.csign = np.concatenate([st.csign, c["sign"].astype(np.float64)])
+        st.chas_prev = np.concatenate([st.chas_prev, np.zeros(S.size, np.int64)])
+        self._centers = np.vstack([self._centers, c["centers"]])
+        self._cids = np.concatenate([self._cids, c["ids"]])
+        self._next_id = max(self._next_id, int(c["ids"].max()) + 1)
+
+    def demote(self, curve_index: int) -> int:
+        """Replace closed loop ``curve_index`` by the signed circle of equal area (same id,
+        centred at the loop's centroid) and log a ``"demote"`` event. Returns the circle id."""
+        from .geometry import centroids, perimeters, signed_areas
+
+        fr = self.front
+        c = int(curve_index)
+        if not 0 <= c < fr.n_curves:
+            raise ValueError(f"curve_index = {curve_index!r}; allowed range: 0..{fr.n_curves - 1}")
+        if np.any(fr.winding[c] != 0):
+            raise ValueError(f"curve {c} wraps round the box and cannot become a circle")
+        a = float(signed_areas(fr)[c])
+        P = float(perimeters(fr)[c])
+        cen = centroids(fr)[c] % self._L
+        cid = int(fr.ids[c])
+        keep = [k for k in range(fr.n_curves) if k != c]
+        curves = [fr.curve(k) for k in keep]
+        new = (
+            FrontState.from_curves(curves, self._L, fr.winding[keep], fr.ids[keep], fr.background)
+            if keep
+            else FrontState.empty(self._L, fr.background)
+        )
+        new.next_id = fr.next_id
+        mapping = np.array(keep, np.int64)
+        self._set_front(new, keep_prev=mapping)
+        self._add_circles(
+            {
+                "centers": cen[None, :],
+                "radii": [math.sqrt(abs(a) / math.pi)],
+                "ids": [cid],
+                "sign": [1 if a > 0 else -1],
+            }
+        )
+        self.event_log.append(
+            self.t,
+            "demote",
+            (cid,),
+            (cid,),
+            cen[0],
+            cen[1],
+            f"area={a:.6g} iso={4 * math.pi * abs(a) / P**2:.4f}",
+        )
+        return cid
+
+    def _apply_topology(self) -> None:
+        A = self.area
+        new_front, new_circles = self.topology.apply(self.front, self.t, self.event_log)
+        old_ids = {int(i): k for k, i in enumerate(self._ids)}
+        old_sizes = np.diff(self.state.offsets)
+        keep = np.full(new_front.n_curves, -1, np.int64)
+        for c in range(new_front.n_curves):
+            oc = old_ids.get(int(new_front.ids[c]), -1)
+            if oc >= 0 and old_sizes[oc] == new_front.offsets[c + 1] - new_front.offsets[c]:
+                o0 = self.state.offsets[oc]
+                if np.array_equal(
+                    self.state.X[o0 : o0 + old_sizes[oc]], new_front.curve(c)
+                ) and np.array_equal(self._winding[oc], new_front.winding[c]):
+                    keep[c] = oc
+        self._set_front(new_front, keep_prev=keep)
+        self._next_id = max(self._next_id, new_front.next_id)
+        if new_circles:
+            self._add_circles(new_circles)
+        self._kA = self._compute_kA(A)
+
+    def _vanish_circles(self, dt_max: float, kw: dict) -> bool:
+        """Advance exactly to the first circle vanishing within the next step; log it."""
+        st0 = self.state
+
+        def trial(tau):
+            st = st0.copy()
+            steps, flag, f, _, _ = st.advance(tau, 1, allow_negative_circles=True, **kw)
+            return st, steps, f
+
+        S = st0.S
+        st, steps, f = trial(dt_max)
+        if steps == 0:
+            return False
+        g_hi = st.S.min()
+        # secant on tau in (0, dt_max] for min S(tau) = 0 (S is nearly linear in tau)
+        t_lo, g_lo = 0.0, float(S.min())
+        t_hi = dt_max
+        tau = dt_max
+        for _ in range(40):
+            tau = t_lo + (t_hi - t_lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else t_hi
+            tau = min(max(tau, 1e-300), dt_max)
+            st, steps, f = trial(tau)
+            g = float(st.S.min())
+            if abs(g) <= 1e-13 * max(float(S.max()), 1.0) or steps == 0:
+                break
+            if g > 0:
+                t_lo, g_lo = tau, g
+            else:
+                t_hi, g_hi = tau, g
+            if t_hi - t_lo <= 1e-15 * dt_max:
+                break
+        self.state = st
+        self._f = f
+        self.t += tau
+        self.step_count += 1
+        gone = np.flatnonzero(st.S <= 1e-12 * max(float(S.max()), 1.0))
+        for j in gone:
+            kind = "vanish" if st.csign[j] > 0 else "hole_vanish"
+            self.event_log.append(
+                self.t, kind, (int(self._cids[j]),), (), self._centers[j, 0], self._centers[j, 1]
+            )
+        self._remove_circles(gone)
+        return True
+
+    # ------------------------------------------------------------------ the run loop
+    def run(self, t_end: float, trackers=(), snapshot_times=None) -> SimulationResult:
+        """Advance to ``t_end``.
+
+        Parameters
+        ----------
+        t_end : float
+            End time, ``>= self.t``.
+        trackers : sequence of Tracker
+            Called at their interrupt times (and ``on_event`` after topology events).
+        snapshot_times : sequence of float, optional
+            Times (in ``[t, t_end]``) at which the front is stored in ``result.snapshots``.
+
+        Returns
+        -------
+        SimulationResult
+        """
+        from .stepper import Flag
+
+        wall0 = _time.perf_counter()
+        if isinstance(t_end, bool) or not isinstance(t_end, (int, float, np.floating, np.integer)):
+            raise TypeError(f"t_end must be a real number, got {type(t_end).__name__}")
+        t_end = float(t_end)
+        if not math.isfinite(t_end) or t_end < self.t:
+            raise ValueError(
+                f"t_end = {t_end!r} is out of range; allowed range: t_end >= t = {self.t!r}"
+            )
+        trackers = list(trackers)
+        snaps = []
+        if snapshot_times is not None:
+            snaps = sorted(float(s) for s in np.atleast_1d(np.asarray(snapshot_times, float)))
+            if snaps and (snaps[0] < self.t - 1e-12 or snaps[-1] > t_end + 1e-12):
+                raise ValueError(
+                    f"snapshot_times must lie in [t, t_end] = [{self.t}, {t_end}], got {snaps[0]}..{snaps[-1]}"
+                )
+        rec = {k: [] for k in ("t", "ng", "clusters", "holes", "area", "perimeter", "mean_radius")}
+        res = SimulationResult(*(np.zeros(0) for _ in range(7)), events=self.event_log)
+
+        def record():
+            ob = self.observables()
+            for k in rec:
+                rec[k].append(ob[k])
+
+        next_t = [tr.initialize(self) for tr in trackers]
+        si = 0
+        steps0 = self.step_count
+        status, message = "finished", ""
+        record()
+
+        def due_now():
+            nonlocal si
+            tol = 1e-12 * max(1.0, abs(self.t))
+            hit = False
+            for i, tr in enumerate(trackers):
+                while next_t[i] <= self.t + tol:
+                    tr.handle(self, self.t)
+                    next_t[i] = tr.interrupts.next(next_t[i])
+                    hit = True
+            while si < len(snaps) and snaps[si] <= self.t + tol:
+                res.snapshots[snaps[si]] = self.front
+                res.circle_snapshots[snaps[si]] = self.circles
+                si += 1
+                hit = True
+            return hit
+
+        if due_now():
+            pass
+        lo, hi = self.remesh_bounds
+        area_min = math.pi * self.vanish_radius**2
+        ok_chunks = 0
+        n_events_seen = len(self.event_log)
+        while self.t < t_end * (1 - 1e-15) - 1e-300 and status == "finished":
+            t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
+            if t_next <= self.t:
+                t_next = t_end
+            M = self.state.X.shape[0]
+            if M == 0 and self.state.S.size == 0:
+                # nothing moves: jump
+                self.t = t_next
+                due_now()
+                continue
+            dt = self.dt * self._dt_scale
+            span = t_next - self.t
+            # start-up / recovery ramp: dt/8 (backward Euler) then doubling steps (BDF2 with
+            # step ratio 2) after a fresh start or a very short step (e.g. a circle vanishing)
+            dpr = self.state.dt_prev
+            ramp = dt / 8.0 if dpr == 0.0 else (2.0 * dpr if dpr < 0.5 * dt else 0.0)
+            if 0.0 < ramp < span:
+                n, dt_eff = 1, ramp
+            else:
+                ramp = 0.0
+                n = max(1, math.ceil(span / dt - 1e-9))
+                dt_eff = span / n
+            target, lin = self._closure_target()
+            if self.topology is not None:
+                budget = float(self.topology.max_step_displacement(self.spacing))
+            else:
+                budget = 2.0 * self.spacing
+            kw = dict(
+                target=target,
+                lin=lin,
+                h_lo=lo * self.spacing,
+                h_hi=hi * self.spacing,
+                area_min=area_min,
+                budget=budget,
+                bdf2=self.bdf2,
+            )
+            steps, flag, f, _, curve = self.state.advance(dt_eff, n, **kw)
+            if steps:
+                self._f = f
+                self.step_count += steps
+                self.t = t_next if (steps == n and not ramp) else self.t + steps * dt_eff
+            if flag == Flag.REMESH:
+                self._remesh()
+            elif flag == Flag.SMALL_LOOP:
+                if self.topology is not None:
+                    self._apply_topology()
+                else:
+                    status, message = self._small_loop(curve)
+            elif flag == Flag.CIRCLE_VANISH:
+                self._vanish_circles(dt_eff, kw)
+            elif flag == Flag.UNSTABLE:
+                self._dt_scale *= 0.5
+                ok_chunks = 0
+                if dt * 0.5 < 1e-6 * self.spacing**2:
+                    status = "unstable"
+                    message = (
+                        f"the step could not be stabilised at t = {self.t!r} (dt down to "
+                        f"{dt * 0.5:.3g}); state kept at the last good step"
+                    )
+            if flag != Flag.UNSTABLE and steps:
+                ok_chunks += 1
+                if self._dt_scale < 1.0 and ok_chunks >= 4:
+                    self._dt_scale = min(1.0, 2.0 * self._dt_scale)
+                    ok_chunks = 0
+            if status == "finished":
+                st2 = self._check_topology()
+                if st2 is not None:
+                    status, message = st2
+            if len(self.event_log) > n_events_seen:
+                for tr in trackers:
+                    tr.on_event(self, n_events_seen)
+                n_events_seen = len(self.event_log)
+                record()
+            if status == "finished" and due_now():
+                record()
+        if rec["t"][-1] != self.t:
+            record()
+        for tr in trackers:
+            tr.finalize(self)
+        for k, v in rec.items():
+            setattr(res, k, np.asarray(v))
+        res.status = status
+        res.message = message or f"reached t = {self.t!r}"
+        res.success = status == "finished"
+        res.n_steps = self.step_count - steps0
+        res.wall_time = _time.perf_counter() - wall0
+        return res
+
+    def _small_loop(self, curve):
+        from .geometry import perimeters, signed_areas
+
+        fr = self.front
+        a = float(signed_areas(fr)[curve])
+        P = float(perimeters(fr)[curve])
+        iso = 4 * math.pi * abs(a) / P**2
+        if self.small_loops == "demote" and iso >= 0.9:
+            self.demote(curve)
+            return "finished", ""
+        return (
+            "topology",
+            f"loop id {int(fr.ids[curve])} (area {a:.4g}, isoperimetric ratio {iso:.3f}) fell "
+            f"below the vanishing area pi*{self.vanish_radius:.3g}^2 at t = {self.t!r} and no "
+            "topology handler is set",
+        )
+
+    def _check_topology(self):
+        """Between chunks: surgery via the hook, or a cheap crossing check without one."""
+        if self.state.X.shape[0] == 0:
+            return None
+        if self.topology is not None:
+            if self.topology.needs_surgery(self.front, self.spacing):
+                self._apply_topology()
+            return None
+        from .geometry import segment_intersections
+
+        pairs = segment_intersections(self.front, 4)
+        if pairs.shape[0]:
+            return (
+                "topology",
+                f"interfaces touch or cross at t = {self.t!r} (segments {pairs.tolist()}) and no "
+                "topology handler is set",
+            )
+        return None

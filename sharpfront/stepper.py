@@ -1,0 +1,214 @@
+r"""The semi-implicit front stepper with an exact scalar closure (validating wrapper).
+
+Scheme (derivation in docs/methods.md). Per curve, with markers :math:`X_j`, the
+Barrett–Garcke–Nürnberg (BGN) linear scheme with mass lumping; unknowns :math:`X^{m+1}_j`,
+:math:`K^{m+1}_j`:
+
+.. math::
+    n_j \cdot \frac{a X^{m+1}_j - (a+b) X^m_j + b X^{m-1}_j}{\Delta t} = \ell_j (f - K^{m+1}_j),
+    \qquad K^{m+1}_j n_j + D_j(X^{m+1}) = 0,
+
+with :math:`f = \mu (n_g^{m+1} - n_g^{eq})`, :math:`n_j = \tfrac12 (X^*_{j+1}-X^*_{j-1})^\perp`,
+:math:`\ell_j` and the segment lengths in :math:`D_j` taken from :math:`X^*` (the old curve
+for backward Euler, :math:`a=1, b=0`; the linear extrapolation
+:math:`X^m + \omega (X^m - X^{m-1})` for variable-step BDF2,
+:math:`a = (1+2\omega)/(1+\omega)`, :math:`b = \omega^2/(1+\omega)`,
+:math:`\omega = \Delta t_m / \Delta t_{m-1}`). Eliminating :math:`K` leaves a symmetric positive
+definite cyclic block-tridiagonal system per curve (2x2 blocks), solved in O(m) for two
+right-hand sides; :math:`X^{m+1} = U + f V` is affine in :math:`f`, so the new total area is a
+quadratic in :math:`f` and the closure is solved exactly each step:
+
+* ``"area"``: :math:`A(f) = A_0`;
+* ``"reservoir"``: :math:`A(f)/L^2 + n_g^{eq} + f/\mu = \varepsilon`.
+
+Signed circles (``sign`` +1 cluster, -1 hole) are advanced in :math:`S = r^2` with the same time
+discretisation of :math:`dS/dt = 2(\mathrm{sign}\, r f - 1)`, affine in :math:`f` too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["StepperState", "Flag", "default_dt", "DT_RULE"]
+
+#: The default time-step rule (see :func:`default_dt`).
+DT_RULE = "dt = clip(0.005 * rho^2, h^2/2, 100 h^2), rho = smallest loop/circle radius"
+
+
+class Flag:
+    """Why a compiled chunk returned (values of ``StepperState.advance``'s flag)."""
+
+    DONE = 0
+    REMESH = 1
+    SMALL_LOOP = 2
+    CIRCLE_VANISH = 3
+    UNSTABLE = 4
+    BUDGET = 5
+    NAMES = ("done", "remesh", "small_loop", "circle_vanish", "unstable", "budget")
+
+
+def default_dt(spacing: float, rho: float) -> float:
+    r"""Default step: :math:`\Delta t = \mathrm{clip}(0.005\,\rho^2,\ h^2/2,\ 100h^2)`.
+
+    ``rho`` is the smallest radius of a closed loop or circle (``inf`` if there is none). The
+    step is at least the explicit limit :math:`h^2/2` and at most 200x; the scheme itself is
+    stable far beyond (tests run at 100x and more).
+    """
+    h2 = spacing * spacing
+    dt = 0.005 * rho * rho if math.isfinite(rho) else 100.0 * h2
+    return float(min(max(dt, 0.5 * h2), 100.0 * h2))
+
+
+class StepperState:
+    """Mutable arrays the compiled stepper advances in place.
+
+    Attributes
+    ----------
+    X, Xp : ndarray, shape (M, 2)
+        Markers now and one step earlier (``Xp`` meaningful where ``has_prev``).
+    offsets : ndarray, shape (n + 1,)
+    shift : ndarray, shape (n, 2)
+        ``L * winding``.
+    has_prev : ndarray, shape (n,), int64
+        Whether a curve has a valid previous step (BDF2 possible).
+    S, Sp : ndarray, shape (k,)
+        Squared radii of the signed circles now and one step earlier.
+    csign : ndarray, shape (k,)
+        +1 cluster, -1 hole (float64).
+    chas_prev : ndarray, shape (k,), int64
+    dt_prev : float
+        The last step taken (0 before the first).
+    """
+
+    def __init__(self, X, offsets, shift, S, csign):
+        self.X = np.ascontiguousarray(X, dtype=np.float64).copy()
+        self.Xp = self.X.copy()
+        self.offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+        self.shift = np.ascontiguousarray(shift, dtype=np.float64)
+        self.has_prev = np.zeros(self.offsets.size - 1, np.int64)
+        self.S = np.ascontiguousarray(S, dtype=np.float64).copy()
+        self.Sp = self.S.copy()
+        self.csign = np.ascontiguousarray(csign, dtype=np.float64)
+        self.chas_prev = np.zeros(self.S.size, np.int64)
+        self.dt_prev = 0.0
+
+    def copy(self) -> StepperState:
+        new = StepperState.__new__(StepperState)
+        for k, v in self.__dict__.items():
+            setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
+        return new
+
+    def advance(
+        self,
+        dt: float,
+        n_steps: int,
+        *,
+        target: float,
+        lin: float,
+        h_lo: float,
+        h_hi: float,
+        area_min: float,
+        budget: float = math.inf,
+        bdf2: bool = True,
+        alpha: float = 1e-6,
+        allow_negative_circles: bool = False,
+        n_min: int = 8,
+        x_safe: float = 1.0,
+        q_safe: float = 1.5,
+        turning: bool = True,
+    ) -> tuple[int, int, float, float, int]:
+        r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
+
+        Parameters
+        ----------
+        dt : float
+            Step, ``> 0``.
+        n_steps : int
+            Maximum number of steps, ``>= 1``.
+        target, lin : float
+            Closure :math:`\sum_c a_c(f) + \pi\sum_k \mathrm{sign}_k S_k + \mathrm{lin}\, f =
+            \mathrm{target}` (raw signed areas; ``lin = L^2/mu`` for the reservoir, 0 for area).
+        h_lo, h_hi : float
+            Remesh band of segment lengths.
+        area_min : float
+            A closed loop with :math:`|a_c|` below this stops the chunk (``SMALL_LOOP``).
+        budget : float
+            Sum of per-step maximal marker displacements after which the chunk returns.
+        bdf2 : bool
+            Variable-step BDF2 (second order) where a previous step exists, else backward Euler.
+        alpha : float
+            Tangential friction (relative) used only on wrapping curves, whose tangential
+            translation is otherwise a null mode of the system.
+        allow_negative_circles : bool
+            Commit a step even if a circle's :math:`S` becomes negative.
+        n_min : int
+            Curves with at most this many markers never request coarsening.
+        x_safe : float
+            BDF2 is used on a curve only while the extrapolation
+            :math:`\omega |X^m_j - X^{m-1}_j|` stays below ``x_safe`` times the local segment
+            length (large steps in fast transients fall back to backward Euler, which is
+            unconditionally stable; smooth slow evolution gets second order).
+        q_safe : float
+            ... and only while the curve's max/min segment-length ratio is below ``q_safe``:
+            with the extrapolated metric the tangential (marker-spacing) mode of BDF2 is only
+            weakly damped, while the backward-Euler BGN step restores equidistribution.
+        turning : bool
+            Turning-angle-consistent curvature: the BGN curvature is rescaled per marker by
+            :math:`\gamma_j = K^{BGN}_j / K^{turn}_j` (measured on :math:`X^*`,
+            :math:`K^{turn}_j = \phi_j/\ell_j`, :math:`\phi_j` the turning angle), so that
+            :math:`\sum_j \ell_j K_j` is the exact total turning :math:`2\pi` of a closed loop
+            and a shrinking loop loses area at the exact rate :math:`2\pi` (docs/methods.md).
+
+        Returns
+        -------
+        steps, flag, f, displacement, curve : int, int, float, float, int
+            Steps committed, :class:`Flag` value, last :math:`f = \mu(n_g - n_g^{eq})`
+            (NaN if no step), displacement used, curve index that raised the flag (or -1).
+        """
+        from . import _stepper_kernels as K
+
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r}; allowed range: dt > 0")
+        if n_steps < 1:
+            raise ValueError(f"n_steps = {n_steps!r}; allowed range: n_steps >= 1")
+        cfg = np.zeros(K.N_CFG)
+        cfg[K.C_DT] = dt
+        cfg[K.C_DT_PREV] = self.dt_prev
+        cfg[K.C_NSTEPS] = n_steps
+        cfg[K.C_BDF2] = 1.0 if bdf2 else 0.0
+        cfg[K.C_TARGET] = target
+        cfg[K.C_LIN] = lin
+        cfg[K.C_HLO] = h_lo
+        cfg[K.C_HHI] = h_hi
+        cfg[K.C_AREA_MIN] = area_min
+        cfg[K.C_BUDGET] = budget
+        cfg[K.C_ALPHA] = alpha
+        cfg[K.C_ALLOW_NEG] = 1.0 if allow_negative_circles else 0.0
+        cfg[K.C_NMIN] = n_min
+        cfg[K.C_XSAFE] = x_safe
+        cfg[K.C_QSAFE] = q_safe
+        cfg[K.C_TURN] = 1.0 if turning else 0.0
+        out = np.zeros(K.N_OUT)
+        K._run_chunk(
+            self.X,
+            self.Xp,
+            self.offsets,
+            self.shift,
+            self.has_prev,
+            self.S,
+            self.Sp,
+            self.csign,
+            self.chas_prev,
+            cfg,
+            out,
+        )
+        self.dt_prev = float(out[K.O_DT_PREV])
+        return (
+            int(out[K.O_STEPS]),
+            int(out[K.O_FLAG]),
+            float(out[K.O_F]),
+            float(out[K.O_DISP]),
+            int(out[K.O_CURVE]),
+        )

@@ -1,0 +1,241 @@
+"""Simulation API: exact solutions, periodicity, events, restart, bad input, statuses."""
+
+import math
+
+import naive_geometry as naive
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from sharpfront import Params
+from sharpfront.front import FrontState
+from sharpfront.simulation import Simulation
+from sharpfront.trackers import CallbackTracker, SeriesTracker
+
+P = Params(n_star=0.2, C=0.3125, eps=0.3, L=100.0)  # mu = 0.808, ng_eq = 0.05
+
+
+def _circle_front(R, h, center=(50.0, 50.0), L=100.0):
+    m = int(round(2 * np.pi * R / h))
+    return FrontState.from_curves([naive.loop(center, R, m)], L)
+
+
+def test_circle_reservoir_against_ode():
+    """Single cluster, reservoir closure: R(t) within 1e-4 relative of the ODE
+    dR/dt = mu (eps - ng_eq - pi R^2/L^2) - 1/R (default step rule)."""
+    fr = _circle_front(20.0, 0.5)
+    sim = Simulation(fr, P, closure="reservoir", spacing=0.5)
+    T = [25.0, 50.0, 100.0, 200.0]
+    res = sim.run(200.0, snapshot_times=T)
+    assert res.success and res.status == "finished"
+    R0 = math.sqrt(fr.precipitate_area() / math.pi)
+    sol = solve_ivp(
+        lambda t, y: [P.growth_rate(y[0])],
+        (0, 200),
+        [R0],
+        rtol=1e-12,
+        atol=1e-12,
+        dense_output=True,
+    )
+    for t in T:
+        R = math.sqrt(res.snapshots[t].precipitate_area() / math.pi)
+        assert abs(R / sol.sol(t)[0] - 1) <= 1e-4, (t, R, sol.sol(t)[0])
+    # exact closure: A/L^2 + n_g = eps at every record
+    np.testing.assert_allclose(res.area / P.L**2 + res.ng, P.eps, rtol=0, atol=1e-14)
+    assert sol.sol(200.0)[0] > R0 + 4  # the test is not vacuous: the cluster grew
+
+
+def test_cluster_with_concentric_hole_area_closure():
+    """Area closure, cluster R with a concentric hole r: f = 0 and R^2, r^2 fall at rate 2."""
+    h = 0.25
+    R0, r0 = 12.0, 5.0
+    outer = naive.loop((50.0, 50.0), R0, int(2 * np.pi * R0 / h))
+    hole = naive.loop((50.0, 50.0), r0, int(2 * np.pi * r0 / h), cw=True)
+    fr = FrontState.from_curves([outer, hole], P.L)
+    sim = Simulation(fr, P, closure="area", spacing=h)
+    a0 = fr.signed_areas()
+    res = sim.run(8.0, snapshot_times=[8.0])
+    a = res.snapshots[8.0].signed_areas()
+    # exact: each |area| decreases by 2 pi t
+    np.testing.assert_allclose(np.abs(a), np.abs(a0) - 2 * np.pi * 8.0, rtol=2e-4)
+    assert res.area[-1] == pytest.approx(res.area[0], rel=1e-13)
+    assert res.ng[-1] == pytest.approx(P.ng_eq, abs=1e-4 / P.mu)  # f = 0
+
+
+def test_single_circle_area_closure_gibbs_thomson():
+    fr = _circle_front(10.0, 0.3)
+    sim = Simulation(fr, P, closure="area", spacing=0.3)
+    res = sim.run(20.0)
+    R = math.sqrt(res.area[-1] / math.pi)
+    assert res.ng[-1] == pytest.approx(P.ng_eq + 1.0 / (P.mu * R), rel=1e-4)
+
+
+def test_circle_across_boundary_same_as_centred():
+    """A circle straddling the corner evolves exactly like the same circle in the middle."""
+    h = 0.4
+    R = 9.0
+    m = int(round(2 * np.pi * R / h))
+    a = FrontState.from_curves([naive.loop((50.0, 50.0), R, m, modes=[(3, 0.1, 0.0)])], P.L)
+    b = FrontState.from_curves([naive.loop((1.0, 2.0), R, m, modes=[(3, 0.1, 0.0)])], P.L)
+    ra = Simulation(a, P, closure="reservoir", spacing=h).run(30.0, snapshot_times=[30.0])
+    rb = Simulation(b, P, closure="reservoir", spacing=h).run(30.0, snapshot_times=[30.0])
+    np.testing.assert_allclose(rb.ng, ra.ng, rtol=1e-12)
+    pa = ra.snapshots[30.0].points
+    pb = rb.snapshots[30.0].points + np.array([49.0, 48.0])
+    np.testing.assert_allclose(pb, pa, atol=1e-9)
+
+
+def test_two_competing_circles_vanishing_time():
+    """The smaller circle's vanishing time agrees with the two-circle ODE to <= 1e-3 relative
+    (default step rule; the loop is handed to the exact circle law when small)."""
+    h = 0.3
+    a = naive.loop((25.0, 50.0), 8.0, int(2 * np.pi * 8 / h))
+    b = naive.loop((70.0, 50.0), 14.0, int(2 * np.pi * 14 / h))
+    fr = FrontState.from_curves([a, b], P.L)
+    sim = Simulation(fr, P, closure="area", spacing=h, small_loops="demote")
+    res = sim.run(80.0)
+    assert res.success
+    r0 = np.sqrt(np.abs(fr.signed_areas()) / np.pi)
+
+    def rhs(t, y):
+        S1, r2 = y
+        r1 = math.sqrt(max(S1, 0.0))
+        f = 2.0 / (r1 + r2)  # area closure: sum of 2 pi R (f - 1/R) = 0
+        return [2 * (r1 * f - 1), f - 1 / r2]
+
+    ev = lambda t, y: y[0]  # noqa: E731
+    ev.terminal = True
+    sol = solve_ivp(rhs, (0, 200), [r0[0] ** 2, r0[1]], rtol=1e-12, atol=1e-14, events=ev)
+    t_ode = sol.t_events[0][0]
+    kinds = sim.event_log.kind
+    assert kinds == ["demote", "vanish"]
+    t_sim = sim.event_log.times("vanish")[0]
+    assert abs(t_sim / t_ode - 1) <= 1e-3, (t_sim, t_ode)
+    assert res.clusters[-1] == 1 and res.area[-1] == pytest.approx(res.area[0], rel=1e-12)
+
+
+def test_small_loop_without_topology_stops_cleanly():
+    fr = FrontState.from_curves(
+        [naive.loop((20.0, 20.0), 3.0, 40), naive.loop((60.0, 60.0), 15.0, 200)], P.L
+    )
+    sim = Simulation(fr, P, closure="area")
+    res = sim.run(100.0)
+    assert res.status == "topology" and not res.success
+    assert "loop id 0" in res.message
+    assert np.all(np.isfinite(sim.front.points))
+    assert res.t[-1] < 100.0
+
+
+def test_touching_clusters_without_topology_stop():
+    """Two growing clusters (reservoir closure) meet: the crossing check stops the run."""
+    fr = FrontState.from_curves(
+        [naive.loop((40.0, 50.0), 9.0, 120), naive.loop((60.5, 50.0), 9.0, 120)], P.L
+    )
+    sim = Simulation(fr, P, closure="reservoir")
+    res = sim.run(200.0)
+    assert res.status == "topology" and "touch or cross" in res.message
+    assert np.all(np.isfinite(sim.front.points))
+
+
+def test_trackers_snapshots_and_restart_bit_for_bit():
+    h = 0.5
+    fr = FrontState.from_curves([naive.ellipse_arclength((50.0, 50.0), 12.0, 6.0, 113)], P.L)
+    opts = dict(closure="reservoir", spacing=h)
+    sim = Simulation(fr, P, **opts)
+    tr = SeriesTracker(2.0)
+    saved = {}
+    grab = CallbackTracker(lambda m, t: saved.update(m.snapshot_arrays()), [4.0])
+    res = sim.run(10.0, trackers=[tr, grab], snapshot_times=[4.0, 10.0])
+    data = tr.as_arrays()
+    np.testing.assert_allclose(data["t"], np.arange(0.0, 10.1, 2.0))
+    assert set(res.snapshots) == {4.0, 10.0}
+    assert saved["t"] == 4.0
+    # restart from the state saved at t = 4 (same interrupts after it): same state at t = 10,
+    # bit for bit
+    arrays = {k: np.array(v) for k, v in saved.items()}
+    sim3 = Simulation.from_snapshot_arrays(arrays, P, closure="reservoir")
+    sim3.run(10.0, trackers=[SeriesTracker(2.0)])
+    np.testing.assert_array_equal(sim3.front.points, sim.front.points)
+    assert sim3.ng == sim.ng and sim3.t == sim.t and sim3.step_count == sim.step_count
+
+
+def test_circles_only_and_mixed():
+    """Signed circles alone follow the circle ODE; the cluster circle shrinks, a hole circle
+    in a box-filling precipitate too (area closure couples them)."""
+    fr = FrontState.empty(P.L, background=1)
+    circles = {
+        "centers": [[20, 20], [60, 60]],
+        "radii": [5.0, 8.0],
+        "ids": [0, 1],
+        "sign": [-1, -1],
+    }
+    sim = Simulation(fr, P, closure="area", circles=circles, dt=0.01)
+    res = sim.run(5.0)
+    r = sim.circles["radii"]
+
+    def rhs(t, y):
+        f = -2.0 / (y[0] + y[1])  # holes: sum 2 pi r (-f - 1/r) = 0
+        return [-f - 1 / y[0], -f - 1 / y[1]]
+
+    sol = solve_ivp(rhs, (0, 5), [5.0, 8.0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r, sol.y[:, -1], rtol=1e-5)
+    assert res.holes[-1] == 2 and res.area[-1] == pytest.approx(res.area[0], rel=1e-13)
+
+
+def test_stripe_wrapping_conserves_and_decays():
+    L = P.L
+    curves, w = naive.stripe_rims(L, 30.0, 70.0, 200, amp_lo=2.0, q=1)
+    fr = FrontState.from_curves(curves, L, winding=w)
+    sim = Simulation(fr, P, closure="area")
+    res = sim.run(50.0, snapshot_times=[50.0])
+    assert res.success
+    assert res.area[-1] == pytest.approx(4000.0, rel=1e-13)
+    y = res.snapshots[50.0].curve(0)[:, 1]
+    amp = 0.5 * np.ptp(y)
+    assert amp == pytest.approx(2.0 * math.exp(-((2 * math.pi / L) ** 2) * 50.0), rel=0.02)
+
+
+def test_bad_inputs():
+    good = _circle_front(5.0, 0.5)
+    with pytest.raises(ValueError, match="NaN"):
+        FrontState(np.full((4, 2), np.nan), [0, 4], 100.0)
+    with pytest.raises(ValueError, match="fewer than 3"):
+        FrontState(np.zeros((2, 2)), [0, 2], 100.0)
+    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    eight = FrontState.from_curves([np.c_[50 + 5 * np.sin(2 * t), 50 + 5 * np.sin(t)]], P.L)
+    with pytest.raises(ValueError, match="self-intersecting or overlapping"):
+        Simulation(eight, P)
+    overlap = FrontState.from_curves(
+        [naive.loop((50, 50), 5.0, 60), naive.loop((55, 50), 5.0, 60)], P.L
+    )
+    with pytest.raises(ValueError, match="self-intersecting or overlapping"):
+        Simulation(overlap, P)
+    with pytest.raises(ValueError, match="dt"):
+        Simulation(good, P, dt=0.0)
+    with pytest.raises(ValueError, match="dt"):
+        Simulation(good, P, dt=-1.0)
+    with pytest.raises(ValueError, match="closure"):
+        Simulation(good, P, closure="volume")
+    with pytest.raises(ValueError, match="params.L"):
+        Simulation(good, P.replace(L=50.0))
+    with pytest.raises(TypeError, match="params"):
+        Simulation(good, {"L": 100.0})
+    with pytest.raises(ValueError, match="spacing"):
+        Simulation(good, P, spacing=-1.0)
+    sim = Simulation(good, P)
+    sim.run(1.0)
+    with pytest.raises(ValueError, match="t_end"):
+        sim.run(0.5)
+    with pytest.raises(ValueError, match="radii"):
+        Simulation(good, P, circles={"centers": [[1, 1]], "radii": [-1.0], "ids": [7], "sign": [1]})
+
+
+def test_huge_step_never_nan():
+    """A step 10^5 x the explicit limit: the run finishes or reports 'unstable', never NaN."""
+    fr = FrontState.from_curves([naive.flower((50.0, 50.0), 10.0, 6, 0.4, 200)], P.L)
+    h = fr.perimeters()[0] / 200
+    sim = Simulation(fr, P, closure="area", dt=1e5 * h * h / 2)
+    res = sim.run(5e5 * h * h)
+    assert res.status in ("finished", "unstable")
+    assert np.all(np.isfinite(sim.front.points)) and np.isfinite(sim.ng)
+    assert res.area[-1] == pytest.approx(res.area[0], rel=1e-12)

@@ -1,0 +1,190 @@
+"""The compiled stepper against the dense numpy reference, exact conservation, stability."""
+
+import math
+
+import naive_geometry as naive
+import numpy as np
+import pytest
+
+from sharpfront.front import FrontState
+from sharpfront.stepper import Flag, StepperState, default_dt
+
+
+def _state(curves, windings, L, S=(), sign=()):
+    fr = FrontState.from_curves(curves, L, winding=windings)
+    st = StepperState(
+        fr.points,
+        fr.offsets,
+        L * fr.winding.astype(float),
+        np.array(S, float),
+        np.array(sign, float),
+    )
+    return fr, st
+
+
+def _curves_of(st):
+    return [st.X[st.offsets[c] : st.offsets[c + 1]].copy() for c in range(st.offsets.size - 1)]
+
+
+KW = dict(h_lo=0.0, h_hi=1e9, area_min=0.0)
+
+
+def _scene(rng):
+    L = 40.0
+    a = naive.loop((5.0, 6.0), 4.0, 23, modes=[(2, 0.2, 0.1), (3, 0.05, 0.0)])
+    b = naive.loop((25.0, 25.0), 6.0, 31, modes=[(4, 0.1, 0.0)])
+    hole = naive.loop((25.0, 25.0), 2.0, 12, cw=True)
+    rims, w = naive.stripe_rims(L, 12.0, 18.0, 19, amp_lo=0.8, q=1)
+    curves = [a + rng.normal(0, 0.02, a.shape), b, hole, *rims]
+    windings = [[0, 0], [0, 0], [0, 0], *w]
+    return L, curves, windings
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_one_step_matches_dense_reference(closure, rng):
+    L, curves, windings = _scene(rng)
+    S = np.array([4.0, 1.5])
+    sign = np.array([1.0, -1.0])
+    fr, st = _state(curves, windings, L, S, sign)
+    raw0 = float(np.sum(fr.signed_areas()) + np.pi * np.sum(sign * S))
+    lin = 0.0 if closure == "area" else L * L / 0.8
+    target = raw0 if closure == "area" else raw0 + 3.0  # reservoir: some imbalance
+    dt = 0.3
+    steps, flag, f, _, _ = st.advance(dt, 1, target=target, lin=lin, alpha=1e-6, **KW)
+    assert steps == 1 and flag == Flag.DONE
+    new, f0, Sn = naive.bgn_step(
+        curves, windings, L, dt, target, lin, circles=(S, S, sign, np.zeros(2, bool)), alpha=1e-6
+    )
+    assert f == pytest.approx(f0, rel=1e-9, abs=1e-12)
+    for X, X0 in zip(_curves_of(st), new):
+        np.testing.assert_allclose(X, X0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(st.S, Sn, rtol=1e-12)
+
+
+def test_bdf2_step_matches_dense_reference(rng):
+    L, curves, windings = _scene(rng)
+    S = np.array([4.0, 1.5])
+    sign = np.array([1.0, -1.0])
+    fr, st = _state(curves, windings, L, S, sign)
+    target = float(np.sum(fr.signed_areas()) + np.pi * np.sum(sign * S))
+    st.advance(0.2, 1, target=target, lin=0.0, **KW)  # first step: backward Euler
+    prev = _curves_of(st)
+    prevS = st.S.copy()
+    X1 = [c.copy() for c in _curves_of(st)]
+    # second step with a different size: variable-step BDF2, omega = 0.3 / 0.2
+    Xm1 = [st.Xp[st.offsets[c] : st.offsets[c + 1]].copy() for c in range(len(curves))]
+    Sm1 = st.Sp.copy()
+    steps, flag, f, _, _ = st.advance(
+        0.3, 1, target=target, lin=0.0, x_safe=np.inf, q_safe=np.inf, **KW
+    )
+    assert steps == 1
+    new, f0, Sn = naive.bgn_step(
+        X1,
+        windings,
+        L,
+        0.3,
+        target,
+        0.0,
+        prev=Xm1,
+        omega=1.5,
+        circles=(prevS, Sm1, sign, np.ones(2, bool)),
+        alpha=1e-6,
+    )
+    assert f == pytest.approx(f0, rel=1e-9)
+    for X, X0 in zip(_curves_of(st), new):
+        np.testing.assert_allclose(X, X0, atol=1e-9)
+    np.testing.assert_allclose(st.S, Sn, rtol=1e-12)
+    del prev
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_conservation_round_off_1e5_steps(closure, rng):
+    """A/L^2 + n_g (reservoir) or A (area) stays fixed to 1e-12 relative over 10^5 steps."""
+    L = 30.0
+    mu, ng_eq, eps = 3.0, 0.05, 0.3
+    a = naive.loop((8.0, 8.0), 6.0, 24, modes=[(2, 0.3, 0.0)])
+    fr, st = _state([a], [[0, 0]], L)
+    L2 = L * L
+    if closure == "area":
+        target, lin = float(np.sum(fr.signed_areas())), 0.0
+    else:
+        target, lin = L2 * (eps - ng_eq), L2 / mu
+    vals = []
+    f = 0.0
+    for _ in range(10):
+        steps, flag, f, _, _ = st.advance(0.05, 10_000, target=target, lin=lin, **KW)
+        assert steps == 10_000 and flag == Flag.DONE
+        A = float(np.sum(FrontState(st.X, st.offsets, L).signed_areas()))
+        vals.append(A / L2 + ng_eq + f / mu if closure == "reservoir" else A)
+    vals = np.array(vals)
+    ref = eps if closure == "reservoir" else target
+    assert np.max(np.abs(vals - ref)) <= 1e-12 * abs(ref)
+    assert np.all(np.isfinite(st.X))
+
+
+def test_regular_polygon_is_stationary_under_area_closure():
+    m, r = 64, 5.0
+    fr, st = _state([naive.loop((10.0, 10.0), r, m)], [[0, 0]], 40.0)
+    target = float(fr.signed_areas()[0])
+    steps, flag, f, _, _ = st.advance(10.0, 50, target=target, lin=0.0, **KW)
+    np.testing.assert_allclose(st.X, fr.points, atol=1e-11)
+    # f balances the scheme's curvature: the turning angle per unit length, (2 pi/m) / h
+    h = 2 * r * math.sin(math.pi / m)
+    assert f == pytest.approx((2 * math.pi / m) / h, rel=1e-12)
+    # without the turning correction: the BGN curvature 1/(r cos(pi/m))
+    st2 = _state([naive.loop((10.0, 10.0), r, m)], [[0, 0]], 40.0)[1]
+    _, _, f2, _, _ = st2.advance(10.0, 5, target=target, lin=0.0, turning=False, **KW)
+    assert f2 == pytest.approx(1.0 / (r * math.cos(math.pi / m)), rel=1e-12)
+
+
+def test_large_step_stability_flower():
+    """Flower k=6, a=0.4 at dt = 1000 x h^2/2 for 200 steps: finite, no reversed segments,
+    area kept, perimeter decreasing, spacing ratio <= 3."""
+    m = 192
+    fr, st = _state([naive.flower((20.0, 20.0), 8.0, 6, 0.4, m)], [[0, 0]], 40.0)
+    h = float(np.mean(fr.perimeters()) / m)
+    target = float(fr.signed_areas()[0])
+    dt = 1000 * h * h / 2
+    P = [fr.perimeters()[0]]
+    for _ in range(20):
+        steps, flag, f, _, _ = st.advance(dt, 10, target=target, lin=0.0, **KW)
+        assert flag == Flag.DONE and steps == 10
+        cur = FrontState(st.X, st.offsets, 40.0)
+        P.append(cur.perimeters()[0])
+        assert abs(cur.signed_areas()[0] - target) < 1e-12 * target
+    assert np.all(np.diff(P) < 0)
+    seg = np.linalg.norm(np.diff(np.vstack([st.X, st.X[:1]]), axis=0), axis=1)
+    assert seg.max() / seg.min() < 3.0
+
+
+def test_flags_remesh_small_loop_and_bad_dt():
+    fr, st = _state([naive.loop((10.0, 10.0), 3.0, 32)], [[0, 0]], 40.0)
+    target = float(fr.signed_areas()[0])
+    h = 2 * np.pi * 3.0 / 32
+    steps, flag, *_ = st.advance(
+        0.1, 10, target=target, lin=0.0, h_lo=0.0, h_hi=0.5 * h, area_min=0.0
+    )
+    assert steps == 1 and flag == Flag.REMESH
+    steps, flag, f, d, curve = st.advance(
+        0.1, 10, target=target, lin=0.0, h_lo=0.0, h_hi=1e9, area_min=100.0
+    )
+    assert flag == Flag.SMALL_LOOP and curve == 0
+    with pytest.raises(ValueError, match="dt"):
+        st.advance(0.0, 1, target=target, lin=0.0, **KW)
+    with pytest.raises(ValueError, match="n_steps"):
+        st.advance(0.1, 0, target=target, lin=0.0, **KW)
+
+
+def test_circle_vanish_flag_does_not_commit():
+    fr, st = _state([naive.loop((10.0, 10.0), 5.0, 32)], [[0, 0]], 40.0, [0.01], [1.0])
+    target = float(fr.signed_areas()[0]) + np.pi * 0.01
+    X0 = st.X.copy()
+    steps, flag, *_ = st.advance(1.0, 5, target=target, lin=0.0, **KW)
+    assert steps == 0 and flag == Flag.CIRCLE_VANISH
+    np.testing.assert_array_equal(st.X, X0)
+
+
+def test_default_dt_rule():
+    assert default_dt(0.5, math.inf) == pytest.approx(25.0)
+    assert default_dt(0.5, 10.0) == pytest.approx(0.5)
+    assert default_dt(0.5, 0.1) == pytest.approx(0.125)
