@@ -377,3 +377,18 @@ def test_mobility_integrals_closed_form(n_star):
     if ng_eq < 0.99:  # a valid Params exists: the mobility from these integrals is Params.mu
         p = Params(n_star=n_star, C=C, eps=0.99, L=10.0)
         assert C * m**3 / 6 / (dil + den) == pytest.approx(p.mu, rel=1e-10)
+
+
+def test_ng_peaks_at_vanishings_area_closure():
+    """Fig. 1 fine structure: under the area closure mu delta = N / sum R rises as a circle
+    shrinks to nothing (sum R drops like sqrt(t_v - t)) and falls by 1/sum R when it vanishes."""
+    r0 = np.array([4.0, 9.0, 11.0])
+    sol = ref.circles(P, r0, 200.0)
+    tv = sol.vanish_times[0]
+    assert np.isfinite(tv)
+    eps_t = 1e-6 * tv
+    before, after = sol.mu_delta(tv - eps_t), sol.mu_delta(tv + eps_t)
+    S = sol.radii(tv + eps_t).sum()
+    assert before - after == pytest.approx(1.0 / S, rel=1e-3)
+    ts = np.linspace(0.5 * tv, tv - eps_t, 50)
+    assert np.all(np.diff(sol.mu_delta(ts)) > 0)  # rising into the vanishing
