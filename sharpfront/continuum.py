@@ -681,8 +681,33 @@ class ContinuumSolver:
         return out
 
     def snapshot_arrays(self) -> dict:
-        """The field and time (restarting from it restarts the multistep history)."""
-        return {"n": self.n.copy(), "t": np.float64(self.t), "ng": np.float64(self.ng)}
+        """Numpy arrays that restart the run bit for bit (field, time, step, multistep history)."""
+        out = {
+            "n": self.n.copy(),
+            "t": np.float64(self.t),
+            "ng": np.float64(self.ng),
+            "dt": np.float64(self.dt),
+        }
+        if self._nhat_prev is not None:
+            out["nhat_prev"] = self._nhat_prev.copy()
+            out["fhat_prev"] = self._fhat_prev.copy()
+            out["h_prev"] = np.float64(self._h_prev)
+        return out
+
+    @classmethod
+    def from_snapshot_arrays(cls, arrays, params, **options) -> ContinuumSolver:
+        """A solver (same ``options`` as the constructor, ``N``/``dim`` from the field) resuming
+        from :meth:`snapshot_arrays`."""
+        n = np.asarray(arrays["n"], dtype=np.float64)
+        options.setdefault("dim", n.ndim)
+        solver = cls(params, n.shape[0], **options)
+        solver.set_state(n, float(arrays["t"]))
+        solver.dt = float(arrays["dt"])
+        if "nhat_prev" in arrays:
+            solver._nhat_prev = np.array(arrays["nhat_prev"], dtype=np.complex128)
+            solver._fhat_prev = np.array(arrays["fhat_prev"], dtype=np.complex128)
+            solver._h_prev = float(arrays["h_prev"])
+        return solver
 
     # -------------------------------------------------------------- stepping
     def _step(self, h: float) -> None:

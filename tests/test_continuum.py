@@ -156,6 +156,13 @@ def test_determinism_and_restart(rng):
     r1 = ContinuumSolver(P02, 32).run(a, 30.0)
     r2 = ContinuumSolver(P02, 32).run(b, 30.0)
     assert np.array_equal(r1.final, r2.final) and np.array_equal(r1.ng, r2.ng)
+    # restart from a snapshot reproduces the uninterrupted run bit for bit
+    s = ContinuumSolver(P02, 32, dt=0.5)
+    full = s.run(a, 40.0).final
+    s = ContinuumSolver(P02, 32, dt=0.5)
+    s.run(a, 20.0)
+    s2 = ContinuumSolver.from_snapshot_arrays(s.snapshot_arrays(), P02, dt=0.5)
+    assert np.array_equal(s2.run(None, 40.0).final, full)
 
 
 def test_snapshots_and_trackers_hit_times():
