@@ -407,7 +407,7 @@ def dask_client():
     os.environ["PYTHONPATH"] = TESTS_DIR + (os.pathsep + old if old else "")
     try:
         cluster = distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         )
         client = distributed.Client(cluster)
         yield client
@@ -511,6 +511,31 @@ def test_cli_scene_sweep_with_dotted_grid(tmp_path, capsys):
         assert (tmp_path / "sw_sweep" / "tasks" / r["key"] / "run").is_dir()
     assert main(["sweep", str(tmp_path / "sw.toml"), "--dry-run"]) == 0
     assert "4 tasks of sharpfront.sweep:run_scene_task" in capsys.readouterr().out
+
+
+def test_cli_task_module_beside_file_and_local_scheduler(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    from sharpfront.cli import main
+
+    monkeypatch.setattr(sys, "path", list(sys.path))  # the command adds the file's folder
+    monkeypatch.setenv("PYTHONPATH", os.environ.get("PYTHONPATH", ""))
+    (tmp_path / "mytasks_cli.py").write_text(
+        "def run(params, seed, out_dir, k=1):\n"
+        "    return {'v': params.L * k, 'seed_mod': seed % 7}\n"
+    )
+    (tmp_path / "s.toml").write_text(
+        '[sweep]\ntask = "mytasks_cli:run"\nseeds = 2\n'
+        "[params]\nn_star = 0.2\nC = 0.3125\neps = 0.3\nL = 100.0\n"
+        "[grid]\nL = [100.0, 200.0]\n[kwargs]\nk = 3\n"
+    )
+    assert main(["sweep", str(tmp_path / "s.toml"), "--workers", "2"]) == 0
+    rc = main(["sweep", str(tmp_path / "s.toml"), "--scheduler", "local", "--workers", "2",
+               "--out", str(tmp_path / "d")])  # fmt: skip
+    assert rc == 0
+    a, b = load_sweep(tmp_path / "s_sweep"), load_sweep(tmp_path / "d")
+    assert [r["v"] for r in a.table] == [300.0, 300.0, 600.0, 600.0]
+    assert strip_run_columns(a.table) == strip_run_columns(b.table)
+    assert {r["pid"] for r in b.table}.isdisjoint({r["pid"] for r in a.table} | {os.getpid()})
 
 
 def test_cli_bad_file(tmp_path, capsys):

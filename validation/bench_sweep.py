@@ -127,7 +127,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         if LocalCluster is not None:
             with (
                 LocalCluster(
-                    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+                    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
                 ) as cluster,  # fmt: skip
                 Client(cluster) as client,
             ):

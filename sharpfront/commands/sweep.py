@@ -25,7 +25,9 @@ A sweep file:
   [kwargs]                     # fixed keyword arguments of the task
   spread = 0.2
 
-Running it again into the same out_dir skips the tasks already done.
+Running it again into the same out_dir skips the tasks already done. A task module in the
+sweep file's folder is importable (task = "mytasks:run" for mytasks.py beside it), except on
+a remote Dask cluster, whose workers must be able to import it themselves.
 """
 
 
@@ -56,11 +58,20 @@ def configure(parser):
 
 
 def main(args) -> int:
+    import os
     from pathlib import Path
 
     from ..sweep import _plan, expand_grid, read_sweep_file, sweep
 
     spec = read_sweep_file(args.file)
+    # a task module next to the sweep file is importable (here, by forked workers and by the
+    # processes of --scheduler local, which inherit PYTHONPATH)
+    here = str(Path(args.file).resolve().parent)
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    if args.scheduler == "local":
+        old = os.environ.get("PYTHONPATH")
+        os.environ["PYTHONPATH"] = here + (os.pathsep + old if old else "")
     if args.out is not None:
         spec["out_dir"] = Path(args.out)
     if args.workers is not None and args.workers < 1:
@@ -89,7 +100,7 @@ def main(args) -> int:
         if args.scheduler == "local":
             cluster = LocalCluster(
                 n_workers=args.workers, threads_per_worker=1, processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",
             )  # fmt: skip
             client = Client(cluster)
         else:
