@@ -1,0 +1,136 @@
+r"""Stress test of the topology surgery: >= 1000 random scenes, count of failures (target 0).
+
+Scenes come from ``tests/naive_topology.py::random_scene`` (the generator the property tests use):
+1-8 clusters (circles, wobbly loops, squares, jittered polygons) placed at random or snapped next
+to each other with a gap in ``[-0.4 d, 1.5 d]`` (shallow overlaps that cross, near-coincident
+edges, contacts across the periodic boundary), holes near their cluster's rim, sometimes a stripe,
+sometimes inverted (holes in a box-filling precipitate).
+
+Two phases, each over ``N`` scenes:
+
+1. **surgery** — one :meth:`Topology.apply` on the raw scene. A failure is an exception, an
+   invalid front (:func:`sharpfront.validity.check_front`), a contact still due afterwards, or a
+   change of the precipitate area (circles included) above 1e-12 relative.
+2. **dynamics** — the repaired scene runs through :class:`sharpfront.Simulation` with
+   ``Topology(validate=True)`` to t = 300 (area or reservoir closure, random supersaturation), so
+   each scene goes through many events (merges, pinches, escapes, vanishings). A failure is an
+   exception, a status other than "finished", or a drift of the conserved quantity above 1e-10.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+from _common import SUITE_DIR, Claim, figure_path, script_main, write_json
+
+sys.path.insert(0, str(SUITE_DIR.parent / "tests"))
+
+
+def _surgery(seed, h=1.0):
+    import naive_topology as naive
+
+    from sharpfront.events import EventLog
+    from sharpfront.topology import Topology
+    from sharpfront.validity import check_front
+
+    rng = np.random.default_rng(seed)
+    f, _ = naive.random_scene(rng, L=60.0, h=h, max_overlap=float(rng.choice([0.0, 0.2, 0.4])))
+    top = Topology()
+    log = EventLog()
+    A0 = f.precipitate_area()
+    g, c = top.apply(f, 0.0, log, spacing=h)
+    A1 = g.precipitate_area() + float(np.sum(c["sign"] * np.pi * c["radii"] ** 2))
+    probs = check_front(g)
+    if probs:
+        return "invalid: " + "; ".join(probs[:3]), log.kind
+    if top.needs_surgery(g, h):
+        return "contact still due after apply", log.kind
+    if abs(A1 - A0) > 1e-12 * max(A0, 1.0):
+        return f"area changed by {abs(A1 - A0) / max(A0, 1.0):.3g} relative", log.kind
+    return None, log.kind
+
+
+def _dynamics(seed, h=1.0, t_end=300.0):
+    import naive_topology as naive
+
+    from sharpfront import Params
+    from sharpfront.events import EventLog
+    from sharpfront.simulation import Simulation
+    from sharpfront.topology import Topology
+
+    rng = np.random.default_rng(seed)
+    Lb = 60.0
+    f, _ = naive.random_scene(rng, L=Lb, h=h, max_overlap=0.2)
+    top = Topology(validate=True)
+    f, circ = top.apply(f, 0.0, EventLog(), spacing=h)
+    A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
+    closure = "area" if rng.uniform() < 0.5 else "reservoir"
+    eps = min(0.9, A / Lb**2 + 0.05 + rng.uniform(0.0, 0.15))
+    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
+    sim = Simulation(f, p, closure=closure, spacing=h, topology=top, circles=circ)
+    r = sim.run(t_end)
+    if r.status != "finished":
+        return f"status {r.status}: {r.message}", r.events.kind
+    cons = r.area + (r.ng * Lb**2 if closure == "reservoir" else 0.0)
+    drift = float(np.max(np.abs(cons - cons[0])) / abs(cons[0]))
+    if drift > 1e-10:
+        return f"conserved quantity drifted by {drift:.3g}", r.events.kind
+    return None, r.events.kind
+
+
+def _phase(fn, seeds):
+    fails, kinds = [], {}
+    t0 = time.perf_counter()
+    for s in seeds:
+        try:
+            why, ks = fn(int(s))
+        except Exception as exc:  # a crash is a failure to report, not to hide
+            why, ks = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=2)[-300:]}", []
+        for k in ks:
+            kinds[k] = kinds.get(k, 0) + 1
+        if why:
+            fails.append({"seed": int(s), "why": why})
+    return fails, kinds, time.perf_counter() - t0
+
+
+def run(quick: bool, out_dir: Path) -> list[Claim]:
+    import matplotlib.pyplot as plt
+
+    n = 200 if quick else 1000
+    seeds = np.arange(n) + 7_000_000
+    res = {}
+    for name, fn in (("surgery", _surgery), ("dynamics", _dynamics)):
+        fails, kinds, wall = _phase(fn, seeds)
+        res[name] = {"n": n, "failures": fails, "events": kinds, "wall_s": wall}
+        print(f"{name}: {len(fails)} failures of {n} scenes in {wall:.1f} s; events {kinds}")
+    fig = figure_path(out_dir, "stress_events")
+    fg, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    for ax, name in zip(axes, res):
+        k = res[name]["events"]
+        ax.bar(list(k), list(k.values()))
+        ax.set_title(f"{name}: {n} scenes, {len(res[name]['failures'])} failures", fontsize=9)
+        ax.tick_params(axis="x", rotation=45, labelsize=7)
+    fg.tight_layout()
+    fg.savefig(fig, dpi=110)
+    plt.close(fg)
+    write_json(out_dir, "stress_topology", res)
+    return [
+        Claim.check(
+            f"{name}: failures over {n} random scenes",
+            len(res[name]["failures"]),
+            0,
+            0,
+            figures=[fig],
+            details=f"{sum(res[name]['events'].values())} events {res[name]['events']}; "
+            f"wall {res[name]['wall_s']:.1f} s; first failures {res[name]['failures'][:3]}",
+        )
+        for name in res
+    ]
+
+
+if __name__ == "__main__":
+    raise SystemExit(script_main(run, __file__))
