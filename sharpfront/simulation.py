@@ -577,7 +577,9 @@ class Simulation:
 
     def _apply_topology(self) -> None:
         A = self.area
-        new_front, new_circles = self.topology.apply(self.front, self.t, self.event_log)
+        fr = self.front
+        self.topology.needs_surgery(fr, self.spacing)  # also tells the hook the spacing
+        new_front, new_circles = self.topology.apply(fr, self.t, self.event_log)
         old_ids = {int(i): k for k, i in enumerate(self._ids)}
         old_sizes = np.diff(self.state.offsets)
         keep = np.full(new_front.n_curves, -1, np.int64)
