@@ -890,7 +890,8 @@ def planar_front_speed(
     t_end : float, optional
         Default: long enough for the slowest bulk relaxation rate
         :math:`\lambda_{min} = \min(n_*, C g (1 - n_*))/e^2` (15 e-folds) and for the front to
-        cross ``travel_cells`` grid cells.
+        cross ``travel_cells`` grid cells (at the speed :math:`\mu |n_g - n_g^{eq}|`), the latter
+        capped at ``t = 1e5``.
     width_scale, scheme
         As in :class:`ContinuumSolver`.
 
@@ -913,7 +914,7 @@ def planar_front_speed(
     lam_min = min(ns, params.C * g * (1.0 - ns)) / (e * e)
     v_guess = abs(params.mu * (ng - params.ng_eq)) + 1e-12
     if t_end is None:
-        t_end = max(15.0 / lam_min, travel_cells * dx / v_guess)
+        t_end = max(15.0 / lam_min, min(travel_cells * dx / v_guess, 1e5))
     t_end = float(t_end)
     travel = 1.5 * v_guess * t_end + 10 * dx
     x_den, x_dil = front_extent(params, 1e-7, e)

@@ -140,12 +140,15 @@ def run(quick: bool, out_dir: Path):
     log(f"planar edge {r_c1:.5f} (predicted {r_pred:.5f})")
 
     # ---- B: finite box, one cluster
-    cases = [(128.0, 1.0, 3)] if quick else [(64.0, 1.0, 5), (128.0, 1.0, 5), (128.0, 0.5, 4)]
+    # (L, dx, bisection steps, half-width of the starting bracket around the sharp edge)
+    if quick:
+        cases = [(128.0, 1.0, 3, 0.04)]
+    else:
+        cases = [(64.0, 1.0, 5, 0.08), (128.0, 1.0, 5, 0.08), (128.0, 0.5, 2, 0.02)]
     t_max = 20000.0
     rows2, edges = [], []
-    for L, dx, steps in cases:
+    for L, dx, steps, width in cases:
         r_L = finite_box_edge(L)
-        width = 0.04 if quick else 0.08
         lo, hi, runs, ok = bisect_edge(L, dx, r_L - width, r_L + width, steps, t_max, log)
         edges.append(
             {
@@ -164,7 +167,7 @@ def run(quick: bool, out_dir: Path):
 
     # a coarse scan across both windows in the smallest box: nothing survives far above r_pred
     scan_rs = (1.1, 1.3, 1.45, 1.6, 2.0, 4.0, 8.5) if not quick else (1.3, 2.0, 8.5)
-    Ls = cases[0][0]
+    Ls = 128.0
     scan = []
     for r in scan_rs:
         fate, t, m, ng, n = cluster_fate(r, Ls, 1.0, t_max)
