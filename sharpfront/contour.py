@@ -167,13 +167,13 @@ def _segments(n: np.ndarray, level: float):
 def _cycles(tail, head, disp, node_pos, N):
     """Follow the permutation tail -> head; return (list of (m,2) point arrays, windings)."""
     S = tail.size
-    order = np.argsort(tail, kind="stable")
-    tail_s = tail[order]
-    if np.unique(tail_s).size != S:
+    seg_of_tail = np.full(2 * N * N, -1, dtype=np.int64)
+    seg_of_tail[tail] = np.arange(S)
+    if np.count_nonzero(seg_of_tail >= 0) != S:
         raise RuntimeError("internal error: a crossing is the tail of two segments")
-    # next segment after segment s is the one whose tail is head[s]
-    pos_of_tail = {int(t): int(order[k]) for k, t in enumerate(tail_s)}
-    nxt = np.fromiter((pos_of_tail[int(h)] for h in head), dtype=np.int64, count=S)
+    nxt = seg_of_tail[head]  # the segment after s starts where s ends
+    if np.any(nxt < 0):
+        raise RuntimeError("internal error: a crossing is the head of a segment but no tail")
     visited = np.zeros(S, dtype=bool)
     curves, windings = [], []
     for s0 in range(S):
