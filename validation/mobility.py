@@ -112,7 +112,8 @@ def run(quick: bool, out_dir: Path):
         title="symmetric (o, ~d^2) vs one-sided (s, ~d)",
     )
     for ax in axes:
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(figure_path(out_dir, "mobility"), dpi=110)
     plt.close(fig)
