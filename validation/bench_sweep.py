@@ -172,10 +172,16 @@ def bench(quick: bool, out_dir: Path) -> dict:
                                and r["executor"] == "processes" and r["workers"] == 2)  # fmt: skip
         cpu_share_2 = statistics.median(r["cpu_share"] for r in rows if r["task"] == kind
                                         and r["executor"] == "processes" and r["workers"] == 2)  # fmt: skip
+        w1 = [r["wall_s"] for r in rows if r["task"] == kind and r["executor"] == "processes"
+              and r["workers"] == 1]  # fmt: skip
+        w2 = [r["wall_s"] for r in rows if r["task"] == kind and r["executor"] == "processes"
+              and r["workers"] == 2]  # fmt: skip
         summary[kind] = {
             "wall_1_worker_s": t1,
             "wall_2_workers_s": t2,
             "speedup": t1 / t2,
+            # each 2-worker run against the 1-worker run just before it (load drifts slowly)
+            "speedup_paired": [a / b for a, b in zip(w1, w2)],
             # CPU the 2 workers got while in a task, per second of task wall time (1 = a full
             # core each); below 1 they waited for cores the other jobs on the machine held
             "cpu_share_2_workers": cpu_share_2,
