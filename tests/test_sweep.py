@@ -372,6 +372,36 @@ def test_worker_crash_is_isolated_and_resumable(tmp_path):
     assert res2.n_run == 1 and res2.complete
 
 
+def test_given_process_pool_that_breaks_is_replaced(tmp_path):
+    crash = tmp_path / "CRASH"
+    crash.touch()
+    pool = cf.ProcessPoolExecutor(max_workers=2)
+    try:
+        with pytest.warns(RuntimeWarning, match="broke"):
+            res = sweep(
+                sweep_tasks.noisy_mean,
+                grid={"L": [1.0, 2.0, 3.0]},
+                params=P0,
+                kwargs={"crash_file": str(crash), "bad_L": 2.0},
+                executor=pool,
+                out_dir=tmp_path / "s",
+            )
+    finally:
+        pool.shutdown()
+    assert [r["status"] for r in res.table] == ["ok", "crashed", "ok"]
+
+
+def test_default_executor_is_a_pool_sized_to_the_machine():
+    from sharpfront.sweep import _Engine
+
+    eng = _Engine(None, None)
+    try:
+        assert isinstance(eng.ex, cf.ProcessPoolExecutor)
+        assert eng.workers == eng.window == len(os.sched_getaffinity(0))
+    finally:
+        eng.close()
+
+
 def test_given_executor_is_used_and_not_shut_down(tmp_path):
     with cf.ThreadPoolExecutor(max_workers=2) as ex:
         res = sweep(
@@ -445,6 +475,14 @@ def test_local_pool_and_dask_give_identical_tables(tmp_path, dask_client):
         **spec,
     )
     assert again.n_run == 3 and again.complete
+    # a scheduler address: the sweep opens (and closes) its own client
+    by_address = sweep(
+        sweep_tasks.noisy_mean,
+        out_dir=tmp_path / "addr",
+        executor=dask_client.scheduler.address,
+        **spec,
+    )
+    assert strip_run_columns(by_address.table) == strip_run_columns(again.table)
     relax = dict(grid={"L": [100.0, 300.0]}, params=P0, seeds=2)
     a = sweep(relax_single_cluster, out_dir=tmp_path / "ra", executor="serial", **relax)
     b = sweep(relax_single_cluster, out_dir=tmp_path / "rb", executor=dask_client, **relax)
