@@ -5,7 +5,7 @@ Private module; the public entry points are :class:`sharpfront.stepper.Stepper` 
 
 Layout of the float64 configuration vector ``cfg`` (indices below):
 dt, dt_prev, n_steps, bdf2, target, lin, h_lo, h_hi, area_min, disp_budget, alpha_t,
-allow_negative_circles, n_min, x_safe, q_safe, turn.
+allow_negative_circles, n_min, x_safe, q_safe, turn, r_max.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ C_NMIN = 12
 C_XSAFE = 13
 C_QSAFE = 14
 C_TURN = 15
-N_CFG = 16
+C_RMAX = 16
+N_CFG = 17
 
 # out indices
 O_STEPS = 0
@@ -158,6 +159,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     x_safe = cfg[C_XSAFE]
     q_safe = cfg[C_QSAFE]
     turn = cfg[C_TURN] != 0.0
+    r_max = cfg[C_RMAX]
 
     Xs = np.empty((M, 2))
     U = np.empty((M, 2))
@@ -226,10 +228,35 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 bb = 0.0
                 om = 0.0
             dtp = dt / aa
-            for k in range(m):
-                i = o0 + k
-                Xs[i, 0] = X[i, 0] + om * (X[i, 0] - Xp[i, 0])
-                Xs[i, 1] = X[i, 1] + om * (X[i, 1] - Xp[i, 1])
+            if om == 0.0:
+                for k in range(m):
+                    i = o0 + k
+                    Xs[i, 0] = X[i, 0]
+                    Xs[i, 1] = X[i, 1]
+            else:
+                # extrapolate the NORMAL part of the last displacement only: the tangential part
+                # is a reparametrisation, and extrapolating it feeds a weakly damped tangential
+                # (marker-spacing) mode of BDF2; the normal part carries the 2nd-order geometry
+                for k in range(m):
+                    i = o0 + k
+                    if k == 0:
+                        px = X[o1 - 1, 0] - wx
+                        py = X[o1 - 1, 1] - wy
+                    else:
+                        px = X[i - 1, 0]
+                        py = X[i - 1, 1]
+                    if k == m - 1:
+                        qx = X[o0, 0] + wx
+                        qy = X[o0, 1] + wy
+                    else:
+                        qx = X[i + 1, 0]
+                        qy = X[i + 1, 1]
+                    nx = qy - py
+                    ny = px - qx
+                    nn = nx * nx + ny * ny
+                    pr = om * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1])) / nn
+                    Xs[i, 0] = X[i, 0] + pr * nx
+                    Xs[i, 1] = X[i, 1] + pr * ny
             # segment lengths h_{k+1/2} of the (extrapolated) geometry
             for k in range(m):
                 i = o0 + k
@@ -471,6 +498,8 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 flag = F_SMALL_LOOP
                 out[O_CURVE] = c
                 break
+            smin = np.inf
+            smax = 0.0
             for k in range(m):
                 i = o0 + k
                 if k == m - 1:
@@ -480,10 +509,15 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                     qx = X[i + 1, 0]
                     qy = X[i + 1, 1]
                 h = np.hypot(qx - X[i, 0], qy - X[i, 1])
+                smin = min(smin, h)
+                smax = max(smax, h)
                 if h > h_hi or (h < h_lo and m > n_min):
                     flag = F_REMESH
                     out[O_CURVE] = c
                     break
+            if flag == F_DONE and smax > r_max * smin:
+                flag = F_REMESH
+                out[O_CURVE] = c
         if flag != F_DONE:
             out[O_FLAG] = flag
             break

@@ -1,7 +1,8 @@
 r"""Marker refinement and coarsening that keeps every curve's enclosed area exactly.
 
 A curve is remeshed only when one of its segments leaves the band :math:`[h_{lo}, h_{hi}]`
-(defaults :math:`h_{lo} = h/2`, :math:`h_{hi} = 2h` for the target spacing ``h``):
+(defaults :math:`h_{lo} = h/2`, :math:`h_{hi} = 2h` for the target spacing ``h``), or when its
+max/min segment-length ratio exceeds ``ratio_max`` (the Simulation uses 2):
 
 1. *resampling*: the curve gets ``max(n_min, round(P/h))`` markers (P its length), equally
    spaced in the chord-length parameter, on the cubic Hermite interpolant of the old markers with
@@ -113,8 +114,9 @@ def _hermite(points, o0, m, wx, wy, k, u, out, row):
 
 
 @njit
-def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min):
-    """Resample every curve with a segment outside ``[h_lo, h_hi]``; returns new arrays.
+def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
+    """Resample every curve with a segment outside ``[h_lo, h_hi]`` (or a max/min segment ratio
+    above ``r_max``); returns new arrays.
 
     A remeshed curve of chord length P gets ``max(n_min, round(P / h))`` markers, equally spaced
     in the chord-length parameter of the old markers, on the cubic Hermite interpolant; its first
@@ -151,6 +153,8 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min):
         wy = shift[c, 1]
         need = False
         P = 0.0
+        smin = np.inf
+        smax = 0.0
         for k in range(m):
             i = o0 + k
             if k == m - 1:
@@ -161,8 +165,12 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min):
                 qy = points[i + 1, 1]
             s = np.hypot(qx - points[i, 0], qy - points[i, 1])
             P += s
+            smin = min(smin, s)
+            smax = max(smax, s)
             if s > h_hi or (s < h_lo and m > n_min):
                 need = True
+        if smax > r_max * smin:
+            need = True
         if not need:
             for i in range(o0, o1):
                 out[pos, 0] = points[i, 0]
@@ -261,6 +269,7 @@ def remesh(
     lo: float = DEFAULT_LO,
     hi: float = DEFAULT_HI,
     n_min: int = N_MIN,
+    ratio_max: float = math.inf,
 ) -> tuple[FrontState, np.ndarray]:
     r"""Refine/coarsen the curves of ``front`` whose segments leave ``[lo*h, hi*h]``.
 
@@ -274,6 +283,9 @@ def remesh(
         ``hi >= 2 lo`` (so that a refined or coarsened segment lands inside the band).
     n_min : int
         No marker is removed from a curve with ``n_min`` or fewer markers (``>= 3``).
+    ratio_max : float
+        Also resample curves whose max/min segment-length ratio exceeds this (``> 1``; default
+        no limit).
 
     Returns
     -------
@@ -293,10 +305,12 @@ def remesh(
         raise ValueError(f"lo = {lo!r}, hi = {hi!r}; allowed range: 0 < lo < 1 < hi, hi >= 2 lo")
     if not isinstance(n_min, (int, np.integer)) or n_min < 3:
         raise ValueError(f"n_min = {n_min!r}; allowed range: integer >= 3")
+    if not ratio_max > 1.0:
+        raise ValueError(f"ratio_max = {ratio_max!r}; allowed range: ratio_max > 1")
     shift = np.ascontiguousarray(front.L * front.winding.astype(np.float64))
     before = _signed_areas(front.points, front.offsets, shift)
     pts, _, off, changed = _remesh(
-        front.points, front.points, front.offsets, shift, h, lo * h, hi * h, int(n_min)
+        front.points, front.points, front.offsets, shift, h, lo * h, hi * h, int(n_min), ratio_max
     )
     _restore_areas(pts, off, shift, before, changed)
     new = FrontState(pts, off, front.L, front.winding.copy(), front.ids.copy(), front.background)

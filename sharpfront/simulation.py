@@ -163,6 +163,8 @@ class Simulation:
         Second-order (variable-step BDF2) time stepping; ``False`` gives backward Euler.
     remesh_bounds : (float, float)
         Allowed segment lengths in units of ``spacing`` (default ``(0.5, 2.0)``).
+    ratio_max : float
+        A curve whose max/min segment-length ratio exceeds this is resampled (default 2).
     vanish_radius : float, optional
         A closed loop whose area falls below :math:`\pi r_v^2` is "small" (default
         ``topology.vanish_radius`` if set, else ``1.5 * spacing``).
@@ -170,6 +172,13 @@ class Simulation:
         What to do with a small loop when ``topology`` is None: stop, or replace it by the
         signed circle of the same area (logged as ``"demote"``; needs an isoperimetric ratio
         :math:`4\pi|a|/P^2 \ge 0.9`, else the run stops).
+    model : {"polygons", "circles", "auto"}
+        Which model each cluster uses (:mod:`sharpfront.hybrid`): ``"polygons"``: no switching
+        (circles passed in stay circles); ``"circles"`` demotes every closed loop to its equal-area
+        circle (no coalescence afterwards); ``"auto"`` switches per cluster between chunks
+        with ``switcher``. Default ``"polygons"`` (the behaviour without switching).
+    switcher : sharpfront.hybrid.ModelSwitcher, optional
+        The ``"auto"`` policy (default ``ModelSwitcher()``); runs as the first tracker.
     """
 
     def __init__(
@@ -184,11 +193,15 @@ class Simulation:
         *,
         bdf2: bool = True,
         remesh_bounds: tuple[float, float] = (0.5, 2.0),
+        ratio_max: float = 2.0,
         vanish_radius: float | None = None,
         small_loops: str = "stop",
+        model: str = "polygons",
+        switcher=None,
         _restore: dict | None = None,
     ):
         from .geometry import segment_intersections
+        from .hybrid import attach_model as _attach_model
 
         if not isinstance(front, FrontState):
             raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
@@ -210,6 +223,9 @@ class Simulation:
         self.topology = topology
         self.bdf2 = bool(bdf2)
         self.remesh_bounds = (lo, hi)
+        self.ratio_max = float(ratio_max)
+        if not self.ratio_max > 1.0:
+            raise ValueError(f"ratio_max = {ratio_max!r}; allowed range: ratio_max > 1")
         self.small_loops = small_loops
         self._dt_user = _check_pos("dt", dt, allow_none=True)
         if spacing is None:
@@ -259,6 +275,7 @@ class Simulation:
         )
         if _restore is not None:
             self._restore_state(_restore)
+            self.model, self.switcher = model, _attach_model(self, model, switcher, True)
             return
         # entry remesh (area-preserving) so the band holds from the start
         self._remesh(force_check=True)
@@ -266,6 +283,10 @@ class Simulation:
         raw = self._raw_area()
         self._A_target = raw + self._kA * self.params.box_area
         self._f = self._initial_f()
+        # model switching (sharpfront.hybrid): start-of-run conversions, the "auto" switcher
+        self.model, self.switcher = model, _attach_model(self, model, switcher, False)
+        if len(self.event_log):
+            self._f = self._initial_f()
 
     # ------------------------------------------------------------------ state plumbing
     def _set_front(self, front: FrontState, keep_prev=None):
@@ -319,6 +340,11 @@ class Simulation:
     def ng(self) -> float:
         """Gas density :math:`n_g = n_g^{eq} + f/\\mu` at the current time."""
         return self.params.ng_eq + self._f / self.params.mu
+
+    @property
+    def n_remesh(self) -> int:
+        """How many curve resamplings (remeshes) this simulation has done."""
+        return self._n_remesh
 
     @property
     def dt(self) -> float:
@@ -495,7 +521,7 @@ class Simulation:
         before = _signed_areas(st.X, st.offsets, st.shift)
         before_p = _signed_areas(st.Xp, st.offsets, st.shift)
         pts, prev, off, changed = _remesh(
-            st.X, st.Xp, st.offsets, st.shift, h, lo * h, hi * h, N_MIN
+            st.X, st.Xp, st.offsets, st.shift, h, lo * h, hi * h, N_MIN, self.ratio_max
         )
         if not np.any(changed):
             return False
@@ -669,6 +695,8 @@ class Simulation:
                 f"t_end = {t_end!r} is out of range; allowed range: t_end >= t = {self.t!r}"
             )
         trackers = list(trackers)
+        if getattr(self, "switcher", None) is not None:
+            trackers.insert(0, self.switcher)  # model switching first (sharpfront.hybrid)
         snaps = []
         if snapshot_times is not None:
             snaps = sorted(float(s) for s in np.atleast_1d(np.asarray(snapshot_times, float)))
@@ -747,6 +775,7 @@ class Simulation:
                 area_min=area_min,
                 budget=budget,
                 bdf2=self.bdf2,
+                ratio_max=self.ratio_max,
             )
             steps, flag, f, _, curve = self.state.advance(dt_eff, n, **kw)
             if steps:

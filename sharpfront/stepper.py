@@ -118,6 +118,7 @@ class StepperState:
         x_safe: float = 1.0,
         q_safe: float = 1.5,
         turning: bool = True,
+        ratio_max: float = math.inf,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -160,6 +161,8 @@ class StepperState:
             :math:`K^{turn}_j = \phi_j/\ell_j`, :math:`\phi_j` the turning angle), so that
             :math:`\sum_j \ell_j K_j` is the exact total turning :math:`2\pi` of a closed loop
             and a shrinking loop loses area at the exact rate :math:`2\pi` (docs/methods.md).
+        ratio_max : float
+            A curve whose max/min segment-length ratio exceeds this requests a remesh.
 
         Returns
         -------
@@ -190,6 +193,7 @@ class StepperState:
         cfg[K.C_XSAFE] = x_safe
         cfg[K.C_QSAFE] = q_safe
         cfg[K.C_TURN] = 1.0 if turning else 0.0
+        cfg[K.C_RMAX] = ratio_max
         out = np.zeros(K.N_OUT)
         K._run_chunk(
             self.X,

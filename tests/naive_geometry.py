@@ -111,7 +111,12 @@ def bgn_curve_system(X, Xp, W, dt, omega, second, alpha=0.0, turning=True):
     if second:
         a = (1 + 2 * omega) / (1 + omega)
         b = omega**2 / (1 + omega)
-        Xs = X + omega * (X - Xp)
+        # extrapolate the normal part of the last displacement only
+        nx_, pv_ = closing_neighbours(X, W)
+        ch = nx_ - pv_
+        nu = np.c_[ch[:, 1], -ch[:, 0]]
+        nu /= np.linalg.norm(nu, axis=1)[:, None]
+        Xs = X + omega * np.sum((X - Xp) * nu, axis=1)[:, None] * nu
     else:
         a, b = 1.0, 0.0
         Xs = X.copy()
@@ -237,12 +242,12 @@ def _hermite(p, W, k, u):
     return h00 * p1 + h10 * t1 + h01 * p2 + h11 * t2
 
 
-def remesh_curve(p, W, h, h_lo, h_hi, n_min):
+def remesh_curve(p, W, h, h_lo, h_hi, n_min, r_max=np.inf):
     """Pure-python version of the remesh kernel for one curve (before area restoration)."""
     m = len(p)
     nxt, _ = closing_neighbours(p, W)
     s = np.linalg.norm(nxt - p, axis=1)
-    if not (np.any(s > h_hi) or (np.any(s < h_lo) and m > n_min)):
+    if not (np.any(s > h_hi) or (np.any(s < h_lo) and m > n_min) or s.max() > r_max * s.min()):
         return p.copy(), False
     P = s.sum()
     m_new = max(n_min, int(np.round(P / h)))

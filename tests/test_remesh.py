@@ -23,7 +23,7 @@ def test_kernel_matches_reference(rng):
     h = 0.5
     lo, hi = spacing_bounds(h)
     shift = fr.L * fr.winding.astype(float)
-    pts, prev, off, changed = _remesh(fr.points, fr.points, fr.offsets, shift, h, lo, hi, 8)
+    pts, prev, off, changed = _remesh(fr.points, fr.points, fr.offsets, shift, h, lo, hi, 8, np.inf)
     np.testing.assert_array_equal(pts, prev)
     assert changed.tolist() == [1, 1, 0, 1, 1]
     for c in range(fr.n_curves):
@@ -70,7 +70,7 @@ def test_shape_error_fourth_order():
         fr = FrontState.from_curves([naive.loop((0.0, 0.0), 5.0, m)], 40.0)
         h = 2 * np.pi * 5.0 / (2.3 * m)  # forces refinement by ~2.3x
         z = np.zeros((1, 2))
-        pts, _, _, ch = _remesh(fr.points, fr.points, fr.offsets, z, h, 0.5 * h, 2 * h, 8)
+        pts, _, _, ch = _remesh(fr.points, fr.points, fr.offsets, z, h, 0.5 * h, 2 * h, 8, np.inf)
         assert ch[0] == 1 and pts.shape[0] > 2 * m
         r = np.linalg.norm(pts, axis=1)
         errs.append(np.max(np.abs(r - 5.0)))
@@ -88,3 +88,24 @@ def test_bad_input():
         remesh(fr, 1.0, n_min=2)
     with pytest.raises(TypeError, match="front"):
         remesh(fr.points, 1.0)
+
+
+def test_ratio_trigger(rng):
+    """A curve inside the band but with max/min spacing > ratio_max is resampled."""
+    th = np.sort(rng.uniform(0, 2 * np.pi, 60))
+    p = np.c_[10 + 5 * np.cos(th), 10 + 5 * np.sin(th)]
+    fr = FrontState.from_curves([p], 40.0)
+    s = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
+    h = float(np.median(s))
+    z = np.zeros((1, 2))
+    big = 1e3
+    pts, _, off, ch = _remesh(fr.points, fr.points, fr.offsets, z, h, h / big, h * big, 8, 2.0)
+    assert ch[0] == 1
+    ref, _ = naive.remesh_curve(p, z[0], h, h / big, h * big, 8, 2.0)
+    np.testing.assert_allclose(pts, ref, atol=1e-12)
+    new, _ = remesh(fr, h, lo=1 / big, hi=big, ratio_max=2.0)
+    q = new.curve(0)
+    s2 = np.linalg.norm(np.roll(q, -1, axis=0) - q, axis=1)
+    assert s2.max() / s2.min() < 1.3
+    _, ch2 = remesh(fr, h, lo=1 / big, hi=big)
+    assert not ch2.any()
