@@ -68,7 +68,7 @@ def run(quick: bool, out_dir: Path):
             rows.append(dict(_measure(p, REL_D, dx), scan="dx"))
             print(f"n*={ns} dx={dx}: mu_sym/mu - 1 = {rows[-1]['sym_err']:+.2e}", flush=True)
         if not quick:
-            dt0 = ContinuumSolver(p, 4, dim=1).dt
+            dt0 = ContinuumSolver(p, 4, dim=1, fixed_ng=p.ng_eq * (1 + REL_D)).dt
             for f in (0.5, 0.25) if ns > 0.1 else (0.5,):
                 rows.append(dict(_measure(p, REL_D, 0.25, dt=f * dt0), scan="dt"))
                 print(f"n*={ns} dt={f * dt0:.3g}: {rows[-1]['sym_err']:+.2e}", flush=True)
