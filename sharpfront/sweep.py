@@ -96,15 +96,21 @@ _RUN_COLUMNS = (
 
 
 # ============================================================================ JSON helpers
-def _jsonable(obj, name: str = "value"):
+def _jsonable(obj, name: str = "value", nonfinite: bool = False):
     """Return ``obj`` as plain JSON data (numpy scalars/arrays, tuples, Params, Paths converted).
+
+    Parameters
+    ----------
+    nonfinite : bool
+        Keep NaN and infinities (task figures: a failed fit is an honest NaN; they are written
+        as the ``NaN``/``Infinity`` tokens that Python's json reads). Otherwise they raise.
 
     Raises
     ------
     TypeError
         Naming ``name`` (a dotted path) when something cannot be represented.
     ValueError
-        For NaN or infinite floats (not representable in strict JSON).
+        For NaN or infinite floats when ``nonfinite`` is false (definitions must hash stably).
     """
     if obj is None or isinstance(obj, (bool, str)):
         return obj
@@ -114,7 +120,7 @@ def _jsonable(obj, name: str = "value"):
         return bool(obj)
     if isinstance(obj, (float, np.floating)):
         x = float(obj)
-        if not math.isfinite(x):
+        if not math.isfinite(x) and not nonfinite:
             raise ValueError(f"{name} = {x!r} is not finite; sweep values must be finite numbers")
         return x
     if isinstance(obj, Params):
@@ -122,16 +128,16 @@ def _jsonable(obj, name: str = "value"):
     if isinstance(obj, Path):
         return str(obj)
     if isinstance(obj, np.ndarray):
-        return [_jsonable(v, f"{name}[{i}]") for i, v in enumerate(obj.tolist())]
+        return [_jsonable(v, f"{name}[{i}]", nonfinite) for i, v in enumerate(obj.tolist())]
     if isinstance(obj, Mapping):
         out = {}
         for k, v in obj.items():
             if not isinstance(k, str):
                 raise TypeError(f"{name} has a non-string key {k!r}; keys must be str")
-            out[k] = _jsonable(v, f"{name}.{k}")
+            out[k] = _jsonable(v, f"{name}.{k}", nonfinite)
         return out
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v, f"{name}[{i}]") for i, v in enumerate(obj)]
+        return [_jsonable(v, f"{name}[{i}]", nonfinite) for i, v in enumerate(obj)]
     raise TypeError(
         f"{name} has type {type(obj).__name__}, which a sweep cannot store; allowed: "
         "None, bool, int, float, str, lists/dicts of these, numpy scalars/arrays, Params"
@@ -437,7 +443,7 @@ def _execute(func, arg, seed: int, out_dir: str, kwargs: dict) -> dict:
                 f"task function returned {type(figures).__name__}; it must return a dict of "
                 "figures (or None)"
             )
-        rec["figures"] = _jsonable(dict(figures), "figures")
+        rec["figures"] = _jsonable(dict(figures), "figures", nonfinite=True)
         rec["status"] = "ok"
     except Exception as exc:  # recorded, never propagated: one task must not lose the others
         rec["status"] = "failed"
@@ -740,7 +746,7 @@ class SweepResult:
     def to_json(self, path=None) -> Path:
         """Write the table as JSON (default ``out_dir/results.json``); return the path."""
         path = Path(path) if path is not None else self.out_dir / "results.json"
-        _atomic_write(path, json.dumps(self.table, indent=1, allow_nan=False))
+        _atomic_write(path, json.dumps(self.table, indent=1))
         return path
 
 
@@ -962,7 +968,7 @@ def sweep(
         now = time.monotonic()
         if force or now - last_flush >= 1.0:
             rows = table_rows()
-            _atomic_write(out / "results.json", json.dumps(rows, indent=1, allow_nan=False))
+            _atomic_write(out / "results.json", json.dumps(rows, indent=1))
             _atomic_write(out / "results.csv", _csv_text(rows))
             last_flush = now
 
@@ -979,9 +985,7 @@ def sweep(
         rec["key"] = task.key
         rec["attempts"] = attempts.get(task.key, 0)
         (out / "tasks" / task.key).mkdir(parents=True, exist_ok=True)
-        _atomic_write(
-            out / "tasks" / task.key / "record.json", json.dumps(rec, indent=1, allow_nan=False)
-        )
+        _atomic_write(out / "tasks" / task.key / "record.json", json.dumps(rec, indent=1))
         keep[task.key] = rec
         if rec["status"] == "ok":
             n_ok += 1
@@ -1406,7 +1410,7 @@ def _figures_from_run(result) -> dict:
     figures = {}
     for k, v in src.items():
         try:
-            figures[str(k)] = _jsonable(v, str(k))
+            figures[str(k)] = _jsonable(v, str(k), nonfinite=True)
         except (TypeError, ValueError):
             figures[str(k)] = None if isinstance(v, float) else repr(v)
     for own in ("status", "wall_time"):  # do not shadow the sweep's own columns

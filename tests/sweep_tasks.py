@@ -50,3 +50,8 @@ def echo(arg, seed, out_dir, **kwargs):
 def not_a_dict(arg, seed, out_dir):
     """A task returning the wrong type (recorded as failed)."""
     return [1, 2, 3]
+
+
+def non_finite(arg, seed, out_dir):
+    """Figures that are honestly not finite (a failed fit, a diverging time)."""
+    return {"fit": float("nan"), "t_blowup": np.inf, "ok_value": 1.0}

@@ -224,6 +224,17 @@ def test_wrong_return_type_is_a_recorded_failure(tmp_path):
     assert "Traceback" in rec["traceback"]
 
 
+def test_non_finite_figures_are_kept(tmp_path):
+    res = sweep(sweep_tasks.non_finite, out_dir=tmp_path, executor="serial")
+    (row,) = res.table
+    assert row["status"] == "ok" and math.isnan(row["fit"]) and row["t_blowup"] == math.inf
+    (back,) = json.loads((tmp_path / "results.json").read_text())
+    assert math.isnan(back["fit"]) and back["t_blowup"] == math.inf
+    with open(tmp_path / "results.csv", newline="") as fh:
+        (csv_row,) = list(csv.DictReader(fh))
+    assert math.isnan(float(csv_row["fit"])) and float(csv_row["t_blowup"]) == math.inf
+
+
 def test_bad_arguments_raise(tmp_path):
     with pytest.raises(TypeError, match="top-level"):
         sweep(lambda p, s, o: {}, out_dir=tmp_path)
