@@ -1,0 +1,231 @@
+"""Compiled kernels of the circle/polygon hybrid (private; public wrappers in sharpfront.hybrid).
+
+* :func:`_shape_errors` — per closed loop: signed area, centroid, and the exact area of the
+  intersection of the polygon with the equal-area disc centred at the centroid (sum over the
+  edges of the signed area of triangle (centre, p_i, p_{i+1}) intersected with the disc).
+* :func:`_boundary_gaps` — for query circles, the smallest distance between the query circle's
+  boundary and any other interface (circles and polygon segments, minimum image on the torus),
+  found with a uniform cell list.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+
+@njit
+def _tri_disc(px, py, qx, qy, r):
+    """Signed area of triangle (0, p, q) intersected with the disc |x| <= r (centre at 0)."""
+    dx = qx - px
+    dy = qy - py
+    a = dx * dx + dy * dy
+    if a == 0.0:
+        return 0.0
+    b = px * dx + py * dy
+    c = px * px + py * py - r * r
+    disc = b * b - a * c
+    t1 = 2.0
+    t2 = 2.0
+    if disc > 0.0:
+        s = math.sqrt(disc)
+        # roots of a t^2 + 2 b t + c = 0, cancellation-free
+        qq = -(b + s) if b >= 0.0 else -(b - s)
+        r1 = qq / a
+        r2 = c / qq if qq != 0.0 else r1
+        t1 = min(r1, r2)
+        t2 = max(r1, r2)
+    ts = np.empty(4)
+    n = 0
+    ts[n] = 0.0
+    n += 1
+    if 0.0 < t1 < 1.0:
+        ts[n] = t1
+        n += 1
+    if 0.0 < t2 < 1.0:
+        ts[n] = t2
+        n += 1
+    ts[n] = 1.0
+    n += 1
+    r2 = r * r
+    out = 0.0
+    for k in range(n - 1):
+        ta = ts[k]
+        tb = ts[k + 1]
+        ax = px + ta * dx
+        ay = py + ta * dy
+        bx = px + tb * dx
+        by = py + tb * dy
+        tm = 0.5 * (ta + tb)
+        mx = px + tm * dx
+        my = py + tm * dy
+        cr = ax * by - ay * bx
+        if mx * mx + my * my <= r2:
+            out += 0.5 * cr
+        else:
+            out += 0.5 * r2 * math.atan2(cr, ax * bx + ay * by)
+    return out
+
+
+@njit
+def _shape_errors(points, offsets, shift, area, cen, radius, inter, err):
+    r"""Per curve ``c``: signed area ``area[c]``, centroid ``cen[c]`` (unwrapped), equal-area
+    radius ``radius[c]``, intersection area ``inter[c]`` of the loop with the disc and the
+    relative symmetric difference ``err[c] = 2 (|a| - I) / |a|``. Wrapping curves (nonzero
+    ``shift``) get NaN centroid/radius and ``err = inf``."""
+    n = offsets.size - 1
+    for c in range(n):
+        o0 = offsets[c]
+        o1 = offsets[c + 1]
+        if shift[c, 0] != 0.0 or shift[c, 1] != 0.0 or o1 - o0 < 3:
+            area[c] = np.nan
+            cen[c, 0] = np.nan
+            cen[c, 1] = np.nan
+            radius[c] = np.nan
+            inter[c] = np.nan
+            err[c] = np.inf
+            continue
+        # shoelace area and centroid relative to the first marker (less cancellation)
+        x0 = points[o0, 0]
+        y0 = points[o0, 1]
+        s = 0.0
+        sx = 0.0
+        sy = 0.0
+        for i in range(o0, o1):
+            j = i + 1 if i + 1 < o1 else o0
+            ax = points[i, 0] - x0
+            ay = points[i, 1] - y0
+            bx = points[j, 0] - x0
+            by = points[j, 1] - y0
+            cr = ax * by - ay * bx
+            s += cr
+            sx += (ax + bx) * cr
+            sy += (ay + by) * cr
+        a = 0.5 * s
+        area[c] = a
+        if a == 0.0:
+            cen[c, 0] = np.nan
+            cen[c, 1] = np.nan
+            radius[c] = 0.0
+            inter[c] = 0.0
+            err[c] = np.inf
+            continue
+        cx = sx / (6.0 * a)
+        cy = sy / (6.0 * a)
+        cen[c, 0] = x0 + cx
+        cen[c, 1] = y0 + cy
+        r = math.sqrt(abs(a) / math.pi)
+        radius[c] = r
+        acc = 0.0
+        for i in range(o0, o1):
+            j = i + 1 if i + 1 < o1 else o0
+            acc += _tri_disc(
+                points[i, 0] - x0 - cx,
+                points[i, 1] - y0 - cy,
+                points[j, 0] - x0 - cx,
+                points[j, 1] - y0 - cy,
+                r,
+            )
+        I = acc if a > 0.0 else -acc
+        inter[c] = I
+        e = 2.0 * (abs(a) - I) / abs(a)
+        err[c] = e if e > 0.0 else 0.0
+
+
+@njit
+def _seg_gap(ax, ay, bx, by, r):
+    """Distance between the circle |x| = r and segment ab (coordinates relative to its centre);
+    negative when they cross. Also returns whether the segment lies inside the disc."""
+    dx = bx - ax
+    dy = by - ay
+    ll = dx * dx + dy * dy
+    t = 0.0
+    if ll > 0.0:
+        t = -(ax * dx + ay * dy) / ll
+        t = min(1.0, max(0.0, t))
+    px = ax + t * dx
+    py = ay + t * dy
+    dmin = math.sqrt(px * px + py * py)
+    dmax = max(math.sqrt(ax * ax + ay * ay), math.sqrt(bx * bx + by * by))
+    g = max(dmin - r, r - dmax)
+    return g, r - dmax > 0.0
+
+
+@njit
+def _boundary_gaps(
+    qx, qy, qr, qown, tx, ty, te, tkind, tdx, tdy, town, L, cut, m, gap, inside, partner
+):
+    r"""Smallest boundary distance from each query circle to the targets.
+
+    Queries: centres ``(qx, qy)`` in ``[0, L)``, radii ``qr``, owner codes ``qown``. Targets:
+    centres ``(tx, ty)`` in ``[0, L)`` (segment midpoints for segments), extents ``te`` (radius
+    or half-length), kind 0 circle / 1 segment, half-vectors ``(tdx, tdy)`` for segments, owner
+    codes ``town`` (a target with the query's owner code is skipped). Only targets whose gap
+    can be ``<= cut`` are examined; ``gap`` is ``inf`` when none is. ``inside`` counts targets
+    lying inside the query disc; ``partner`` is the index of the nearest target (-1 if none).
+    ``m`` x ``m`` cells.
+    """
+    nt = tx.size
+    nq = qx.size
+    s = L / m
+    cell = np.empty(nt, np.int64)
+    count = np.zeros(m * m + 1, np.int64)
+    emax = 0.0
+    for k in range(nt):
+        ix = min(int(tx[k] / s), m - 1)
+        iy = min(int(ty[k] / s), m - 1)
+        cell[k] = ix * m + iy
+        count[cell[k] + 1] += 1
+        if te[k] > emax:
+            emax = te[k]
+    for k in range(m * m):
+        count[k + 1] += count[k]
+    fill = count[:-1].copy()
+    order = np.empty(nt, np.int64)
+    for k in range(nt):
+        order[fill[cell[k]]] = k
+        fill[cell[k]] += 1
+    for q in range(nq):
+        reach = qr[q] + cut + emax
+        w = int(math.ceil(reach / s))
+        ix0 = min(int(qx[q] / s), m - 1)
+        iy0 = min(int(qy[q] / s), m - 1)
+        full = 2 * w + 1 >= m
+        nx = m if full else 2 * w + 1
+        best = np.inf
+        bi = -1
+        nin = 0
+        for a in range(nx):
+            ix = a if full else (ix0 - w + a) % m
+            for b in range(nx):
+                iy = b if full else (iy0 - w + b) % m
+                cc = ix * m + iy
+                for p in range(count[cc], count[cc + 1]):
+                    k = order[p]
+                    if town[k] == qown[q]:
+                        continue
+                    ddx = tx[k] - qx[q]
+                    ddy = ty[k] - qy[q]
+                    ddx -= L * math.floor(ddx / L + 0.5)
+                    ddy -= L * math.floor(ddy / L + 0.5)
+                    d = math.sqrt(ddx * ddx + ddy * ddy)
+                    if d - te[k] - qr[q] > cut:
+                        continue
+                    if tkind[k] == 0:
+                        g = max(d - qr[q] - te[k], abs(qr[q] - te[k]) - d)
+                        isin = qr[q] - te[k] - d > 0.0
+                    else:
+                        g, isin = _seg_gap(
+                            ddx - tdx[k], ddy - tdy[k], ddx + tdx[k], ddy + tdy[k], qr[q]
+                        )
+                    if isin:
+                        nin += 1
+                    if g < best:
+                        best = g
+                        bi = k
+        gap[q] = best
+        inside[q] = nin
+        partner[q] = bi

@@ -1,0 +1,574 @@
+r"""Circles and polygons side by side: per-cluster model switching (issue #10).
+
+A :class:`~sharpfront.simulation.Simulation` holds polygon curves and *signed circles* coupled
+through the one gas density :math:`n_g`. This module decides, between compiled chunks, which
+clusters are modelled by which:
+
+* **Demotion** (polygon -> circle): a closed loop whose *shape error*
+
+  .. math:: e = \frac{|P \,\triangle\, D|}{|P|} = \frac{2\,(|P| - |P\cap D|)}{|P|},
+
+  with :math:`D` the disc of the same area centred at the loop's centroid, is at most
+  ``tolerance``, that holds no other interface inside it, and whose boundary gap to every other
+  interface is at least ``hysteresis * margin``, becomes the circle :math:`D` (same id, same
+  area to round-off, same centroid). :math:`|P\cap D|` is computed exactly (edge-by-edge signed
+  triangle/disc intersections, O(markers)).
+* **Promotion** (circle -> polygon): a circle whose boundary gap to any other interface
+  (circle or polygon segment, minimum image on the torus) is below ``margin`` becomes a regular
+  polygon at the target marker spacing whose area equals :math:`\pi r^2` exactly (the
+  inscribed-polygon deficit is removed by scaling the circumradius; its centroid is the centre).
+  Checks are scheduled so that no interface moves more than ``safety * margin`` between two
+  checks (speeds: :math:`(\pm f - 1/r)_+` for growing circles, :math:`|f - K_j|` at markers),
+  hence a gap that is ``>= margin`` at a check stays ``>= (1 - 2\,\mathrm{safety})\,margin``
+  until the next: circles never overlap each other or a polygon, and a promoted polygon meets
+  its neighbour through the ordinary topology hook.
+
+Every switch is logged (``"promote"`` / ``"demote"``, cluster id, centre,
+``info="shape_error=... gap=..."``). Both closures hold across every switch, since a switch
+keeps the precipitate area to round-off.
+
+Models (``Simulation(..., model=...)``): ``"polygons"`` (no switching: the behaviour of a
+Simulation without this module; use :func:`promote_circles` to turn given circles into polygons), ``"circles"`` (every closed loop is demoted at the start
+whatever its shape; nothing is ever promoted — no coalescence), ``"auto"`` (a
+:class:`ModelSwitcher` runs as the first tracker). See docs/hybrid.md for the measured
+tolerance trade-off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .front import FrontState
+from .trackers import Interrupts, Tracker
+
+__all__ = [
+    "MODELS",
+    "ModelSwitcher",
+    "boundary_gaps",
+    "circle_polygon",
+    "demote_curves",
+    "promote_circles",
+    "shape_errors",
+]
+
+#: The allowed values of ``model``.
+MODELS = ("polygons", "circles", "auto")
+
+
+def _real(name, value, allowed):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number ({allowed}), got {type(value).__name__}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} = {value!r} is not finite; allowed range: {allowed}")
+    return x
+
+
+def _positive(name, value):
+    x = _real(name, value, f"{name} > 0")
+    if not x > 0:
+        raise ValueError(f"{name} = {value!r} is out of range; allowed range: {name} > 0")
+    return x
+
+
+# ---------------------------------------------------------------------------- geometry
+def shape_errors(front: FrontState) -> dict[str, np.ndarray]:
+    r"""Shape error of every closed loop against its equal-area disc at the centroid.
+
+    Parameters
+    ----------
+    front : FrontState
+
+    Returns
+    -------
+    dict with
+        ``error`` (n,): :math:`e = |P \triangle D|/|P| = 2(|P| - |P\cap D|)/|P|` (``inf`` for
+        wrapping curves); ``area`` (n,): signed loop areas; ``centroid`` (n, 2): area centroids
+        (unwrapped coordinates); ``radius`` (n,): :math:`\sqrt{|a|/\pi}`; ``intersection`` (n,):
+        :math:`|P\cap D|`.
+
+    Notes
+    -----
+    :math:`|P \cap D| = \sum_i |T_i \cap D|_\pm`, the signed areas of the triangles
+    (centre, :math:`p_i`, :math:`p_{i+1}`) cut by the disc, each in closed form (a polygonal part
+    :math:`\tfrac12\, a\times b` for sub-segments inside the disc, a sector
+    :math:`\tfrac12 r^2 \Delta\theta` outside). Exact up to round-off for any simple polygon.
+    For a regular m-gon of the same area, :math:`e \approx \pi^2/(3 m^2)\cdot 2/\ldots` — see
+    docs/hybrid.md for the measured floor at a given marker spacing.
+    """
+    from ._hybrid_kernels import _shape_errors
+
+    if not isinstance(front, FrontState):
+        raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+    n = front.n_curves
+    area = np.empty(n)
+    cen = np.empty((n, 2))
+    rad = np.empty(n)
+    inter = np.empty(n)
+    err = np.empty(n)
+    shift = np.ascontiguousarray(front.L * front.winding.astype(np.float64))
+    _shape_errors(front.points, front.offsets, shift, area, cen, rad, inter, err)
+    return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
+
+
+def circle_polygon(center, radius, spacing, sign=1, n_min=8) -> np.ndarray:
+    r"""Regular polygon with exactly the area :math:`\pi r^2` and centroid ``center``.
+
+    Parameters
+    ----------
+    center : array_like, shape (2,)
+    radius : float
+        Circle radius ``r > 0``.
+    spacing : float
+        Target marker spacing ``h > 0``; :math:`m = \max(n_{min}, \lceil 2\pi r/h \rceil)`.
+    sign : {1, -1}
+        +1: counter-clockwise (a cluster rim), -1: clockwise (a hole rim).
+    n_min : int
+        Fewest markers, ``>= 3``.
+
+    Returns
+    -------
+    points : ndarray, shape (m, 2)
+        Vertices on the circle of radius
+        :math:`\rho = r\sqrt{2\pi / (m \sin(2\pi/m))}` (so that
+        :math:`\tfrac m2 \rho^2 \sin(2\pi/m) = \pi r^2`).
+    """
+    c = np.asarray(center, dtype=np.float64).reshape(-1)
+    if c.shape != (2,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"center must be 2 finite numbers, got {center!r}")
+    r = _positive("radius", radius)
+    h = _positive("spacing", spacing)
+    if sign not in (1, -1):
+        raise ValueError(f"sign = {sign!r}; allowed values: 1 (cluster) or -1 (hole)")
+    if isinstance(n_min, bool) or not isinstance(n_min, (int, np.integer)) or n_min < 3:
+        raise ValueError(f"n_min = {n_min!r}; allowed range: integer n_min >= 3")
+    m = max(int(n_min), int(math.ceil(2.0 * math.pi * r / h)))
+    rho = r * math.sqrt(2.0 * math.pi / (m * math.sin(2.0 * math.pi / m)))
+    th = 2.0 * math.pi * np.arange(m) / m
+    if sign < 0:
+        th = -th
+    pts = np.empty((m, 2))
+    pts[:, 0] = c[0] + rho * np.cos(th)
+    pts[:, 1] = c[1] + rho * np.sin(th)
+    return pts
+
+
+def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) -> dict:
+    r"""Smallest boundary-to-boundary distance from query circles to every *other* interface.
+
+    Parameters
+    ----------
+    front : FrontState
+        Polygon curves (their segments are targets).
+    circles : dict
+        Signed circles ``centers`` (k, 2), ``radii`` (k,) (targets; and the default queries).
+    queries : dict, optional
+        ``{"centers": (q, 2), "radii": (q,), "curve": (q,)}``: query circles standing for curve
+        ``curve[i]`` (its own segments are skipped); default: the circles themselves (each
+        skips only itself).
+    cut : float
+        Only gaps ``<= cut`` need be exact; larger ones may be reported as ``inf``
+        (``cut >= 0``; ``inf`` examines every pair).
+
+    Returns
+    -------
+    dict with ``gap`` (q,) — the distance between the query circle and the nearest other
+    interface, negative where they cross (circle/circle:
+    :math:`\max(d - r_1 - r_2,\ |r_1 - r_2| - d)`; circle/segment:
+    :math:`\max(d_{min} - r,\ r - d_{max})`); ``inside`` (q,) — how many other interfaces
+    (circles, segments) lie inside the query disc; ``partner`` (q,) — id of the nearest
+    interface (curve id or circle id; -1 if none within ``cut``).
+    """
+    from ._hybrid_kernels import _boundary_gaps
+
+    if not isinstance(front, FrontState):
+        raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+    L = front.L
+    cc = np.asarray(circles["centers"], dtype=np.float64).reshape(-1, 2)
+    cr = np.asarray(circles["radii"], dtype=np.float64).reshape(-1)
+    cids = np.asarray(circles.get("ids", np.arange(cr.size)), dtype=np.int64).reshape(-1)
+    k = cr.size
+    cutv = float(cut)
+    if not cutv >= 0:
+        raise ValueError(f"cut = {cut!r}; allowed range: cut >= 0")
+    # segment targets
+    P = front.points
+    off = front.offsets
+    n = front.n_curves
+    M = P.shape[0]
+    if M:
+        nxt = np.arange(1, M + 1)
+        nxt[off[1:] - 1] = off[:-1]
+        Q = P[nxt].copy()
+        sizes = np.diff(off)
+        cur = np.repeat(np.arange(n), sizes)
+        last = off[1:] - 1
+        Q[last] += front.L * front.winding
+        mid = 0.5 * (P + Q)
+        half = 0.5 * (Q - P)
+    else:
+        cur = np.zeros(0, np.int64)
+        mid = np.zeros((0, 2))
+        half = np.zeros((0, 2))
+    tx = np.concatenate([cc[:, 0], mid[:, 0]]) % L
+    ty = np.concatenate([cc[:, 1], mid[:, 1]]) % L
+    te = np.concatenate([cr, np.hypot(half[:, 0], half[:, 1])])
+    tkind = np.concatenate([np.zeros(k, np.int64), np.ones(M, np.int64)])
+    tdx = np.concatenate([np.zeros(k), half[:, 0]])
+    tdy = np.concatenate([np.zeros(k), half[:, 1]])
+    # owner codes: curve c -> c, circle j -> -1 - j
+    town = np.concatenate([-1 - np.arange(k, dtype=np.int64), cur.astype(np.int64)])
+    tid = np.concatenate([cids, front.ids[cur] if M else np.zeros(0, np.int64)])
+    if queries is None:
+        qc, qr, qown = cc, cr, -1 - np.arange(k, dtype=np.int64)
+    else:
+        qr = np.asarray(queries["radii"], dtype=np.float64).reshape(-1)
+        qc = np.asarray(queries["centers"], dtype=np.float64).reshape(qr.size, 2)
+        qown = np.asarray(queries["curve"], dtype=np.int64).reshape(qr.size)
+    nq = qr.size
+    gap = np.full(nq, np.inf)
+    inside = np.zeros(nq, np.int64)
+    partner = np.full(nq, -1, np.int64)
+    if nq and tx.size:
+        emax = float(te.max())
+        span = 2.0 * emax + (cutv if math.isfinite(cutv) else L)
+        m = int(L / span) if span > 0 else 1
+        m = max(1, min(m, int(math.sqrt(tx.size)) + 1, 2048))
+        cut_k = cutv if math.isfinite(cutv) else 2.0 * L
+        pidx = np.full(nq, -1, np.int64)
+        _boundary_gaps(
+            np.ascontiguousarray(qc[:, 0] % L),
+            np.ascontiguousarray(qc[:, 1] % L),
+            np.ascontiguousarray(qr),
+            np.ascontiguousarray(qown),
+            np.ascontiguousarray(tx),
+            np.ascontiguousarray(ty),
+            np.ascontiguousarray(te),
+            tkind,
+            np.ascontiguousarray(tdx),
+            np.ascontiguousarray(tdy),
+            town,
+            float(L),
+            float(cut_k),
+            int(m),
+            gap,
+            inside,
+            pidx,
+        )
+        ok = pidx >= 0
+        partner[ok] = tid[pidx[ok]]
+    return {"gap": gap, "inside": inside, "partner": partner}
+
+
+# ---------------------------------------------------------------------------- switches
+def demote_curves(sim, curves, errors=None, gaps=None) -> list[int]:
+    """Replace closed loops ``curves`` of ``sim`` by signed circles of equal area (same ids,
+    centred at the centroids) and log one ``"demote"`` event each. Returns the ids."""
+    curves = np.unique(np.asarray(curves, dtype=np.int64).reshape(-1))
+    if curves.size == 0:
+        return []
+    fr = sim.front
+    if curves.min() < 0 or curves.max() >= fr.n_curves:
+        raise ValueError(f"curves must be curve indices in 0..{fr.n_curves - 1}")
+    if np.any(fr.winding[curves] != 0):
+        raise ValueError("a wrapping curve cannot become a circle")
+    se = shape_errors(fr)
+    L = fr.L
+    keep = np.setdiff1d(np.arange(fr.n_curves), curves)
+    new = (
+        FrontState.from_curves(
+            [fr.curve(c) for c in keep], L, fr.winding[keep], fr.ids[keep], fr.background
+        )
+        if keep.size
+        else FrontState.empty(L, fr.background)
+    )
+    new.next_id = fr.next_id
+    a = se["area"][curves]
+    cen = se["centroid"][curves] % L
+    circ = {
+        "centers": cen,
+        "radii": np.sqrt(np.abs(a) / math.pi),
+        "ids": fr.ids[curves].copy(),
+        "sign": np.where(a > 0, 1, -1).astype(np.int64),
+    }
+    sim._set_front(new, keep_prev=keep.astype(np.int64))
+    sim._add_circles(circ)
+    ids = [int(i) for i in fr.ids[curves]]
+    for q, cid in enumerate(ids):
+        e = float(se["error"][curves[q]]) if errors is None else float(errors[q])
+        info = f"shape_error={e:.6g}"
+        if gaps is not None:
+            info += f" gap={float(gaps[q]):.6g}"
+        sim.event_log.append(sim.t, "demote", (cid,), (cid,), cen[q, 0], cen[q, 1], info)
+    return ids
+
+
+def promote_circles(sim, index, gaps=None) -> list[int]:
+    """Replace signed circles ``index`` of ``sim`` by regular polygons at ``sim.spacing`` with
+    exactly their area (same ids) and log one ``"promote"`` event each. Returns the ids."""
+    index = np.unique(np.asarray(index, dtype=np.int64).reshape(-1))
+    if index.size == 0:
+        return []
+    c = sim.circles
+    k = c["radii"].size
+    if index.min() < 0 or index.max() >= k:
+        raise ValueError(f"index must be circle indices in 0..{k - 1}")
+    fr = sim.front
+    new_curves = [
+        circle_polygon(c["centers"][j], c["radii"][j], sim.spacing, int(c["sign"][j]))
+        for j in index
+    ]
+    # shape error of the new polygon against its circle (the discretisation floor)
+    curves = [fr.curve(q) for q in range(fr.n_curves)] + new_curves
+    winding = np.vstack([fr.winding, np.zeros((index.size, 2), np.int64)])
+    ids = np.concatenate([fr.ids, c["ids"][index]])
+    new = FrontState.from_curves(curves, fr.L, winding, ids, fr.background)
+    new.next_id = max(fr.next_id, int(ids.max()) + 1)
+    se = shape_errors(
+        FrontState.from_curves(new_curves, fr.L, ids=c["ids"][index], background=fr.background)
+    )
+    keep = np.concatenate([np.arange(fr.n_curves), np.full(index.size, -1)]).astype(np.int64)
+    sim._remove_circles(index)
+    sim._set_front(new, keep_prev=keep)
+    out = []
+    for q, j in enumerate(index):
+        cid = int(c["ids"][j])
+        info = f"shape_error={float(se['error'][q]):.6g}"
+        if gaps is not None:
+            info += f" gap={float(gaps[q]):.6g}"
+        x, y = c["centers"][j]
+        sim.event_log.append(sim.t, "promote", (cid,), (cid,), float(x), float(y), info)
+        out.append(cid)
+    return out
+
+
+# ---------------------------------------------------------------------------- the policy
+class _Adaptive(Interrupts):
+    """Interrupt times set by the switcher after each check."""
+
+    def __init__(self, owner):
+        self._owner = owner
+
+    def first(self, t0):
+        return float(t0)
+
+    def next(self, t):
+        return self._owner._next_check
+
+
+class ModelSwitcher(Tracker):
+    r"""Per-cluster model switching policy (a tracker the Simulation runs first).
+
+    Parameters
+    ----------
+    tolerance : float
+        Largest shape error :math:`e = |P\triangle D|/|P|` (relative symmetric-difference area
+        against the equal-area disc at the centroid) at which a loop is demoted,
+        ``0 <= tolerance < 2`` (default 0.02; docs/hybrid.md gives the measured error/speed
+        trade-off). It must exceed the discretisation floor of a round loop at the marker
+        spacing, :math:`e_{floor} \approx 2\pi^2/(3 m^2)`-ish for :math:`m` markers, else
+        nothing is ever demoted.
+    margin : float, optional
+        Gap (boundary to boundary) below which a circle is promoted, ``> 0``. Default
+        ``margin_factor * spacing``.
+    margin_factor : float
+        Default margin in marker spacings (4.0). The topology contact distance (default one
+        spacing) must stay below :math:`(1 - 2\,\mathrm{safety})\,margin`.
+    check_every : float, optional
+        Longest time between two checks (``> 0``); default: no cap beyond the speed rule.
+    hysteresis : float
+        A loop is demoted only if its gap to every other interface is at least
+        ``hysteresis * margin`` (``>= 1``, default 2), so a freshly promoted polygon is not
+        demoted again at once.
+    safety : float
+        Fraction of ``margin`` any interface may move between checks, ``0 < safety < 0.5``
+        (default 0.25).
+    min_promote_radius : float, optional
+        Circles smaller than this are never promoted (they would be handed straight back by
+        the topology's vanishing rule; such circles are far below the critical radius and
+        shrinking). Default ``2.5 * spacing``.
+    demote, promote : bool
+        Enable either direction (both True by default).
+    protect : sequence of int
+        Curve ids never demoted (clusters a scene wants kept as polygons, e.g. an imposed
+        perturbation that decays below the tolerance).
+
+    Attributes
+    ----------
+    n_checks, n_promoted, n_demoted : int
+    check_time : float
+        Wall seconds spent in checks.
+    """
+
+    def __init__(
+        self,
+        tolerance: float = 0.02,
+        margin: float | None = None,
+        check_every: float | None = None,
+        *,
+        margin_factor: float = 4.0,
+        hysteresis: float = 2.0,
+        safety: float = 0.25,
+        min_promote_radius: float | None = None,
+        demote: bool = True,
+        promote: bool = True,
+        protect=(),
+    ):
+        tol = _real("tolerance", tolerance, "0 <= tolerance < 2")
+        if not 0.0 <= tol < 2.0:
+            raise ValueError(f"tolerance = {tolerance!r} is out of range; allowed: 0 <= tol < 2")
+        self.tolerance = tol
+        self.margin = None if margin is None else _positive("margin", margin)
+        self.margin_factor = _positive("margin_factor", margin_factor)
+        self.check_every = None if check_every is None else _positive("check_every", check_every)
+        hy = _real("hysteresis", hysteresis, "hysteresis >= 1")
+        if not hy >= 1.0:
+            raise ValueError(f"hysteresis = {hysteresis!r}; allowed range: hysteresis >= 1")
+        self.hysteresis = hy
+        sf = _real("safety", safety, "0 < safety < 0.5")
+        if not 0.0 < sf < 0.5:
+            raise ValueError(f"safety = {safety!r}; allowed range: 0 < safety < 0.5")
+        self.safety = sf
+        self.min_promote_radius = (
+            None
+            if min_promote_radius is None
+            else _positive("min_promote_radius", min_promote_radius)
+        )
+        for name, v in (("demote", demote), ("promote", promote)):
+            if not isinstance(v, (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {type(v).__name__}")
+        self.demote = bool(demote)
+        self.promote = bool(promote)
+        try:
+            self.protect = frozenset(int(i) for i in protect)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"protect must be a sequence of int ids, got {protect!r}") from exc
+        self.interrupts = _Adaptive(self)
+        self._next_check = 0.0
+        self.n_checks = 0
+        self.n_promoted = 0
+        self.n_demoted = 0
+        self.check_time = 0.0
+
+    def __repr__(self) -> str:
+        return (
+            f"ModelSwitcher(tolerance={self.tolerance!r}, margin={self.margin!r}, "
+            f"check_every={self.check_every!r}, hysteresis={self.hysteresis!r}, "
+            f"safety={self.safety!r})"
+        )
+
+    def resolved_margin(self, spacing: float) -> float:
+        """The promotion margin for marker spacing ``spacing``."""
+        return self.margin if self.margin is not None else self.margin_factor * float(spacing)
+
+    # ------------------------------------------------------------------ tracker protocol
+    def initialize(self, model) -> float:
+        self._next_check = float(model.t)
+        return float(model.t)
+
+    def handle(self, model, t) -> None:
+        self.check(model)
+
+    def on_event(self, model, first_new_event) -> None:
+        # a topology event (merger, vanishing) changes the neighbourhoods: re-check now
+        kinds = model.event_log.kind[first_new_event:]
+        if any(k not in ("promote", "demote") for k in kinds):
+            nxt = self._next_check
+            self.check(model)
+            # the run loop keeps the earlier scheduled time; never postpone it
+            self._next_check = min(self._next_check, nxt)
+
+    # ------------------------------------------------------------------ the check
+    def speed_bound(self, sim) -> float:
+        r"""Largest speed of any interface now: :math:`(\mathrm{sign}\,f - 1/r)_+` over circles and
+        :math:`|f - K_j|` over markers."""
+        from .geometry import vertex_geometry
+
+        f = sim._f if math.isfinite(sim._f) else 0.0
+        v = 0.0
+        c = sim.circles
+        if c["radii"].size:
+            r = np.maximum(c["radii"], 1e-300)
+            v = max(v, float(np.max(np.maximum(c["sign"] * f - 1.0 / r, 0.0))))
+        if sim.state.X.shape[0]:
+            _, K, _ = vertex_geometry(sim.front)
+            v = max(v, float(np.max(np.abs(f - K))))
+        return v
+
+    def check(self, sim) -> tuple[list[int], list[int]]:
+        """Promote and demote what is due now; schedule the next check. Returns the ids
+        ``(promoted, demoted)``."""
+        import time
+
+        w0 = time.perf_counter()
+        self.n_checks += 1
+        h = sim.spacing
+        margin = self.resolved_margin(h)
+        rmin = self.min_promote_radius if self.min_promote_radius is not None else 2.5 * h
+        promoted: list[int] = []
+        demoted: list[int] = []
+        if self.promote and sim.state.S.size:
+            fr = sim.front
+            c = sim.circles
+            g = boundary_gaps(fr, c, cut=margin)
+            due = np.flatnonzero((g["gap"] < margin) & (c["radii"] >= rmin))
+            if due.size:
+                promoted = promote_circles(sim, due, gaps=g["gap"][due])
+        if self.demote and sim.state.X.shape[0]:
+            fr = sim.front
+            se = shape_errors(fr)
+            cand = np.flatnonzero(se["error"] <= self.tolerance)
+            blocked = set(promoted) | self.protect
+            if blocked:
+                cand = cand[~np.isin(fr.ids[cand], list(blocked))]
+            if cand.size:
+                dm = self.hysteresis * margin
+                q = {
+                    "centers": se["centroid"][cand],
+                    "radii": se["radius"][cand],
+                    "curve": cand,
+                }
+                g = boundary_gaps(fr, sim.circles, queries=q, cut=dm)
+                ok = (g["gap"] >= dm) & (g["inside"] == 0)
+                sel = cand[ok]
+                if sel.size:
+                    demoted = demote_curves(sim, sel, se["error"][sel], g["gap"][ok])
+        self.n_promoted += len(promoted)
+        self.n_demoted += len(demoted)
+        v = self.speed_bound(sim)
+        dt = self.safety * margin / v if v > 0 else math.inf
+        if self.check_every is not None:
+            dt = min(dt, self.check_every)
+        if not math.isfinite(dt):
+            dt = 1e300
+        self._next_check = float(sim.t) + dt
+        self.check_time += time.perf_counter() - w0
+        return promoted, demoted
+
+
+def attach_model(sim, model: str = "polygons", switcher=None, restored: bool = False):
+    """Validate ``model``/``switcher`` and apply the start-of-run conversions to ``sim``.
+
+    ``"polygons"``: nothing (no switching; circles passed in stay circles, as do the small loops
+    the topology hook hands to the circle law); ``"circles"``: demote every closed loop;
+    ``"auto"``: keep ``switcher`` (default :class:`ModelSwitcher()`), which checks at every run
+    start. Nothing is converted when ``restored`` (a restart keeps its state). Returns the
+    switcher (None unless ``"auto"``).
+    """
+    if not isinstance(model, str) or model not in MODELS:
+        raise ValueError(f"model = {model!r}; allowed values: 'polygons', 'circles', 'auto'")
+    if switcher is not None and not isinstance(switcher, ModelSwitcher):
+        raise TypeError(f"switcher must be a ModelSwitcher, got {type(switcher).__name__}")
+    if switcher is not None and model != "auto":
+        raise ValueError(f"switcher is only used with model = 'auto' (got model = {model!r})")
+    if model == "auto":
+        return switcher if switcher is not None else ModelSwitcher()
+    if restored:
+        return None
+    if model == "circles" and sim.state.offsets.size > 1:
+        closed = np.flatnonzero(np.all(sim._winding == 0, axis=1))
+        if closed.size:
+            demote_curves(sim, closed)
+    return None

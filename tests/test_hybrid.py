@@ -1,0 +1,352 @@
+"""Circle/polygon hybrid: shape-error and gap kernels, switches, conservation, policy."""
+
+from __future__ import annotations
+
+import math
+
+import naive_hybrid as naive
+import numpy as np
+import pytest
+
+from sharpfront import Params, Simulation, scenes
+from sharpfront.front import FrontState
+from sharpfront.hybrid import (
+    ModelSwitcher,
+    attach_model,
+    boundary_gaps,
+    circle_polygon,
+    demote_curves,
+    promote_circles,
+    shape_errors,
+)
+from sharpfront.topology import Topology
+from sharpfront.trackers import Tracker
+
+P = Params(n_star=0.2, C=0.3125, eps=0.3, L=100.0)
+
+
+def star(rng, center, r0, m, amp):
+    th = np.sort(rng.uniform(0, 2 * np.pi, m))
+    r = r0 * (1 + amp * rng.uniform(-1, 1, m))
+    return np.c_[center[0] + r * np.cos(th), center[1] + r * np.sin(th)]
+
+
+# ------------------------------------------------------------------------------ kernels
+def test_shape_error_kernel_matches_numpy_reference(rng):
+    L = 50.0
+    curves = []
+    for k in range(12):
+        c = rng.uniform(-5, 55, 2)  # some cross the box edge (unwrapped coordinates)
+        p = star(rng, c, rng.uniform(1, 8), int(rng.integers(5, 60)), rng.uniform(0, 0.4))
+        curves.append(p[::-1] if k % 3 == 0 else p)  # some clockwise (holes)
+    fr = FrontState.from_curves(curves, L)
+    se = shape_errors(fr)
+    for k, p in enumerate(curves):
+        e, a, cen, r = naive.shape_error(p)
+        assert se["area"][k] == pytest.approx(a, rel=1e-12)
+        np.testing.assert_allclose(se["centroid"][k], cen, rtol=0, atol=1e-10)
+        assert se["radius"][k] == pytest.approx(r, rel=1e-12)
+        assert se["error"][k] == pytest.approx(e, rel=1e-9, abs=1e-13)
+        assert 0 <= se["error"][k] <= 2
+
+
+def test_shape_error_against_shapely_and_closed_form(rng):
+    shapely = pytest.importorskip("shapely")
+    from shapely.geometry import Point, Polygon
+
+    for _ in range(5):
+        p = star(rng, (3.0, -2.0), 5.0, 40, 0.3)
+        se = shape_errors(FrontState.from_curves([p], 30.0))
+        disc = Point(*se["centroid"][0]).buffer(se["radius"][0], quad_segs=4096)
+        inter = Polygon(p).intersection(disc).area
+        # the 16384-gon misses ~ (2 pi / 16384)^2 / 6 of the disc area: ~2.5e-8 relative
+        assert se["intersection"][0] == pytest.approx(inter, rel=1e-6)
+    assert shapely.__version__
+    # square of side s: the equal-area disc sticks out of each side by a circular segment
+    s = 2.0
+    sq = np.array([[0, 0], [s, 0], [s, s], [0, s]], float)
+    se = shape_errors(FrontState.from_curves([sq], 10.0))
+    a = s / 2
+    r = s / math.sqrt(math.pi)
+    seg = r * r * math.acos(a / r) - a * math.sqrt(r * r - a * a)
+    inter = math.pi * r * r - 4 * seg
+    assert se["intersection"][0] == pytest.approx(inter, rel=1e-13)
+    assert se["error"][0] == pytest.approx(2 * (s * s - inter) / (s * s), rel=1e-12)
+
+
+def test_shape_error_floor_of_regular_polygons():
+    # derived in docs/hybrid.md: e = 4 pi^2 / (9 sqrt 3 m^2) + O(m^-4) for an equal-area m-gon
+    for m in (32, 64, 256):
+        r = 10.0
+        p = circle_polygon((0.0, 0.0), r, 2 * math.pi * r / m)
+        assert len(p) == m
+        e = shape_errors(FrontState.from_curves([p], 100.0))["error"][0]
+        assert e == pytest.approx(4 * math.pi**2 / (9 * math.sqrt(3) * m * m), rel=3.0 / m)
+
+
+def test_boundary_gap_kernel_matches_brute_force(rng):
+    L = 80.0
+    cc = rng.uniform(0, L, (40, 2))
+    cr = rng.uniform(0.5, 4, 40)
+    curves = [star(rng, rng.uniform(0, L, 2), rng.uniform(3, 6), 30, 0.2) for _ in range(4)]
+    curves[1] = curves[1][::-1]
+    fr = FrontState.from_curves(curves, L)
+    ids = np.arange(100, 140)
+    circ = {"centers": cc, "radii": cr, "ids": ids}
+    segs_a, segs_b, owner = [], [], []
+    for k, p in enumerate(curves):
+        segs_a += list(p)
+        segs_b += list(np.roll(p, -1, axis=0))
+        owner += [k] * len(p)
+    # circles as queries
+    for cut in (math.inf, 3.0):
+        g = boundary_gaps(fr, circ, cut=cut)
+        ref, ins = naive.boundary_gaps(cc, cr, -1 - np.arange(40), cc, cr, segs_a, segs_b, owner, L)
+        close = ref <= cut
+        np.testing.assert_allclose(g["gap"][close], ref[close], rtol=0, atol=1e-12)
+        assert np.all(g["gap"][~close] > cut)
+        np.testing.assert_array_equal(g["inside"][close], ins[close])
+    # loops' equal-area circles as queries (own segments skipped)
+    se = shape_errors(fr)
+    q = {"centers": se["centroid"], "radii": se["radius"], "curve": np.arange(4)}
+    g = boundary_gaps(fr, circ, queries=q)
+    ref, ins = naive.boundary_gaps(
+        se["centroid"], se["radius"], np.arange(4), cc, cr, segs_a, segs_b, owner, L
+    )
+    np.testing.assert_allclose(g["gap"], ref, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(g["inside"], ins)
+
+
+def test_boundary_gaps_periodic_and_nested():
+    L = 40.0
+    circ = {
+        "centers": np.array([[1.0, 20.0], [38.0, 20.0], [20.0, 20.0], [21.0, 20.0]]),
+        "radii": np.array([0.5, 1.0, 6.0, 2.0]),
+        "ids": np.array([1, 2, 3, 4]),
+    }
+    g = boundary_gaps(FrontState.empty(L), circ)
+    # 0 and 1 face each other across x = 0: centres 3 apart, gap 3 - 1.5
+    assert g["gap"][0] == pytest.approx(1.5, abs=1e-14)
+    assert g["partner"][0] == 2
+    # 3 lies inside 2: gap 6 - 2 - 1 = 3 to the big rim, counted as inside
+    assert g["gap"][3] == pytest.approx(3.0, abs=1e-14)
+    assert g["inside"][2] == 1 and g["inside"][3] == 0
+
+
+# ------------------------------------------------------------------------------ switches
+def test_circle_polygon_exact_area_and_centroid():
+    for r, h, sign in ((0.7, 1.0, 1), (5.3, 1.0, -1), (40.0, 0.5, 1)):
+        p = circle_polygon((3.0, 4.0), r, h, sign)
+        fr = FrontState.from_curves([p], 200.0)
+        a = fr.signed_areas()[0]
+        assert a == pytest.approx(sign * math.pi * r * r, rel=1e-13)
+        se = shape_errors(fr)
+        np.testing.assert_allclose(se["centroid"][0], (3.0, 4.0), atol=1e-12)
+        seg = np.hypot(*(np.roll(p, -1, 0) - p).T)
+        assert len(p) >= 8 and (len(p) == 8 or seg.max() <= h * (1 + 1e-12))
+
+
+def test_demote_promote_round_trip_keeps_area_and_centroid():
+    fr = scenes.flower(P.L, 12.0, 0.05, 5, center=(98.0, 50.0), spacing=1.0)
+    fr2 = scenes.circle(P.L, 6.0, center=(30.0, 30.0), spacing=1.0)
+    front = FrontState.from_curves([fr.curve(0), fr2.curve(0)], P.L, ids=[5, 9])
+    sim = Simulation(front, P, spacing=1.0, topology=Topology())
+    A0 = sim.area
+    se = shape_errors(sim.front)
+    ids = demote_curves(sim, [0])
+    assert ids == [5]
+    c = sim.circles
+    assert sim.front.n_curves == 1 and c["ids"].tolist() == [5]
+    assert abs(sim.area - A0) <= 1e-13 * A0
+    assert math.pi * c["radii"][0] ** 2 == pytest.approx(abs(se["area"][0]), rel=1e-14)
+    np.testing.assert_allclose(c["centers"][0], se["centroid"][0] % P.L, atol=1e-12)
+    assert sim.event_log.kind[-1] == "demote"
+    assert sim.event_log.info[-1].startswith("shape_error=")
+    e_logged = float(sim.event_log.info[-1].split("=")[1])
+    assert e_logged == pytest.approx(se["error"][0], rel=1e-5)
+    promote_circles(sim, [0])
+    assert sim.circles["radii"].size == 0
+    fr3 = sim.front
+    assert sorted(fr3.ids.tolist()) == [5, 9]
+    k = int(np.flatnonzero(fr3.ids == 5)[0])
+    assert abs(sim.area - A0) <= 1e-13 * A0
+    se3 = shape_errors(fr3)
+    np.testing.assert_allclose(se3["centroid"][k] % P.L, c["centers"][0], atol=1e-11)
+    assert sim.event_log.kind[-1] == "promote"
+    # the new polygon runs
+    res = sim.run(5.0)
+    assert res.success and abs(sim.area - A0) <= 1e-12 * A0
+
+
+def test_circles_model_demotes_every_loop_and_auto_default():
+    fr = scenes.circles(P.L, [(20.0, 20.0), (60.0, 60.0)], [5.0, 7.0], spacing=1.0)
+    sim = Simulation(fr, P, spacing=1.0, model="circles")
+    assert sim.front.n_curves == 0 and sim.circles["radii"].size == 2
+    assert sim.event_log.count("demote") == 2 and sim.switcher is None
+    sim2 = Simulation(fr, P, spacing=1.0, model="auto")
+    assert isinstance(sim2.switcher, ModelSwitcher)
+    sim3 = Simulation(fr, P, spacing=1.0)
+    assert sim3.model == "polygons" and sim3.switcher is None and len(sim3.event_log) == 0
+
+
+def test_no_demotion_when_a_neighbour_is_within_the_margin():
+    sw = ModelSwitcher(tolerance=0.02, margin=2.0, hysteresis=2.0)
+    for gap, expect in ((3.0, 0), (3.9, 0), (4.5, 2)):
+        fr = scenes.two_circles(P.L, 8.0, 8.0, gap, spacing=1.0)
+        sim = Simulation(fr, P, spacing=1.0, topology=Topology())
+        _, demoted = sw.check(sim)
+        assert len(demoted) == expect, gap
+    # a circle near a polygon is promoted; far from it, it stays a circle
+    for gap, expect in ((1.5, 1), (2.5, 0)):
+        fr = scenes.ellipse(P.L, 12.0, 6.0, center=(50.0, 50.0), spacing=1.0)
+        circ = {"centers": [[62.0 + gap + 3.0, 50.0]], "radii": [3.0], "ids": [7], "sign": [1]}
+        sim = Simulation(fr, P, spacing=1.0, topology=Topology(), circles=circ)
+        promoted, demoted = sw.check(sim)
+        assert len(promoted) == expect and demoted == []
+    # a cluster holding a hole is not demoted (the round hole, far from the rim, is)
+    fr = scenes.cluster_with_hole(P.L, 15.0, 4.0, spacing=1.0)
+    sim = Simulation(fr, P, spacing=1.0, topology=Topology())
+    _, demoted = sw.check(sim)
+    assert len(demoted) == 1
+    assert sim.circles["sign"].tolist() == [-1] and sim.front.n_curves == 1
+    # protected ids and non-round loops stay polygons
+    fr = scenes.circles(P.L, [(20.0, 20.0), (70.0, 70.0)], [6.0, 6.0], spacing=1.0)
+    sim = Simulation(fr, P, spacing=1.0)
+    assert ModelSwitcher(protect=[0]).check(sim)[1] == [1]
+    sim = Simulation(scenes.flower(P.L, 10.0, 0.2, 4, spacing=1.0), P, spacing=1.0)
+    assert ModelSwitcher(tolerance=0.02).check(sim)[1] == []
+
+
+class _GapWatch(Tracker):
+    """Records the smallest boundary gap between any circle and any other interface."""
+
+    def __init__(self):
+        super().__init__(0.25)
+        self.min_gap = math.inf
+        self.n = 0
+
+    def handle(self, model, t):
+        c = model.circles
+        if c["radii"].size:
+            g = boundary_gaps(model.front, c)["gap"]
+            self.min_gap = min(self.min_gap, float(g.min()))
+            self.n += 1
+
+
+def test_promotion_happens_before_contact():
+    # reservoir closure, large box: every cluster grows (f > 1/R) and neighbours close in
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=150.0)
+    circ = {
+        "centers": [[50.0, 75.0], [50.0 + 20.0 + 8.0, 75.0], [50.0, 75.0 + 20.0 + 6.0]],
+        "radii": [10.0, 10.0, 10.0],
+        "ids": [1, 2, 3],
+        "sign": [1, 1, 1],
+    }
+    sim = Simulation(
+        FrontState.empty(p.L), p, "reservoir", spacing=1.0, topology=Topology(), circles=circ,
+        model="auto",
+    )  # fmt: skip
+    watch = _GapWatch()
+    res = sim.run(80.0, trackers=[watch])
+    assert res.success, res.message
+    ev = sim.event_log
+    kinds = ev.kind
+    assert kinds.count("promote") == 3
+    assert "merge" in kinds
+    t_merge = ev.times("merge")[0]
+    assert max(ev.times("promote")) < t_merge
+    margin = sim.switcher.resolved_margin(sim.spacing)
+    d = Topology().distances(sim.spacing)[0]
+    for info in (i for k, i in zip(kinds, ev.info) if k == "promote"):
+        gap = float(info.split("gap=")[1])
+        assert d < gap < margin
+    # circles never overlapped anything while they were circles
+    assert watch.n > 10 and watch.min_gap > d
+    assert sim.observables()["clusters"] == 1
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_conservation_across_switches(closure, rng):
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=200.0)
+    fr = scenes.random_circles(
+        p.L, area_fraction=0.12, radius_sampler=lambda r, n: r.uniform(3.0, 9.0, n), rng=rng,
+        min_gap=1.0, spacing=1.0,
+    )  # fmt: skip
+    sw = ModelSwitcher(margin=3.0)
+    sim = Simulation(fr, p, closure, spacing=1.0, topology=Topology(), model="auto", switcher=sw)
+    res = sim.run(250.0)
+    assert res.success, res.message
+    infos = sim.event_log.info
+    kinds = sim.event_log.kind
+    n_dem = sum(k == "demote" and i.startswith("shape_error") for k, i in zip(kinds, infos))
+    n_pro = kinds.count("promote")
+    assert n_dem >= 10 and n_pro >= 1 and sw.n_demoted == n_dem and sw.n_promoted == n_pro
+    if closure == "area":
+        dev = np.abs(res.area - res.area[0]) / res.area[0]
+    else:
+        dev = np.abs(res.area / p.box_area + res.ng - p.eps) / p.eps
+    assert dev.max() <= 1e-12
+
+
+def test_circles_model_matches_circle_ensemble(rng):
+    from sharpfront.ensemble import CircleEnsemble
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=200.0)
+    centers, radii = scenes.random_circles(
+        p.L, area_fraction=0.1, radius_sampler=lambda r, n: r.uniform(3.0, 9.0, n), rng=rng,
+        as_polygons=False, min_gap=1.0,
+    )  # fmt: skip
+    fr = scenes.circles(p.L, centers, radii, spacing=1.0)
+    r0 = np.sqrt(np.abs(fr.signed_areas()) / np.pi)
+    ens = CircleEnsemble(r0, p)
+    ens.run(t_end=200.0)
+    rb = np.sort(ens.radii)
+    # second order in dt: measured 1.2e-3 at the default step (0.5), 4.8e-5 at 0.1
+    for dt, rtol in ((None, 2e-3), (0.1, 1e-4)):
+        sim = Simulation(fr, p, spacing=1.0, model="circles", dt=dt)
+        sim.run(200.0)
+        ra = np.sort(sim.circles["radii"])
+        assert ra.size == rb.size and ra.size < r0.size
+        np.testing.assert_allclose(ra, rb, rtol=rtol)
+
+
+# ------------------------------------------------------------------------------ bad input
+def test_bad_input():
+    with pytest.raises(ValueError, match="tolerance"):
+        ModelSwitcher(tolerance=-0.1)
+    with pytest.raises(TypeError, match="tolerance"):
+        ModelSwitcher(tolerance="0.1")
+    with pytest.raises(ValueError, match="margin"):
+        ModelSwitcher(margin=0.0)
+    with pytest.raises(ValueError, match="safety"):
+        ModelSwitcher(safety=0.5)
+    with pytest.raises(ValueError, match="hysteresis"):
+        ModelSwitcher(hysteresis=0.5)
+    with pytest.raises(ValueError, match="check_every"):
+        ModelSwitcher(check_every=-1.0)
+    with pytest.raises(TypeError, match="demote"):
+        ModelSwitcher(demote=1)
+    with pytest.raises(TypeError, match="protect"):
+        ModelSwitcher(protect=3)
+    fr = scenes.circle(P.L, 5.0, spacing=1.0)
+    with pytest.raises(ValueError, match="model"):
+        Simulation(fr, P, model="hybrid")
+    with pytest.raises(ValueError, match="switcher"):
+        Simulation(fr, P, model="polygons", switcher=ModelSwitcher())
+    with pytest.raises(TypeError, match="switcher"):
+        attach_model(None, "auto", switcher=object())
+    with pytest.raises(ValueError, match="radius"):
+        circle_polygon((0, 0), -1.0, 1.0)
+    with pytest.raises(ValueError, match="spacing"):
+        circle_polygon((0, 0), 1.0, 0.0)
+    with pytest.raises(ValueError, match="sign"):
+        circle_polygon((0, 0), 1.0, 1.0, sign=0)
+    with pytest.raises(ValueError, match="center"):
+        circle_polygon((0, np.nan), 1.0, 1.0)
+    with pytest.raises(TypeError, match="front"):
+        shape_errors(np.zeros((4, 2)))
+    sim = Simulation(fr, P, spacing=1.0)
+    with pytest.raises(ValueError, match="curves"):
+        demote_curves(sim, [3])
+    with pytest.raises(ValueError, match="index"):
+        promote_circles(sim, [0])
