@@ -81,11 +81,14 @@ class Progress:
     clock : callable, optional
         Returns the current time in seconds (default :func:`time.monotonic`); injectable for
         tests.
+    initial : float
+        Starting value (a resumed run's time, tasks already done); it does not count towards
+        the rate.
 
     Notes
     -----
-    The rate is the mean since the start, :math:`r = n / (t - t_0)`, and the estimated time
-    left is :math:`(N - n) / r`. Keyword arguments of :meth:`update` and :meth:`set` are shown
+    The rate is the mean since the start, :math:`r = (n - n_0) / (t - t_0)`, and the estimated
+    time left is :math:`(N - n) / r`. Keyword arguments of :meth:`update` and :meth:`set` are shown
     after the rate as ``key=value`` (the last value given for each key is kept).
     """
 
@@ -100,6 +103,7 @@ class Progress:
         min_interval: float = 0.1,
         width: int = 24,
         clock: Callable[[], float] | None = None,
+        initial: float = 0.0,
     ):
         if total is not None:
             if isinstance(total, bool) or not isinstance(total, (int, float)):
@@ -130,7 +134,14 @@ class Progress:
         self.min_interval = float(min_interval)
         self.width = width
         self._clock = time.monotonic if clock is None else clock
-        self.n = 0.0
+        if (
+            isinstance(initial, bool)
+            or not isinstance(initial, (int, float))
+            or not math.isfinite(initial)
+        ):
+            raise TypeError(f"initial must be a finite number, got {initial!r}")
+        self.initial = float(initial)
+        self.n = self.initial
         self.postfix: dict[str, object] = {}
         self.start_time = self._clock()
         self._last_draw = -math.inf
@@ -185,9 +196,10 @@ class Progress:
 
     @property
     def rate(self) -> float:
-        """Mean rate ``n / elapsed`` in units per second (``nan`` before any time passed)."""
+        """Mean rate ``(n - initial) / elapsed`` in units per second (``nan`` before any time
+        passed)."""
         dt = self.elapsed
-        return self.n / dt if dt > 0 else math.nan
+        return (self.n - self.initial) / dt if dt > 0 else math.nan
 
     @property
     def eta(self) -> float:
@@ -205,7 +217,7 @@ class Progress:
     def format(self) -> str:
         """The current line (without ``\\r``), as it would be drawn."""
         elapsed = self.elapsed
-        rate = self.n / elapsed if elapsed > 0 else math.nan
+        rate = (self.n - self.initial) / elapsed if elapsed > 0 else math.nan
         head = f"{self.desc}: " if self.desc else ""
         if self.total is not None:
             frac = min(self.n / self.total, 1.0) if self.total > 0 else 1.0

@@ -976,8 +976,9 @@ def sweep(
     attempts: dict[str, int] = {k: int(r.get("attempts") or 0) for k, r in records.items()}
     n_ok = sum(r["status"] == "ok" for r in keep.values())
     n_bad = len(keep) - n_ok
-    bar = Progress(len(tasks), desc="sweep", unit="task", stream=progress_stream, enabled=progress)
-    bar.set(n_skipped, ok=n_ok, failed=n_bad)
+    bar = Progress(len(tasks), desc="sweep", unit="task", stream=progress_stream, enabled=progress,
+                   initial=n_skipped)  # fmt: skip
+    bar.update(0, ok=n_ok, failed=n_bad)
 
     def record(task: _Task, rec: dict):
         nonlocal n_ok, n_bad

@@ -59,6 +59,20 @@ def test_rate_eta_and_line():
     assert buf.getvalue().endswith("\n")
 
 
+def test_initial_value_does_not_count_towards_the_rate():
+    clock = FakeClock()
+    buf = io.StringIO()
+    bar = Progress(100, stream=buf, enabled=True, clock=clock, min_interval=0, initial=60)
+    assert bar.n == 60
+    clock.t += 10.0
+    bar.update(10)
+    assert bar.rate == pytest.approx(1.0)  # 10 units in 10 s, not 70
+    assert bar.eta == pytest.approx(30.0)
+    assert "70/100 [0:10<0:30, 1 it/s]" in lines(buf)[-1]
+    with pytest.raises(TypeError, match="initial"):
+        Progress(10, initial=float("nan"))
+
+
 def test_slow_rate_is_shown_as_seconds_per_unit():
     clock = FakeClock()
     buf = io.StringIO()
