@@ -144,7 +144,12 @@ def run(quick: bool, out_dir: Path):
     if quick:
         cases = [(128.0, 1.0, 3, 0.04)]
     else:
-        cases = [(64.0, 1.0, 5, 0.08), (128.0, 1.0, 5, 0.08), (128.0, 0.5, 2, 0.02)]
+        cases = [
+            (64.0, 1.0, 5, 0.08),
+            (128.0, 1.0, 5, 0.08),
+            (128.0, 0.5, 2, 0.02),
+            (256.0, 1.0, 2, 0.02),
+        ]
     t_max = 20000.0
     rows2, edges = [], []
     for L, dx, steps, width in cases:
@@ -250,8 +255,12 @@ def run(quick: bool, out_dir: Path):
         )
     ]
     for e in edges:
-        # the bracket half-width plus the continuum's finite-width shift, which is the size of the
-        # R = 15-25 cluster corrections (~width/R ~ 10 % of eps_min - ng_eq, i.e. ~0.01 in F0/mg)
+        if e["L"] < 128:
+            continue  # cluster radius at the edge ~9: outside the sharp regime; see the trend claim
+        # tolerance: the bracket half-width plus the continuum's finite-width shift, estimated a
+        # priori from the ~10 % difference between continuum and sharp clusters of R ~ 20
+        # (docs/continuum.md): 10 % of eps_min - ng_eq ~ 0.013 in eps, i.e. ~0.008 in F0/mg at
+        # L = 128; 0.015 allows twice that
         claims.append(
             Claim.check(
                 f"coexistence edge F0/mg, one cluster in L={e['L']:.0f} box (dx={e['dx']})",
@@ -262,8 +271,24 @@ def run(quick: bool, out_dir: Path):
                 details=(
                     f"bisection bracket [{e['lo']:.4f}, {e['hi']:.4f}] (bracket ok: "
                     f"{e['bracket_ok']}); expected: sharp eps_min(L) = eps; tolerance = half "
-                    f"bracket + 0.015 (finite interface width at cluster radius ~{e['L'] * 0.12:.0f})"
+                    f"bracket + 0.015 (finite interface width at cluster radius "
+                    f"~{e['L'] * 0.12:.0f})"
                 ),
+            )
+        )
+    by_L = {}
+    for e in edges:
+        if e["dx"] == 1.0:
+            by_L[e["L"]] = e["edge"] - e["sharp_finite_box"]
+    if len(by_L) >= 2:
+        Ls_sorted = sorted(by_L)
+        shifts = [abs(by_L[L]) for L in Ls_sorted]
+        claims.append(
+            Claim.holds(
+                "continuum edge approaches the sharp finite-box edge as L grows",
+                all(a > b for a, b in zip(shifts, shifts[1:])),
+                ", ".join(f"L={L:.0f}: {by_L[L]:+.4f}" for L in Ls_sorted),
+                "|continuum - sharp| decreasing in L",
             )
         )
     far = [s for s in scan if s["r"] >= 1.6]
