@@ -587,6 +587,47 @@ def test_cli_task_module_beside_file_and_local_scheduler(tmp_path, capsys, monke
     assert {r["pid"] for r in b.table}.isdisjoint({r["pid"] for r in a.table} | {os.getpid()})
 
 
+@pytest.mark.parametrize(
+    "text, word",
+    [
+        ("[sweep]\nseeds = 2\n", "task"),
+        ('[sweep]\ntask = "a:b"\n[gird]\nL = [1]\n', "gird"),
+        ('[sweep]\ntask = "a:b"\nseed = 3\n', "seed"),
+        ('[sweep]\ntask = "a:b"\n[params]\nn_star = 0.2\n[base]\nx = 1\n', "not both"),
+        ('[sweep]\ntask = "a:b"\n[grid]\nL = [1]\n[[points]]\nL = 2\n', "not both"),
+        ('[sweep]\ntask = "a:b"\n[params]\nn_star = 0.2\nC = 1\n', "exactly"),
+        ('[sweep]\ntask = "a:b"\n[params]\nn_star = 1.2\nC = 1\neps = 0.3\nL = 9\n', "n_star"),
+        ('[sweep]\ntask = "scene"\n', "scene"),
+        ('[sweep]\ntask = "a:b"\nscene = "x.toml"\n', "only used"),
+        ("[sweep\n", "TOML"),
+    ],
+)
+def test_read_sweep_file_errors(tmp_path, text, word):
+    from sharpfront.sweep import read_sweep_file
+
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=word):
+        read_sweep_file(f)
+
+
+def test_read_sweep_file_physical_params_and_points(tmp_path):
+    from sharpfront.sweep import read_sweep_file
+
+    f = tmp_path / "s.toml"
+    f.write_text(
+        '[sweep]\ntask = "sweep_tasks:echo"\nout_dir = "o"\nseeds = [3, 4]\n'
+        "[params]\nforce_ratio = 1.2\nb = 0.8888888888888888\nC = 1.0\neps = 0.25\nL = 50.0\n"
+        "[[points]]\nL = 60.0\n[[points]]\nL = 70.0\neps = 0.3\n"
+    )
+    spec = read_sweep_file(f)
+    assert spec["params"] == Params.from_physical(1.2, 8 / 9, 1.0, 0.25, 50.0)
+    assert spec["grid"] == [{"L": 60.0}, {"L": 70.0, "eps": 0.3}]
+    assert spec["out_dir"] == tmp_path / "o" and spec["seeds"] == [3, 4]
+    res = sweep(**spec, executor="serial")
+    assert [r["arg"]["params"]["L"] for r in res.table] == [60.0, 60.0, 70.0, 70.0]
+
+
 def test_cli_bad_file(tmp_path, capsys):
     from sharpfront.cli import main
 
