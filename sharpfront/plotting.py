@@ -39,6 +39,7 @@ __all__ = [
     "plot_size_distribution",
     "plot_snapshot",
     "plot_snapshots",
+    "single_cluster_ng",
     "wagner_2d",
 ]
 
@@ -320,7 +321,36 @@ def plot_snapshots(snapshots, L=None, ncols=3, panel_size=2.6):
 _VANISH_KINDS = ("vanish", "hole_vanish")
 
 
-def plot_ng(series: dict, events=None, params=None, ax=None, log_t=None, **kwargs):
+def single_cluster_ng(params, closure, series=None) -> float | None:
+    r"""Gas density at which a single round cluster coexists with the gas.
+
+    Reservoir closure: :math:`n_g = \varepsilon - \pi R_s^2/L^2` with :math:`R_s` the stable
+    equilibrium radius (None when no single cluster can coexist). Area closure: the one cluster
+    holding the whole area :math:`A` (from ``series["area"][0]``) has
+    :math:`n_g = n_g^{eq} + 1/(\mu\sqrt{A/\pi})`.
+    """
+    if closure == "reservoir":
+        radii = params.equilibrium_radii()
+        if len(radii) < 2:
+            return None
+        return params.eps - math.pi * radii[-1] ** 2 / params.box_area
+    if closure == "area" and series is not None and np.size(series.get("area", [])):
+        A = float(np.asarray(series["area"])[0])
+        if A > 0:
+            return params.ng_eq + 1.0 / (params.mu * math.sqrt(A / math.pi))
+    return None
+
+
+def plot_ng(
+    series: dict,
+    events=None,
+    params=None,
+    ax=None,
+    log_t=None,
+    closure=None,
+    continuum=None,
+    **kwargs,
+):
     """n_g(t) with cluster disappearances marked (paper Fig. 1).
 
     Parameters
@@ -334,6 +364,12 @@ def plot_ng(series: dict, events=None, params=None, ax=None, log_t=None, **kwarg
     ax : Axes, optional
     log_t : bool, optional
         Logarithmic time axis (default: when the times span more than two decades).
+    closure : {"area", "reservoir"}, optional
+        With ``params``: also draws the single-cluster coexistence value
+        (:func:`single_cluster_ng`), which n_g approaches at late times (paper Fig. 1).
+    continuum : dict, optional
+        ``t`` and ``ng`` of a continuum run that preceded the sharp-interface one (the
+        ``continuum`` generator), drawn dashed.
 
     Returns
     -------
@@ -341,6 +377,9 @@ def plot_ng(series: dict, events=None, params=None, ax=None, log_t=None, **kwarg
     """
     ax = _new_ax(ax, (6, 4))
     t, ng = np.asarray(series["t"], float), np.asarray(series["ng"], float)
+    if continuum is not None and np.size(continuum["t"]):
+        ct, cg = np.asarray(continuum["t"], float), np.asarray(continuum["ng"], float)
+        ax.plot(ct, cg, "--", color="0.35", lw=1.0, label=r"$n_g(t)$, continuum")
     (line,) = ax.plot(t, ng, lw=1.2, label=r"$n_g(t)$", **kwargs)
     if events is not None and len(events):
         te = np.array([ti for ti, k in zip(events.time, events.kind) if k in _VANISH_KINDS])
@@ -348,12 +387,17 @@ def plot_ng(series: dict, events=None, params=None, ax=None, log_t=None, **kwarg
             ye = np.interp(te, t, ng)
             ax.plot(te, ye, "|", ms=6, color="C3", alpha=0.6, label=f"disappearances ({te.size})")
     pos = t[t > 0]
+    if continuum is not None and np.size(continuum["t"]):
+        pos = np.concatenate([np.asarray(continuum["t"], float)[1:], pos])
     if log_t is None:
         log_t = pos.size > 2 and pos[-1] / pos[0] > 100
     if log_t:
         ax.set_xscale("log")
     if params is not None:
         ax.axhline(params.ng_eq, color="0.5", ls="--", lw=1, label=r"$n_g^{eq}$")
+        ng1 = single_cluster_ng(params, closure, series)
+        if ng1 is not None:
+            ax.axhline(ng1, color="C2", ls=":", lw=1.2, label="one cluster")
     ax.set_xlabel("t")
     ax.set_ylabel(r"$n_g$")
     ax.legend(loc="best", fontsize=8)
@@ -553,9 +597,10 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
     out_dir.mkdir(exist_ok=True)
     written = []
     try:
-        params = params_from_scene(folder.read_scene())
+        scene = folder.read_scene()
+        params, closure = params_from_scene(scene), scene["model"]["closure"]
     except (OSError, ValueError):
-        params = None
+        params, closure = None, None
     series = folder.read_series()
     events = folder.read_events()
     snaps = folder.list_snapshots()
@@ -574,7 +619,12 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
             save(plot_snapshots(sel, L=L), "snapshots.png")
     if series["t"].size:
         fig, ax = plt.subplots(figsize=(6, 4))
-        plot_ng(series, events, params, ax=ax)
+        cont = None
+        cpath = folder.path / "continuum.csv"
+        if cpath.exists():
+            arr = np.loadtxt(cpath, delimiter=",", skiprows=1, ndmin=2)
+            cont = {"t": arr[:, 0], "ng": arr[:, 1]}
+        plot_ng(series, events, params, ax=ax, closure=closure, continuum=cont)
         save(fig, "ng.png")
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
         plot_cluster_count(series, ax=a1)

@@ -38,7 +38,7 @@ from .scenefile import (
     radius_sampler_from_spec,
     validate_scene,
 )
-from .storage import RunFolder, StorageTracker
+from .storage import RunFolder, StorageTracker, atomic_write_text
 
 __all__ = ["RunResult", "build_initial", "build_model", "resume", "run_scene"]
 
@@ -103,6 +103,8 @@ def _initial_kind(scene: dict) -> str:
     kind = scene["model"]["kind"]
     if kind != "auto":
         return kind
+    if gen == "continuum":
+        return "polygons"
     if gen == "radii":
         return "circles"
     if gen == "random_circles":
@@ -133,6 +135,8 @@ def build_initial(scene: dict, params, rng: np.random.Generator):
         )
     if gen == "file":
         return kind, _load_initial_file(ini["path"], params, kind)
+    if gen == "continuum":
+        return "polygons", _continuum_front(scene, params, rng, args)
     if gen == "radii":
         if "radii" in args:
             radii = np.asarray(args["radii"], float)
@@ -156,6 +160,45 @@ def build_initial(scene: dict, params, rng: np.random.Generator):
             args["spacing"] = spacing
     front = func(params.L, **args)
     return "polygons", front
+
+
+class ContinuumStart:
+    """The polygon front extracted from a continuum run, with that run's record.
+
+    Attributes
+    ----------
+    front : FrontState
+        The ``level`` contour of the field at ``t_start``.
+    t_start : float
+    t, ng, mass : ndarray
+        The continuum run's n_g(t) and mean density (every step).
+    ng_continuum : float
+        The continuum's n_g at ``t_start`` (the sharp closure's n_g may differ: see the guide).
+    """
+
+    def __init__(self, front, t_start, t, ng, mass):
+        self.front, self.t_start = front, float(t_start)
+        self.t, self.ng, self.mass = np.asarray(t), np.asarray(ng), np.asarray(mass)
+        self.ng_continuum = float(self.ng[-1])
+
+
+def _continuum_front(scene, params, rng, args):
+    from .continuum import ContinuumSolver, initial_upquench
+    from .contour import front_from_field
+    from .scenefile import CONTINUUM_ARGS
+
+    a = {**CONTINUUM_ARGS, **args}
+    N = a["N"] if a["N"] is not None else max(8, 2 * int(round(params.L / 2)))
+    spacing = a["spacing"] if a["spacing"] is not None else (scene["model"]["spacing"] or 1.0)
+    n0 = initial_upquench(
+        params, N, rng, mean=a["mean"], amplitude=a["amplitude"], smoothing=a["smoothing"]
+    )
+    solver = ContinuumSolver(params, N, width_scale=a["width_scale"])
+    res = solver.run(n0, t_end=float(a["t_start"]))
+    if not res.success:
+        raise ValueError(f"the continuum up-quench failed: {res.status}: {res.message}")
+    front = front_from_field(res.final, params.L, level=a["level"], spacing=spacing)
+    return ContinuumStart(front, a["t_start"], res.t, res.ng, res.mass)
 
 
 def _load_initial_file(path, params, kind):
@@ -220,6 +263,10 @@ def build_model(scene: dict, params, initial):
         return CircleEnsemble(radii, params, centers=centers, **opts)
     from .simulation import Simulation
 
+    if isinstance(state, ContinuumStart):
+        sim = Simulation(state.front, params, **opts)
+        sim.t = state.t_start  # the sharp-interface run continues the continuum's clock
+        return sim
     return Simulation(state, params, **opts)
 
 
@@ -248,14 +295,16 @@ def _display(kind: str):
             out["front_background"] = np.int64(front.background)
         circ = _circles_of(model)
         if circ is not None:
-            out["circle_centers"], out["circle_radii"], out["circle_sign"] = circ
+            centers, out["circle_radii"], out["circle_sign"] = circ
+            if centers is not None:  # an ensemble without positions has radii only
+                out["circle_centers"] = centers
         return out
 
     return display
 
 
 def _circles_of(model):
-    """(centers (k,2), radii (k,), sign (k,)) of a model's circles, or None."""
+    """(centers (k,2) or None, radii (k,), sign (k,)) of a model's circles, or None."""
     circles = getattr(model, "circles", None)
     if isinstance(circles, dict) and "radii" in circles:
         r = np.asarray(circles["radii"], float)
@@ -267,9 +316,9 @@ def _circles_of(model):
         return None
     r = np.asarray(radii, float)
     centers = getattr(model, "centers", None)
-    if centers is None:
-        return None  # no positions: nothing to draw
-    return np.asarray(centers, float).reshape(-1, 2), r, np.ones(r.size, np.int64)
+    if centers is not None:
+        centers = np.asarray(centers, float).reshape(-1, 2)
+    return centers, r, np.ones(r.size, np.int64)
 
 
 # ---------------------------------------------------------------------------------------- metadata
@@ -378,6 +427,10 @@ def run_scene(
         "resumed": [],
     }
     folder = RunFolder.create(run_dir, meta, scene)
+    if isinstance(initial[1], ContinuumStart):
+        c = initial[1]
+        rows = "\n".join(f"{t!r},{g!r},{m!r}" for t, g, m in zip(c.t, c.ng, c.mass))
+        atomic_write_text(folder.path / "continuum.csv", "t,ng,mass\n" + rows + "\n")
     return _execute(folder, scene, params, kind, model, None, progress, plots, trackers)
 
 
@@ -437,6 +490,8 @@ def _execute(
     folder, scene, params, kind, model, resume_from, progress, plots, trackers=()
 ) -> RunResult:
     times = output_times(scene)
+    t0 = float(model.t) if resume_from is None else _start_time(folder, times)
+    times = np.concatenate([[t0], times[times > t0 * (1 + 1e-12)]]) if t0 > 0 else times
     bar = _progress_bar(scene, progress, 0.0 if resume_from is None else resume_from)
     tracker = StorageTracker(
         folder,
@@ -498,6 +553,14 @@ def _execute(
     return _result_from_folder(folder, scene, params, kind, meta, wall, written, result)
 
 
+def _start_time(folder, times) -> float:
+    """Start time of a run (> 0 when it continues a continuum run), from its metadata."""
+    try:
+        return float(folder.read_metadata().get("initial", {}).get("t_start", 0.0))
+    except (OSError, ValueError):  # pragma: no cover
+        return 0.0
+
+
 def _wall(folder) -> float:
     try:
         return float(folder.read_metadata().get("wall_time", 0.0) or 0.0)
@@ -535,6 +598,16 @@ def _initial_summary(initial, params) -> dict:
             "area": float(np.sum(np.pi * radii**2)),
             "has_centers": centers is not None,
         }
+    if isinstance(state, ContinuumStart):
+        out = _initial_summary(("polygons", state.front), params)
+        out.update(
+            generator="continuum",
+            t_start=state.t_start,
+            ng_continuum=state.ng_continuum,
+            ng_sharp_reservoir=params.eps - out["area"] / params.box_area,
+            continuum_steps=int(state.t.size - 1),
+        )
+        return out
     return {
         "kind": "polygons",
         "curves": int(state.n_curves),

@@ -131,7 +131,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "L": Key("float", _NO_DEFAULT, lo=0.0, doc="box side"),
     },
     "initial": {
-        "generator": Key("str", _NO_DEFAULT, doc="a sharpfront.scenes function, 'radii' or 'file'"),
+        "generator": Key(
+            "str", _NO_DEFAULT, doc="a sharpfront.scenes function, 'radii', 'continuum' or 'file'"
+        ),
         "path": Key("str", None, doc="with generator = 'file': a .npz (front arrays or radii)"),
         "args": Key("table", None, doc="keyword arguments of the generator"),
     },
@@ -176,6 +178,19 @@ DISTRIBUTIONS = {
 
 #: Arguments of the built-in ``radii`` generator (a circle ensemble without positions).
 RADII_ARGS = ("n", "radius_sampler", "radii")
+
+#: Arguments of the built-in ``continuum`` generator (the paper's continuum up-quench run to
+#: ``t_start``, then its ``level`` contour handed to the polygon model) and their defaults.
+CONTINUUM_ARGS = {
+    "t_start": 300.0,
+    "N": None,  # grid points per side; default: L rounded to an even integer (dx ~ 1)
+    "mean": 0.23,
+    "amplitude": 0.05,
+    "smoothing": 2.0,
+    "level": 0.5,
+    "spacing": None,  # marker spacing of the extracted front; default model.spacing or 1
+    "width_scale": 1.0,
+}
 
 
 def _is_number(v) -> bool:
@@ -339,6 +354,29 @@ def _check_initial(s: dict, problems: list[str]) -> None:
             radius_sampler_from_spec(args["radius_sampler"], "initial.args.radius_sampler")
         except (ValueError, TypeError) as exc:
             problems.append(str(exc))
+    if gen == "continuum":
+        for k in args:
+            if k not in CONTINUUM_ARGS:
+                problems.append(_unknown("initial.args.", k, CONTINUUM_ARGS))
+        for k, v in args.items():
+            if k == "N":
+                if isinstance(v, bool) or not isinstance(v, int) or v < 8 or v % 2:
+                    problems.append(
+                        f"initial.args.N = {v!r} is invalid; allowed: an even integer >= 8"
+                    )
+            elif k in CONTINUUM_ARGS and (not _is_number(v) or not math.isfinite(v)):
+                problems.append(f"initial.args.{k} = {v!r} is invalid; allowed: a finite number")
+        t0 = args.get("t_start", CONTINUUM_ARGS["t_start"])
+        if _is_number(t0) and not 0 < t0 < (s["run"]["t_end"] or math.inf):
+            problems.append(
+                f"initial.args.t_start = {t0!r} is invalid; allowed: 0 < t_start < run.t_end"
+            )
+        lev = args.get("level", 0.5)
+        if _is_number(lev) and not 0 < lev < 1:
+            problems.append(f"initial.args.level = {lev!r} is invalid; allowed: 0 < level < 1")
+        if model["kind"] == "circles":
+            problems.append("model.kind = 'circles' cannot use generator 'continuum' (polygons)")
+        return
     if gen == "radii":
         for k in args:
             if k not in RADII_ARGS:
@@ -385,7 +423,7 @@ def _scene_function(gen: str, problems: list[str]):
         return None
     public = [n for n in getattr(scenes, "__all__", dir(scenes)) if not n.startswith("_")]
     public = [n for n in public if callable(getattr(scenes, n, None))]
-    choices = sorted({*public, "radii", "file"})
+    choices = sorted({*public, "radii", "continuum", "file"})
     if gen not in public:
         hint = difflib.get_close_matches(gen, choices, n=1)
         problems.append(

@@ -104,7 +104,8 @@ def test_reservoir_and_radii_generator_and_n_stop(tmp_path):
     s = res.series
     L2 = 600.0**2
     np.testing.assert_allclose(s["area"] / L2 + s["ng"], 0.3, rtol=1e-12)
-    assert "circle_centers" not in res.load_snapshot(-1)
+    snap = res.load_snapshot(-1)
+    assert "circle_centers" not in snap and snap["circle_radii"].size == s["clusters"][-1]
 
 
 def test_cli_run_resume_plot(tmp_path, capsys):
@@ -144,7 +145,7 @@ def test_cli_errors_name_the_key(tmp_path, capsys):
 def test_cli_list_and_print_scene(capsys):
     assert main(["run", "--list"]) == 0
     out = capsys.readouterr().out
-    for name in ("default", "ostwald", "upquench", "single_cluster", "hole_escape"):
+    for name in ("default", "ripening", "ostwald", "upquench", "single_cluster", "hole_escape"):
         assert name in out
     assert main(["run", "--print-scene", "--set", "run.seed=9"]) == 0
     import tomllib
@@ -154,10 +155,64 @@ def test_cli_list_and_print_scene(capsys):
     assert validate_scene(printed)["scene"]["name"] == "default"
 
 
-def test_default_scene_runs_and_shows_ripening(tmp_path):
-    res = run_scene(None, out_dir=tmp_path / "d", progress=False, plots=False)
+def test_ripening_scene_runs_and_shows_ripening(tmp_path):
+    res = run_scene("ripening", out_dir=tmp_path / "d", progress=False, plots=False)
     assert res.success
     s = res.series
     assert s["clusters"][-1] < s["clusters"][0] / 10  # coarsening happened
     assert s["ng"][-1] < s["ng"][0]  # n_g relaxes towards ng_eq
-    assert math.isclose(load_scene("default")["run"]["t_end"], s["t"][-1])
+    assert math.isclose(load_scene("ripening")["run"]["t_end"], s["t"][-1])
+
+
+def test_default_scene_start(tmp_path):
+    """The default scene's first stage: holes open and merge, n_g rises (short run)."""
+    scene = load_scene(None)
+    assert scene["scene"]["name"] == "default" and scene["model"]["kind"] == "polygons"
+    scene["run"]["t_end"] = 60.0
+    scene["output"]["plots"] = False
+    res = run_scene(scene, out_dir=tmp_path / "d", progress=False)
+    assert res.success, res.message
+    s = res.series
+    assert s["holes"][0] == 172 and s["holes"][-1] < 172
+    assert np.all(np.diff(s["ng"]) > 0)  # the precipitate dissolves into the undersaturated gas
+    assert {"merge", "hole_vanish"} & set(res.events.kind)
+    np.testing.assert_allclose(s["area"] / 500.0**2 + s["ng"], 0.8, rtol=1e-12)
+
+
+# ------------------------------------------------------------------------------ polygon model
+def polygon_scene(name, t_end, interval):
+    s = load_scene(name)
+    s["run"]["t_end"] = t_end
+    s["run"]["interval"] = interval
+    s["output"]["plots"] = False
+    return s
+
+
+def test_single_cluster_polygon_run_matches_circle_ode(tmp_path):
+    from sharpfront.reference import single_circle
+
+    scene = polygon_scene("single_cluster", 200.0, 20.0)
+    res = run_scene(scene, out_dir=tmp_path / "c", progress=False)
+    assert res.status == "finished" and res.model == "polygons"
+    s = res.series
+    exact = single_circle(res.params, 25.0, 200.0, closure="reservoir")
+    R_exact = np.array([exact.radii(t)[0] for t in s["t"]])
+    # the polygon's equivalent radius against the ODE (stepper accuracy is tested in its own
+    # suite; here: the runner feeds the right scene, closure and times)
+    R_poly = np.sqrt(s["area"] / np.pi)
+    np.testing.assert_allclose(R_poly, R_exact, rtol=5e-4)  # measured 1.3e-4 (inscribed 158-gon)
+    np.testing.assert_allclose(s["area"] / 200.0**2 + s["ng"], 0.3, rtol=1e-12)
+    snap = res.load_snapshot(-1)
+    assert snap["front_offsets"].tolist() == [0, snap["front_points"].shape[0]]
+
+
+def test_polygon_resume_after_crash_is_bitwise_identical(tmp_path):
+    """Through a topology event (the hole escapes at t ~ 112): crash at t = 70, resume."""
+    scene = polygon_scene("hole_escape", 160.0, 8.0)
+    a = run_scene(scene, out_dir=tmp_path / "a", progress=False)
+    assert "hole_escape" in a.events.kind
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out_dir=tmp_path / "b", progress=False, trackers=[Crash(70.0)])
+    b = resume(tmp_path / "b", progress=False)
+    assert b.status == a.status == "finished"
+    assert_same_folders(tmp_path / "a", tmp_path / "b")

@@ -36,7 +36,7 @@ def problems_of(scene):
 
 def test_builtin_scenes_validate_and_include_the_required_ones():
     names = set(builtin_scenes())
-    assert {"default", "ostwald", "upquench", "single_cluster", "hole_escape"} <= names
+    assert {"default", "ripening", "ostwald", "upquench", "single_cluster", "hole_escape"} <= names
     for name in names:
         s = load_scene(name)
         assert s["scene"]["name"] == name
