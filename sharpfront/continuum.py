@@ -900,7 +900,8 @@ def planar_front_speed(
     v : float
         Front speed along the precipitate's outward normal (positive: the slab grows).
     info : dict
-        ``L``, ``N``, ``dt``, ``t_end``, ``n_steps``.
+        ``L``, ``N``, ``dt``, ``t_end``, ``n_steps``, and the series ``t`` (K,) and
+        ``advance`` (K,): :math:`\tfrac12\int (n - n_0)\,dx`, the distance each front moved.
     """
     e = _check_width_scale(width_scale)
     dx = float(dx)
@@ -930,4 +931,6 @@ def planar_front_speed(
         raise RuntimeError(f"planar front run failed: {res.message}")
     sel = res.t >= 0.5 * t_end
     v = float(np.polyfit(res.t[sel], 0.5 * L * res.mass[sel], 1)[0])
-    return v, {"L": L, "N": N, "dt": solver.dt, "t_end": t_end, "n_steps": res.n_steps}
+    info = {"L": L, "N": N, "dt": solver.dt, "t_end": t_end, "n_steps": res.n_steps}
+    info.update(t=res.t, advance=0.5 * L * (res.mass - res.mass[0]))
+    return v, info

@@ -77,7 +77,37 @@ def run(quick: bool, out_dir: Path):
                     rows.append(dict(_measure(p, rel, 0.125), scan="d"))
                     print(f"n*={ns} d/ng_eq={rel}: {rows[-1]['sym_err']:+.2e}", flush=True)
 
-    write_json(out_dir, "mobility", {"rows": rows, "rel_d": REL_D, "quick": quick})
+    # grid pinning: a front moving across the grid oscillates, and sticks below a threshold
+    # speed (docs/continuum.md §2); n* = 0.3, instantaneous speed over the second half of the run
+    pinning = []
+    if not quick:
+        import numpy as np
+
+        p = _params(0.3)
+        for rel in (0.02, 0.005):
+            for dx in (1.0, 0.5, 0.25):
+                d = rel * p.ng_eq
+                v, info = planar_front_speed(p, p.ng_eq + d, dx, t_end=6000.0)
+                t, x = info["t"], info["advance"]
+                sel = t > 3000.0
+                vi = np.gradient(x, t)[sel] / (p.mu * d)
+                pinning.append(
+                    {
+                        "n_star": 0.3,
+                        "rel_d": rel,
+                        "v_formula": p.mu * d,
+                        "dx": dx,
+                        "mean_v_over_mu_d": v / (p.mu * d),
+                        "min_v_over_mu_d": float(vi.min()),
+                        "max_v_over_mu_d": float(vi.max()),
+                    }
+                )
+                print(f"pinning d={rel} ng_eq dx={dx}: v/(mu d) = {v / (p.mu * d):.4f} "
+                      f"[{vi.min():.3f}, {vi.max():.3f}]", flush=True)  # fmt: skip
+
+    write_json(
+        out_dir, "mobility", {"rows": rows, "pinning": pinning, "rel_d": REL_D, "quick": quick}
+    )
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for ns in N_STARS:
