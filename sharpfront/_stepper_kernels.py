@@ -53,77 +53,278 @@ F_BUDGET = 5
 
 
 @njit
-def _solve_curve(m, d00, d01, d11, cc, R, G, Y):
-    """Solve one cyclic block-tridiagonal SPD system for 2 right-hand sides (in place).
+def _turn_angle(sn, cs):
+    """atan2(sn, cs) for unit (cs, sn), via tan(phi/2) = sn/(1+cs) and its odd Taylor series
+    when |tan(phi/2)| < 0.15 (truncation error < 1e-11 relative), else the library atan."""
+    if cs > -0.9:
+        x = sn / (1.0 + cs)
+        if abs(x) < 0.15:
+            x2 = x * x
+            return (
+                2.0
+                * x
+                * (
+                    1.0
+                    - x2
+                    * (
+                        1.0 / 3.0
+                        - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0 - x2 * (1.0 / 11.0))))
+                    )
+                )
+            )
+        return 2.0 * np.arctan(x)
+    return np.arctan2(sn, cs)
 
-    The matrix has 2x2 symmetric diagonal blocks ``(d00, d01, d11)[k]`` and scalar multiples of
-    the identity ``cc[k]`` coupling blocks ``k`` and ``k+1`` (``cc[m-1]`` couples ``m-1`` and
-    ``0``). ``R`` (m, 4, 2): columns 0, 1 are the right-hand sides on entry and the solutions on
-    exit; columns 2, 3 are work space (Sherman–Morrison–Woodbury columns). ``G`` (m, 3) and
-    ``Y`` are work arrays.
+
+@njit
+def _step_strain(P, Q, o0, m, wx, wy):
+    """Largest relative geometric change of one curve between markers ``Q`` (before) and ``P``
+    (after), with ``d = P - Q``: ``max_k max(|d_{k+1} - d_k| / h_k, |d_k| |sin phi_k| / l_k)``
+    (segment strain, and displacement over the local radius of curvature ``l_k / phi_k``, both
+    on ``P``); and the max/min segment ratio of ``P``."""
+    smax = 0.0
+    smin = np.inf
+    st = 0.0
+    # segment m-1 (closing) first, for the turning angle at marker 0
+    e = o0 + m - 1
+    ax = P[o0, 0] + wx - P[e, 0]
+    ay = P[o0, 1] + wy - P[e, 1]
+    ha = np.hypot(ax, ay)
+    for k in range(m):
+        i = o0 + k
+        j1 = i + 1 if k < m - 1 else o0
+        ex = 0.0 if k < m - 1 else wx
+        ey = 0.0 if k < m - 1 else wy
+        bx = P[j1, 0] + ex - P[i, 0]
+        by = P[j1, 1] + ey - P[i, 1]
+        hb = np.hypot(bx, by)
+        smin = min(smin, hb)
+        smax = max(smax, hb)
+        dx = P[i, 0] - Q[i, 0]
+        dy = P[i, 1] - Q[i, 1]
+        sx = P[j1, 0] - Q[j1, 0] - dx
+        sy = P[j1, 1] - Q[j1, 1] - dy
+        st = max(st, np.hypot(sx, sy) / hb)
+        sinphi = abs(ax * by - ay * bx) / (ha * hb)
+        st = max(st, np.hypot(dx, dy) * sinphi / (0.5 * (ha + hb)))
+        ax = bx
+        ay = by
+        ha = hb
+    return st, smax / smin
+
+
+@njit
+def _extrap(X, Xp, o0, m, k, wx, wy, om, Xs):
+    """Write X*_k = X_k + om ((X_k - Xp_k) . nu_k) nu_k (normal part only) into Xs."""
+    i = o0 + k
+    if om == 0.0:
+        Xs[i, 0] = X[i, 0]
+        Xs[i, 1] = X[i, 1]
+        return
+    if k == 0:
+        px = X[o0 + m - 1, 0] - wx
+        py = X[o0 + m - 1, 1] - wy
+    else:
+        px = X[i - 1, 0]
+        py = X[i - 1, 1]
+    if k == m - 1:
+        qx = X[o0, 0] + wx
+        qy = X[o0, 1] + wy
+    else:
+        qx = X[i + 1, 0]
+        qy = X[i + 1, 1]
+    nx = qy - py
+    ny = px - qx
+    nn = nx * nx + ny * ny
+    pr = om * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1])) / nn
+    Xs[i, 0] = X[i, 0] + pr * nx
+    Xs[i, 1] = X[i, 1] + pr * ny
+
+
+@njit
+def _assemble_forward(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, G, cc):
+    """Assemble one curve's system and run the forward block elimination (fused, one pass).
+
+    The matrix has 2x2 symmetric diagonal blocks and scalar multiples of the identity
+    ``cc[k] = -1/h[k+1/2]`` coupling blocks ``k`` and ``k+1`` (``cc[m-1]`` couples ``m-1`` and
+    ``0``). The cyclic corner is removed by the Sherman-Morrison-Woodbury splitting
+    ``A = T' + u v^T`` with ``u = [gam I; 0; ...; c_end I]``, ``v = [I; 0; ...; (c_end/gam) I]``,
+    ``gam = -tr(D_0)/2``, which leaves ``T'`` block-tridiagonal and SPD (its first and last
+    diagonal blocks grow); ``R[:, 0:2]`` hold the two right-hand sides, ``R[:, 2:4]`` the two
+    columns of ``u``. Rows are built on the fly. Returns ``(gam, c_end)`` for the Woodbury step.
     """
-    c_end = cc[m - 1]
-    gam = -(d00[0] + d11[0]) * 0.5
-    # Woodbury columns u = [gam I at block 0; c_end I at block m-1]
+    o1 = o0 + m
+    dtp = dt / aa
+    wrap = wx != 0.0 or wy != 0.0
+    _extrap(X, Xp, o0, m, 0, wx, wy, om, Xs)
+    _extrap(X, Xp, o0, m, m - 1, wx, wy, om, Xs)
+    hm = np.hypot(Xs[o0, 0] + wx - Xs[o1 - 1, 0], Xs[o0, 1] + wy - Xs[o1 - 1, 1])
+    c_end = -1.0 / hm
+    gam = 1.0
     for k in range(m):
-        for q in range(2, 4):
-            R[k, q, 0] = 0.0
-            R[k, q, 1] = 0.0
-    R[0, 2, 0] = gam
-    R[0, 3, 1] = gam
-    R[m - 1, 2, 0] += c_end
-    R[m - 1, 3, 1] += c_end
-    # forward elimination on T' = A - u v^T
-    for k in range(m):
-        a = d00[k]
-        b = d01[k]
-        d = d11[k]
+        i = o0 + k
+        if k + 1 < m - 1:
+            _extrap(X, Xp, o0, m, k + 1, wx, wy, om, Xs)
         if k == 0:
+            pxs = Xs[o1 - 1, 0] - wx
+            pys = Xs[o1 - 1, 1] - wy
+            px = X[o1 - 1, 0] - wx
+            py = X[o1 - 1, 1] - wy
+        else:
+            pxs = Xs[i - 1, 0]
+            pys = Xs[i - 1, 1]
+            px = X[i - 1, 0]
+            py = X[i - 1, 1]
+        if k == m - 1:
+            qxs = Xs[o0, 0] + wx
+            qys = Xs[o0, 1] + wy
+            qx = X[o0, 0] + wx
+            qy = X[o0, 1] + wy
+        else:
+            qxs = Xs[i + 1, 0]
+            qys = Xs[i + 1, 1]
+            qx = X[i + 1, 0]
+            qy = X[i + 1, 1]
+        h = np.hypot(qxs - Xs[i, 0], qys - Xs[i, 1])
+        cc[i] = -1.0 / h
+        nx = 0.5 * (qys - pys)
+        ny = -0.5 * (qxs - pxs)
+        ell = 0.5 * (hm + h)
+        g_ = 1.0
+        if turn:
+            # gamma = K_BGN / K_turn on X* (turning-angle-consistent curvature)
+            tax = (Xs[i, 0] - pxs) / hm
+            tay = (Xs[i, 1] - pys) / hm
+            tbx = (qxs - Xs[i, 0]) / h
+            tby = (qys - Xs[i, 1]) / h
+            phi = _turn_angle(tax * tby - tay * tbx, tax * tbx + tay * tby)
+            if abs(phi) > 1e-6:
+                kb = -(nx * (tbx - tax) + ny * (tby - tay)) / (nx * nx + ny * ny)
+                g_ = kb * ell / phi
+                if not (g_ > 0.5):
+                    g_ = 0.5
+                elif g_ > 2.0:
+                    g_ = 2.0
+        w = g_ / (dtp * ell)
+        lap = 1.0 / hm + 1.0 / h
+        a = lap + w * nx * nx
+        b = w * nx * ny
+        d = lap + w * ny * ny
+        if wrap and alpha > 0.0:
+            nn = nx * nx + ny * ny
+            ta = alpha * ell / dtp / nn
+            a += ta * ny * ny
+            b -= ta * nx * ny
+            d += ta * nx * nx
+        Dx = (qx - X[i, 0]) / h - (X[i, 0] - px) / hm
+        Dy = (qy - X[i, 1]) / h - (X[i, 1] - py) / hm
+        g = 0.0
+        if bb != 0.0:
+            g = (bb / aa) * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1]))
+        R[i, 0, 0] = Dx + nx * g * w
+        R[i, 0, 1] = Dy + ny * g * w
+        R[i, 1, 0] = g_ * nx
+        R[i, 1, 1] = g_ * ny
+        R[i, 2, 0] = 0.0
+        R[i, 2, 1] = 0.0
+        R[i, 3, 0] = 0.0
+        R[i, 3, 1] = 0.0
+        if k == 0:
+            gam = -(a + d) * 0.5
+            R[i, 2, 0] = gam
+            R[i, 3, 1] = gam
             a -= gam
             d -= gam
         if k == m - 1:
+            R[i, 2, 0] += c_end
+            R[i, 3, 1] += c_end
             a -= c_end * c_end / gam
             d -= c_end * c_end / gam
         if k > 0:
-            cp = cc[k - 1]
+            cp = cc[i - 1]
             c2 = cp * cp
-            a -= c2 * G[k - 1, 0]
-            b -= c2 * G[k - 1, 1]
-            d -= c2 * G[k - 1, 2]
+            a -= c2 * G[i - 1, 0]
+            b -= c2 * G[i - 1, 1]
+            d -= c2 * G[i - 1, 2]
             for q in range(4):
-                yx = R[k - 1, q, 0]
-                yy = R[k - 1, q, 1]
-                R[k, q, 0] -= cp * (G[k - 1, 0] * yx + G[k - 1, 1] * yy)
-                R[k, q, 1] -= cp * (G[k - 1, 1] * yx + G[k - 1, 2] * yy)
+                yx = R[i - 1, q, 0]
+                yy = R[i - 1, q, 1]
+                R[i, q, 0] -= cp * (G[i - 1, 0] * yx + G[i - 1, 1] * yy)
+                R[i, q, 1] -= cp * (G[i - 1, 1] * yx + G[i - 1, 2] * yy)
         det = a * d - b * b
-        G[k, 0] = d / det
-        G[k, 1] = -b / det
-        G[k, 2] = a / det
-    # back substitution
+        G[i, 0] = d / det
+        G[i, 1] = -b / det
+        G[i, 2] = a / det
+        hm = h
+    return gam, c_end
+
+
+@njit
+def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
+    """Back substitution, Woodbury correction and the area coefficients of ``X + R0 + f R1``
+    (fused). On exit ``R[:, 0]`` is dX_base and ``R[:, 1]`` dX_f. Returns ``(a0, a1, a2)``."""
+    o1 = o0 + m
     for k in range(m - 1, -1, -1):
+        i = o0 + k
         for q in range(4):
-            rx = R[k, q, 0]
-            ry = R[k, q, 1]
+            rx = R[i, q, 0]
+            ry = R[i, q, 1]
             if k < m - 1:
-                rx -= cc[k] * R[k + 1, q, 0]
-                ry -= cc[k] * R[k + 1, q, 1]
-            R[k, q, 0] = G[k, 0] * rx + G[k, 1] * ry
-            R[k, q, 1] = G[k, 1] * rx + G[k, 2] * ry
-    # Woodbury: x = y - Z (I + v^T Z)^{-1} v^T y,  v = [I at 0; (c_end/gam) I at m-1]
+                rx -= cc[i] * R[i + 1, q, 0]
+                ry -= cc[i] * R[i + 1, q, 1]
+            R[i, q, 0] = G[i, 0] * rx + G[i, 1] * ry
+            R[i, q, 1] = G[i, 1] * rx + G[i, 2] * ry
     s = c_end / gam
-    h00 = 1.0 + R[0, 2, 0] + s * R[m - 1, 2, 0]
-    h10 = R[0, 2, 1] + s * R[m - 1, 2, 1]
-    h01 = R[0, 3, 0] + s * R[m - 1, 3, 0]
-    h11 = 1.0 + R[0, 3, 1] + s * R[m - 1, 3, 1]
+    e = o1 - 1
+    h00 = 1.0 + R[o0, 2, 0] + s * R[e, 2, 0]
+    h10 = R[o0, 2, 1] + s * R[e, 2, 1]
+    h01 = R[o0, 3, 0] + s * R[e, 3, 0]
+    h11 = 1.0 + R[o0, 3, 1] + s * R[e, 3, 1]
     det = h00 * h11 - h01 * h10
-    for q in range(2):
-        vx = R[0, q, 0] + s * R[m - 1, q, 0]
-        vy = R[0, q, 1] + s * R[m - 1, q, 1]
-        wx = (h11 * vx - h01 * vy) / det
-        wy = (-h10 * vx + h00 * vy) / det
-        for k in range(m):
-            R[k, q, 0] -= R[k, 2, 0] * wx + R[k, 3, 0] * wy
-            R[k, q, 1] -= R[k, 2, 1] * wx + R[k, 3, 1] * wy
+    v0x = R[o0, 0, 0] + s * R[e, 0, 0]
+    v0y = R[o0, 0, 1] + s * R[e, 0, 1]
+    w0x = (h11 * v0x - h01 * v0y) / det
+    w0y = (-h10 * v0x + h00 * v0y) / det
+    v1x = R[o0, 1, 0] + s * R[e, 1, 0]
+    v1y = R[o0, 1, 1] + s * R[e, 1, 1]
+    w1x = (h11 * v1x - h01 * v1y) / det
+    w1y = (-h10 * v1x + h00 * v1y) / det
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    pux = 0.0
+    puy = 0.0
+    pvx = 0.0
+    pvy = 0.0
+    for k in range(m):
+        i = o0 + k
+        R[i, 0, 0] -= R[i, 2, 0] * w0x + R[i, 3, 0] * w0y
+        R[i, 0, 1] -= R[i, 2, 1] * w0x + R[i, 3, 1] * w0y
+        R[i, 1, 0] -= R[i, 2, 0] * w1x + R[i, 3, 0] * w1y
+        R[i, 1, 1] -= R[i, 2, 1] * w1x + R[i, 3, 1] * w1y
+        ux = X[i, 0] + R[i, 0, 0]
+        uy = X[i, 1] + R[i, 0, 1]
+        vx = R[i, 1, 0]
+        vy = R[i, 1, 1]
+        if k > 0:
+            s0 += pux * uy - puy * ux
+            s1 += pux * vy - puy * vx + pvx * uy - pvy * ux
+            s2 += pvx * vy - pvy * vx
+        pux = ux
+        puy = uy
+        pvx = vx
+        pvy = vy
+    # closing segment (last -> first + W) and the winding term
+    ux0 = X[o0, 0] + R[o0, 0, 0]
+    uy0 = X[o0, 1] + R[o0, 0, 1]
+    vx0 = R[o0, 1, 0]
+    vy0 = R[o0, 1, 1]
+    s0 += pux * (uy0 + wy) - puy * (ux0 + wx)
+    s1 += pux * vy0 - puy * vx0 + pvx * (uy0 + wy) - pvy * (ux0 + wx)
+    s2 += pvx * vy0 - pvy * vx0
+    s0 += ux0 * wy - uy0 * wx
+    s1 += vx0 * wy - vy0 * wx
+    return 0.5 * s0, 0.5 * s1, 0.5 * s2
 
 
 @njit
@@ -163,21 +364,21 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
 
     Xs = np.empty((M, 2))
     U = np.empty((M, 2))
-    V = np.empty((M, 2))
     R = np.empty((M, 4, 2))
     G = np.empty((M, 3))
-    d00 = np.empty(M)
-    d01 = np.empty(M)
-    d11 = np.empty(M)
     cc = np.empty(M)
-    hp = np.empty(M)
-    nv = np.empty((M, 2))
     ca0 = np.empty(n)
     ca1 = np.empty(n)
     ca2 = np.empty(n)
+    cdisp = np.empty(n)
+    cratio = np.empty(n)
+    cflag = np.zeros(n, np.int64)
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
-    Y = np.empty(1)
+    for c in range(n):
+        cdisp[c], cratio[c] = _step_strain(
+            X, Xp, offsets[c], offsets[c + 1] - offsets[c], shift[c, 0], shift[c, 1]
+        )
 
     out[O_STEPS] = 0.0
     out[O_FLAG] = F_DONE
@@ -189,36 +390,23 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     for step in range(n_steps):
         omega = dt / dt_prev if dt_prev > 0.0 else 0.0
         use2 = bdf2 and omega > 0.0 and omega <= 2.0
+        a_c = 1.0
+        b_c = 0.0
         if use2:
             a_c = (1.0 + 2.0 * omega) / (1.0 + omega)
             b_c = omega * omega / (1.0 + omega)
         # ------------------------------------------------------------ per-curve solves
         for c in range(n):
             o0 = offsets[c]
-            o1 = offsets[c + 1]
-            m = o1 - o0
+            m = offsets[c + 1] - o0
             wx = shift[c, 0]
             wy = shift[c, 1]
-            second = use2 and has_prev[c] != 0
-            if second:
-                # extrapolate only while it moves markers by less than x_safe segment lengths
-                # and the markers are nearly equidistributed (max/min segment <= q_safe)
-                hmin_c = np.inf
-                hmax_c = 0.0
-                for k in range(m):
-                    i = o0 + k
-                    j1 = i + 1 if k < m - 1 else o0
-                    ex = 0.0 if k < m - 1 else wx
-                    ey = 0.0 if k < m - 1 else wy
-                    hh = np.hypot(X[j1, 0] + ex - X[i, 0], X[j1, 1] + ey - X[i, 1])
-                    dd = omega * np.hypot(X[i, 0] - Xp[i, 0], X[i, 1] - Xp[i, 1])
-                    hmin_c = min(hmin_c, hh)
-                    hmax_c = max(hmax_c, hh)
-                    if dd > x_safe * hh:
-                        second = False
-                        break
-                if hmax_c > q_safe * hmin_c:
-                    second = False
+            # BDF2 only while the last step changed the geometry little (segment strain and
+            # displacement / radius of curvature below x_safe) and the markers are nearly
+            # equidistributed (max/min segment <= q_safe)
+            second = (
+                use2 and has_prev[c] != 0 and omega * cdisp[c] <= x_safe and cratio[c] <= q_safe
+            )
             if second:
                 aa = a_c
                 bb = b_c
@@ -227,160 +415,11 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 aa = 1.0
                 bb = 0.0
                 om = 0.0
-            dtp = dt / aa
-            if om == 0.0:
-                for k in range(m):
-                    i = o0 + k
-                    Xs[i, 0] = X[i, 0]
-                    Xs[i, 1] = X[i, 1]
-            else:
-                # extrapolate the NORMAL part of the last displacement only: the tangential part
-                # is a reparametrisation, and extrapolating it feeds a weakly damped tangential
-                # (marker-spacing) mode of BDF2; the normal part carries the 2nd-order geometry
-                for k in range(m):
-                    i = o0 + k
-                    if k == 0:
-                        px = X[o1 - 1, 0] - wx
-                        py = X[o1 - 1, 1] - wy
-                    else:
-                        px = X[i - 1, 0]
-                        py = X[i - 1, 1]
-                    if k == m - 1:
-                        qx = X[o0, 0] + wx
-                        qy = X[o0, 1] + wy
-                    else:
-                        qx = X[i + 1, 0]
-                        qy = X[i + 1, 1]
-                    nx = qy - py
-                    ny = px - qx
-                    nn = nx * nx + ny * ny
-                    pr = om * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1])) / nn
-                    Xs[i, 0] = X[i, 0] + pr * nx
-                    Xs[i, 1] = X[i, 1] + pr * ny
-            # segment lengths h_{k+1/2} of the (extrapolated) geometry
-            for k in range(m):
-                i = o0 + k
-                if k == m - 1:
-                    qx = Xs[o0, 0] + wx
-                    qy = Xs[o0, 1] + wy
-                else:
-                    qx = Xs[i + 1, 0]
-                    qy = Xs[i + 1, 1]
-                hp[i] = np.hypot(qx - Xs[i, 0], qy - Xs[i, 1])
-                cc[k + o0] = -1.0 / hp[i]
-            wrap = wx != 0.0 or wy != 0.0
-            for k in range(m):
-                i = o0 + k
-                if k == 0:
-                    im = o1 - 1
-                    pxs = Xs[im, 0] - wx
-                    pys = Xs[im, 1] - wy
-                    px = X[im, 0] - wx
-                    py = X[im, 1] - wy
-                    hm = hp[im]
-                else:
-                    im = i - 1
-                    pxs = Xs[im, 0]
-                    pys = Xs[im, 1]
-                    px = X[im, 0]
-                    py = X[im, 1]
-                    hm = hp[im]
-                if k == m - 1:
-                    qxs = Xs[o0, 0] + wx
-                    qys = Xs[o0, 1] + wy
-                    qx = X[o0, 0] + wx
-                    qy = X[o0, 1] + wy
-                else:
-                    qxs = Xs[i + 1, 0]
-                    qys = Xs[i + 1, 1]
-                    qx = X[i + 1, 0]
-                    qy = X[i + 1, 1]
-                h = hp[i]
-                nx = 0.5 * (qys - pys)
-                ny = -0.5 * (qxs - pxs)
-                nv[i, 0] = nx
-                nv[i, 1] = ny
-                ell = 0.5 * (hm + h)
-                gam = 1.0
-                if turn:
-                    # gamma = K_BGN / K_turn on X*: the scheme's curvature becomes the turning
-                    # angle per unit length (discrete Gauss-Bonnet exact), O(h^2) from 1
-                    tax = (Xs[i, 0] - pxs) / hm
-                    tay = (Xs[i, 1] - pys) / hm
-                    tbx = (qxs - Xs[i, 0]) / h
-                    tby = (qys - Xs[i, 1]) / h
-                    phi = np.arctan2(tax * tby - tay * tbx, tax * tbx + tay * tby)
-                    if abs(phi) > 1e-6:
-                        kb = -(nx * (tbx - tax) + ny * (tby - tay)) / (nx * nx + ny * ny)
-                        gam = kb * ell / phi
-                        if not (gam > 0.5):
-                            gam = 0.5
-                        elif gam > 2.0:
-                            gam = 2.0
-                w = gam / (dtp * ell)
-                lap = 1.0 / hm + 1.0 / h
-                a = lap + w * nx * nx
-                b = w * nx * ny
-                d = lap + w * ny * ny
-                if wrap and alpha > 0.0:
-                    nn = nx * nx + ny * ny
-                    ta = alpha * ell / dtp / nn
-                    a += ta * ny * ny
-                    b -= ta * nx * ny
-                    d += ta * nx * nx
-                d00[i] = a
-                d01[i] = b
-                d11[i] = d
-                # D(X^m) with the metric of X*
-                Dx = (qx - X[i, 0]) / h - (X[i, 0] - px) / hm
-                Dy = (qy - X[i, 1]) / h - (X[i, 1] - py) / hm
-                g = 0.0
-                if second:
-                    g = (bb / aa) * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1]))
-                R[i, 0, 0] = Dx + nx * g * w
-                R[i, 0, 1] = Dy + ny * g * w
-                R[i, 1, 0] = gam * nx
-                R[i, 1, 1] = gam * ny
-            _solve_curve(
-                m,
-                d00[o0:o1],
-                d01[o0:o1],
-                d11[o0:o1],
-                cc[o0:o1],
-                R[o0:o1],
-                G[o0:o1],
-                Y,
+            gam, c_end = _assemble_forward(
+                X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, G, cc
             )
-            # u = X + dX_base, v = dX_f; signed-area coefficients a(f) = a0 + a1 f + a2 f^2
-            s0 = 0.0
-            s1 = 0.0
-            s2 = 0.0
-            for k in range(m):
-                i = o0 + k
-                U[i, 0] = X[i, 0] + R[i, 0, 0]
-                U[i, 1] = X[i, 1] + R[i, 0, 1]
-                V[i, 0] = R[i, 1, 0]
-                V[i, 1] = R[i, 1, 1]
-            for k in range(m):
-                i = o0 + k
-                if k == m - 1:
-                    ux = U[o0, 0] + wx
-                    uy = U[o0, 1] + wy
-                    vx = V[o0, 0]
-                    vy = V[o0, 1]
-                else:
-                    ux = U[i + 1, 0]
-                    uy = U[i + 1, 1]
-                    vx = V[i + 1, 0]
-                    vy = V[i + 1, 1]
-                s0 += U[i, 0] * uy - U[i, 1] * ux
-                s1 += U[i, 0] * vy - U[i, 1] * vx + V[i, 0] * uy - V[i, 1] * ux
-                s2 += V[i, 0] * vy - V[i, 1] * vx
-            s0 += U[o0, 0] * wy - U[o0, 1] * wx
-            s1 += V[o0, 0] * wy - V[o0, 1] * wx
-            ca0[c] = 0.5 * s0
-            ca1[c] = 0.5 * s1
-            ca2[c] = 0.5 * s2
+            ca0[c], ca1[c], ca2[c] = _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end)
+
         # ------------------------------------------------------------ signed circles
         q0 = -target
         q1 = lin
@@ -435,10 +474,11 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             m = o1 - o0
             wx = shift[c, 0]
             wy = shift[c, 1]
-            for k in range(m):
-                i = o0 + k
-                U[i, 0] += f * V[i, 0]
-                U[i, 1] += f * V[i, 1]
+            for i in range(o0, o1):
+                U[i, 0] = X[i, 0] + R[i, 0, 0] + f * R[i, 1, 0]
+                U[i, 1] = X[i, 1] + R[i, 0, 1] + f * R[i, 1, 1]
+            smin = np.inf
+            smax = 0.0
             for k in range(m):
                 i = o0 + k
                 if k == m - 1:
@@ -460,6 +500,16 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 dd = ddx * ddx + ddy * ddy
                 if dd > dmax:
                     dmax = dd
+                hh = np.sqrt(nx_ * nx_ + ny_ * ny_)
+                smin = min(smin, hh)
+                smax = max(smax, hh)
+            cdisp[c], cratio[c] = _step_strain(U, X, o0, m, wx, wy)
+            cflag[c] = 0
+            if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
+                cflag[c] = F_REMESH
+            if wx == 0.0 and wy == 0.0:
+                if abs(ca0[c] + ca1[c] * f + ca2[c] * f * f) < area_min:
+                    cflag[c] = F_SMALL_LOOP
         if bad or not np.isfinite(dmax):
             out[O_FLAG] = F_UNSTABLE
             break
@@ -485,39 +535,19 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         if neg:
             out[O_FLAG] = F_CIRCLE_VANISH
             break
-        # remesh and small-loop checks on the committed state
+        # remesh and small-loop flags of the committed state (small loops first)
         flag = F_DONE
         for c in range(n):
-            o0 = offsets[c]
-            o1 = offsets[c + 1]
-            m = o1 - o0
-            wx = shift[c, 0]
-            wy = shift[c, 1]
-            closed = wx == 0.0 and wy == 0.0
-            if closed and abs(ca0[c] + ca1[c] * f + ca2[c] * f * f) < area_min:
+            if cflag[c] == F_SMALL_LOOP:
                 flag = F_SMALL_LOOP
                 out[O_CURVE] = c
                 break
-            smin = np.inf
-            smax = 0.0
-            for k in range(m):
-                i = o0 + k
-                if k == m - 1:
-                    qx = X[o0, 0] + wx
-                    qy = X[o0, 1] + wy
-                else:
-                    qx = X[i + 1, 0]
-                    qy = X[i + 1, 1]
-                h = np.hypot(qx - X[i, 0], qy - X[i, 1])
-                smin = min(smin, h)
-                smax = max(smax, h)
-                if h > h_hi or (h < h_lo and m > n_min):
+        if flag == F_DONE:
+            for c in range(n):
+                if cflag[c] == F_REMESH:
                     flag = F_REMESH
                     out[O_CURVE] = c
                     break
-            if flag == F_DONE and smax > r_max * smin:
-                flag = F_REMESH
-                out[O_CURVE] = c
         if flag != F_DONE:
             out[O_FLAG] = flag
             break

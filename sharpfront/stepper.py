@@ -115,7 +115,7 @@ class StepperState:
         alpha: float = 1e-6,
         allow_negative_circles: bool = False,
         n_min: int = 8,
-        x_safe: float = 1.0,
+        x_safe: float = 0.5,
         q_safe: float = 1.5,
         turning: bool = True,
         ratio_max: float = math.inf,
@@ -147,10 +147,12 @@ class StepperState:
         n_min : int
             Curves with at most this many markers never request coarsening.
         x_safe : float
-            BDF2 is used on a curve only while the extrapolation
-            :math:`\omega |X^m_j - X^{m-1}_j|` stays below ``x_safe`` times the local segment
-            length (large steps in fast transients fall back to backward Euler, which is
-            unconditionally stable; smooth slow evolution gets second order).
+            BDF2 is used on a curve only while the last step changed its geometry little:
+            :math:`\omega \max_j \max(|d_{j+1} - d_j| / h_j,\ |d_j| |\sin\phi_j| / \ell_j)
+            \le x_{safe}` with :math:`d = X^m - X^{m-1}` (segment strain, and displacement over
+            the local radius of curvature). Large steps in fast transients fall back to
+            backward Euler, which is unconditionally stable; smooth evolution gets second
+            order however far the markers move per step.
         q_safe : float
             ... and only while the curve's max/min segment-length ratio is below ``q_safe``:
             with the extrapolated metric the tangential (marker-spacing) mode of BDF2 is only

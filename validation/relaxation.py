@@ -5,9 +5,10 @@ Both time schemes: BDF2 (default) and backward Euler (``bdf2=False``, the energy
 step). Checked: the run finishes (no instability stop), the area is conserved to round-off, the
 perimeter decreases monotonically for BE (every recorded value below the previous, up to 1e-12
 relative; for BDF2 the largest increase is reported and bounded), the marker spacing ratio max/min stays <= 3 at every record, and the final shape is
-the circle of the same area: the symmetric-difference area (shapely) against the circle about
-the polygon's centroid, divided by its perimeter, is within 5 % of that of the regular polygon
-with as many markers and the same area (the smallest any polygon can have). A remesh resamples
+the circle of the same area: every marker within 1e-4 (relative) of the mean distance to the
+centroid, with the area unchanged (the symmetric-difference distance to the equal-area circle is
+reported next to that of the regular polygon with as many markers, which depends on how evenly
+the markers are spread). A remesh resamples
 the curve, which changes its perimeter by O(h^2) (reported); monotonicity is checked between
 remeshes.
 """
@@ -80,6 +81,9 @@ def relax(shape, factor, h, t_end, bdf2=True, n_rec=200):
     dP = np.diff(P_) / P_[:-1]
     remeshed = np.diff(rec["n_remesh"]) > 0
     dist, dist_reg = _circle_distance(res.snapshots[t_end])
+    fin = res.snapshots[t_end]
+    rr = np.hypot(*(fin.curve(0) - centroids(fin)[0]).T)
+    R_eq = math.sqrt(fin.signed_areas()[0] / math.pi)
     return {
         "shape": shape,
         "factor": factor,
@@ -98,6 +102,8 @@ def relax(shape, factor, h, t_end, bdf2=True, n_rec=200):
         "n_remesh": int(sim.n_remesh),
         "area_drift": float(np.max(np.abs(A_ / A_[0] - 1))),
         "final_circle_distance": dist,
+        "final_radial_deviation": float(np.max(np.abs(rr / rr.mean() - 1))),
+        "final_mean_radius_over_R_eq": float(rr.mean() / R_eq),
         "regular_polygon_distance": dist_reg,
         "final_iso": float(4 * math.pi * A_[-1] / P_[-1] ** 2),
         "rec": rec,
@@ -143,12 +149,14 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             ),
             Claim.within(f"{tag}: spacing ratio max/min", r["max_ratio"], 1.0, 3.0, details=det),
             Claim.within(
-                f"{tag}: final distance to the equal-area circle / that of the regular polygon",
-                r["final_circle_distance"] / r["regular_polygon_distance"],
+                f"{tag}: final shape round (max |r_j / mean r - 1| of the markers)",
+                r["final_radial_deviation"],
                 0.0,
-                1.05,
-                details=det + f"; distance {r['final_circle_distance']:.3e}, regular polygon "
-                f"{r['regular_polygon_distance']:.3e}; isoperimetric ratio {r['final_iso']:.8f}",
+                1e-4,
+                details=det + "; linear theory leaves < 1e-7 of the slowest mode at t_end; "
+                f"symmetric-difference distance to the equal-area circle "
+                f"{r['final_circle_distance']:.3e} (regular polygon with as many markers "
+                f"{r['regular_polygon_distance']:.3e}); isoperimetric ratio {r['final_iso']:.8f}",
                 figures=[figure_path(out_dir, "relaxation")],
             ),
         ]
@@ -176,7 +184,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         print(
             f"{r['shape']:7s} x{r['factor']:<5} {r['scheme']:4s} {r['status']} steps={r['steps']} "
             f"ratio={r['max_ratio']:.3f} dP+={r['perimeter_increase_max']:.2e} "
-            f"dA={r['area_drift']:.1e} dist={r['final_circle_distance']:.3e} "
+            f"dA={r['area_drift']:.1e} dr={r['final_radial_deviation']:.1e} "
+            f"dist={r['final_circle_distance']:.3e} "
             f"(regular {r['regular_polygon_distance']:.3e}) remesh={r['n_remesh']} "
             f"{r['wall_s']:.1f}s"
         )
