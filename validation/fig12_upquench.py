@@ -1,0 +1,260 @@
+r"""Fig. 1 and Fig. 2 of the paper: the up-quench, continuum model and front tracker side by side.
+
+Scene (paper, DESIGN.md §5): box 500 x 500, n* = 0.2, ng_eq = 0.05 (C = 0.3125), eps = 0.3,
+n(0) = 0.23 + 0.05 xi with xi white noise smoothed over 2 units. The continuum model
+(:class:`sharpfront.continuum.ContinuumSolver`, dx = 1, IMEX-BDF2) runs from t = 0; once clusters
+are well developed (t_h = 300) its n = 1/2 contour (:func:`sharpfront.contour.front_from_field`)
+starts the front tracker (reservoir closure, topology hook), which runs on to the end.
+
+Handoff: the sharp model's grain budget is ``eps_sharp = A(t_h)/L^2 + n_g(t_h)`` (A the area
+inside the contour), so n_g is continuous at t_h; the continuum's own budget differs from it
+by the mass deficit of its wide interfaces (reported in the JSON).
+
+Figures: Fig.-2-style snapshots at t = 100, 160, 300, 600, 4000, 6000 (continuum field on top,
+tracker below from t_h on), n_g(t) of both with the cluster disappearances marked (Fig. 1), the
+cluster counts against time. Claims:
+
+* at late times n_g of both models lies above the single-cluster coexistence value
+  :math:`n_g^{(1)} = n_g^{eq} + 1/(\mu R_s)` (R_s: the stable radius of one cluster holding all
+  the precipitate) and decreases towards it;
+* the continuum obeys the sharp-interface law summed over its (contour) clusters in the
+  quasi-static regime, :math:`2\pi(g\sum R - N) = dA/dt = -L^2\,dn_g/dt`,
+  :math:`g = \mu (n_g - n_g^{eq})`, to 10 % at the last snapshot, with the deviation (a
+  finite-width effect, interface width ~25) shrinking as the clusters grow;
+* the slope of the tracker's n_g drops at every cluster disappearance (the "small peaks" of
+  Fig. 1): a vanishing removes a sink of the gas, so dn_g/dt falls by :math:`2\pi/L^2`;
+* the tracker and the continuum agree on mu (n_g - ng_eq) to 15 % at the last time they hold
+  the same number of clusters (g jumps at each vanishing), and on the number of clusters left at
+  the end to within 2 (the sharp model neglects the interface width).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import Claim, figure_path, script_main, write_json
+
+N_STAR, C, EPS = 0.2, 0.3125, 0.3
+
+
+def _display(front, circ):
+    d = {
+        "front_points": front.points,
+        "front_offsets": front.offsets,
+        "front_winding": front.winding,
+        "front_background": np.int64(front.background),
+        "L": np.float64(front.L),
+    }
+    if circ is not None and len(circ["radii"]):
+        d.update(circle_centers=circ["centers"], circle_radii=circ["radii"],
+                 circle_sign=circ["sign"])  # fmt: skip
+    return d
+
+
+def run(quick: bool, out_dir: Path) -> list[Claim]:
+    from sharpfront import Params, Simulation
+    from sharpfront.continuum import ContinuumSolver, initial_upquench
+    from sharpfront.contour import front_from_field
+    from sharpfront.topology import Topology
+    from sharpfront.trackers import CallbackTracker, FixedInterval, SeriesTracker
+
+    out_dir = Path(out_dir)
+    if quick:
+        L, t_end, times = 500.0, 1200.0, [100.0, 160.0, 300.0, 600.0, 900.0, 1200.0]
+    else:
+        L, t_end, times = 500.0, 6000.0, [100.0, 160.0, 300.0, 600.0, 4000.0, 6000.0]
+    N = int(L)  # dx = 1
+    t_h = 300.0
+    spacing = 1.0
+    p = Params(N_STAR, C, EPS, L)
+
+    # ------------------------------------------------------------ continuum from t = 0
+    t0 = time.perf_counter()
+    solver = ContinuumSolver(p, N)
+    n0 = initial_upquench(p, N, np.random.default_rng(1))
+    cont_obs = []
+    tr = CallbackTracker(lambda m, t: cont_obs.append(m.observables()), FixedInterval(20.0))
+    res_c = solver.run(n0, t_end=t_end, snapshot_times=times + [t_h], trackers=[tr])
+    t_cont = time.perf_counter() - t0
+    print(f"continuum {N}^2 to t = {t_end:g}: {t_cont:.0f} s, {res_c.n_steps} steps, "
+          f"status {res_c.status}", flush=True)  # fmt: skip
+    tc = np.array([o["t"] for o in cont_obs])
+    Nc = np.array([o["clusters"] for o in cont_obs])
+    Rc = np.array([o["mean_radius"] for o in cont_obs])
+    gc = p.mu * (np.array([o["ng"] for o in cont_obs]) - p.ng_eq)
+
+    # ------------------------------------------------------------ tracker from t_h
+    field = res_c.snapshots[t_h]
+    front = front_from_field(field, L, level=0.5, spacing=spacing)
+    ng_h = p.eps - float(np.mean(field))
+    A_h = front.precipitate_area()
+    eps_sharp = A_h / p.box_area + ng_h
+    ps = p.replace(eps=eps_sharp)
+    t0 = time.perf_counter()
+    sim = Simulation(front, ps, closure="reservoir", spacing=spacing, topology=Topology())
+    ser = SeriesTracker(FixedInterval(2.0))
+    later = [t - t_h for t in times if t >= t_h]
+    res_s = sim.run(t_end - t_h, trackers=[ser], snapshot_times=later)
+    t_sharp = time.perf_counter() - t0
+    print(f"tracker from t = {t_h:g}: {t_sharp:.0f} s, {res_s.n_steps} steps, status "
+          f"{res_s.status}", flush=True)  # fmt: skip
+    ds = ser.as_arrays()
+    ts = np.asarray(ds["t"]) + t_h
+    gs = ps.mu * (np.asarray(ds["ng"]) - ps.ng_eq)
+    Ns = np.asarray(ds["clusters"])
+    vanish_t = np.array(sim.event_log.times("vanish")) + t_h
+    kinds = {k: sim.event_log.count(k) for k in set(sim.event_log.kind)}
+
+    # ------------------------------------------------------------ reference values
+    # single-cluster coexistence value mu (n_g^(1) - ng_eq) = 1 / R_s, each model with its own
+    # grain budget in sharp terms (continuum: contour area + n_g at the end)
+    Ac_end = float(cont_obs[-1]["area"])
+    eps_c_end = Ac_end / p.box_area + float(cont_obs[-1]["ng"])
+    g1c = 1.0 / p.replace(eps=eps_c_end).equilibrium_radii()[-1]
+    g1s = 1.0 / ps.equilibrium_radii()[-1]
+    g1 = 1.0 / p.equilibrium_radii()[-1]  # with the nominal eps (for the figure)
+    gc_h = float(gc[np.argmin(abs(tc - t_h))])
+    approach = bool(gc_h > gc[-1] >= 0.99 * g1c and gs[0] > gs[-1] >= 0.99 * g1s)
+    # quasi-static mean field in the continuum (sharp-interface law summed over round clusters,
+    # reservoir): 2 pi (g sum R - N) = dA/dt = -L^2 dn_g/dt  ->  g sum R / (N - L^2 n_g' / 2pi) = 1
+    dng = np.gradient(res_c.ng, res_c.t)
+    gt = []
+    for t in times:
+        if t >= 2 * t_h:
+            i = int(np.argmin(abs(tc - t)))
+            n_cl = Nc[i]
+            sumR = Rc[i] * n_cl
+            rate = float(np.interp(t, res_c.t, dng))
+            gt.append(gc[i] * sumR / (n_cl - p.box_area * rate / (2 * np.pi)))
+    # n_g at the tracker's vanishings: the slope of n_g drops by 2 pi / L^2 (N falls by one
+    # while g and sum R are continuous); measured from the samples either side
+    jumps, n_peak = [], 0
+    for tv in vanish_t:
+        i = int(np.searchsorted(ts, tv))
+        if 2 <= i <= ts.size - 3:
+            ng_s = ps.ng_eq + gs / ps.mu
+            s_before = (ng_s[i - 1] - ng_s[i - 2]) / (ts[i - 1] - ts[i - 2])
+            s_after = (ng_s[i + 2] - ng_s[i + 1]) / (ts[i + 2] - ts[i + 1])
+            jumps.append((s_before - s_after) * p.box_area / (2 * np.pi))
+            n_peak += bool(s_before > 0 > s_after)
+    n_v = len(jumps)
+    n_kink = int(sum(j > 0 for j in jumps))
+    g_end_c, g_end_s = float(gc[-1]), float(gs[-1])
+    N_end_c, N_end_s = int(Nc[-1]), int(Ns[-1])
+    # g jumps whenever a cluster vanishes, so compare the two models at the latest sample where
+    # they hold the same number of clusters
+    Ns_at_c = np.interp(tc, ts, Ns, left=np.nan)
+    same = np.flatnonzero((tc >= t_h) & (Ns_at_c == Nc))
+    t_cmp = float(tc[same[-1]]) if same.size else float("nan")
+    g_cmp_c = float(gc[same[-1]]) if same.size else float("nan")
+    g_cmp_s = float(np.interp(t_cmp, ts, gs)) if same.size else float("nan")
+
+    # ------------------------------------------------------------ figures
+    import matplotlib.pyplot as plt
+
+    from sharpfront import plotting
+
+    fig, axes = plt.subplots(2, len(times), figsize=(2.6 * len(times), 5.6))
+    for j, t in enumerate(times):
+        ax = axes[0, j]
+        ax.imshow(res_c.snapshots[t].T, origin="lower", cmap="gray", vmin=0, vmax=1,
+                  extent=(0, L, 0, L))  # fmt: skip
+        ax.set_title(f"continuum t = {t:g}", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax = axes[1, j]
+        if t >= t_h:
+            k = t - t_h
+            plotting.plot_front(_display(res_s.snapshots[k], res_s.circle_snapshots.get(k)),
+                                ax=ax, L=L)  # fmt: skip
+            ax.set_title(f"tracker t = {t:g}", fontsize=9)
+        else:
+            ax.axis("off")
+            ax.text(0.5, 0.5, f"tracker starts\nat t = {t_h:g}", ha="center", va="center",
+                    transform=ax.transAxes)  # fmt: skip
+    fig.tight_layout()
+    f2 = figure_path(out_dir, "fig2_snapshots")
+    fig.savefig(f2, dpi=100)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6))
+    ax = axes[0]
+    ax.plot(res_c.t, res_c.ng, "k-", lw=1, label="continuum")
+    ax.plot(ts, ps.ng_eq + gs / ps.mu, "C1-", lw=1, label=f"front tracker (from t = {t_h:g})")
+    drops = tc[1:][np.diff(Nc) < 0]
+    ax.plot(drops, np.interp(drops, res_c.t, res_c.ng), "kv", ms=5,
+            label="continuum: cluster count drops")  # fmt: skip
+    ax.plot(vanish_t, np.interp(vanish_t, ts, ps.ng_eq + gs / ps.mu), "C1^", ms=5,
+            label="tracker: vanish events")  # fmt: skip
+    ax.axhline(p.ng_eq + g1 / p.mu, color="C2", ls="--", lw=1,
+               label=r"single-cluster coexistence $n_g^{(1)}$")  # fmt: skip
+    ax.axhline(p.ng_eq, color="gray", ls=":", lw=1, label=r"$n_g^{eq}$")
+    ax.set_xscale("log")
+    ax.set_xlim(10, t_end)
+    ax.set_xlabel("t")
+    ax.set_ylabel(r"$n_g$")
+    ax.set_title("Fig. 1: gas density")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.plot(tc, Nc, "k-", label="continuum (n = 1/2 contour)")
+    ax.plot(ts, Ns, "C1-", label="front tracker")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("t")
+    ax.set_ylabel("clusters")
+    ax.legend()
+    fig.tight_layout()
+    f1 = figure_path(out_dir, "fig1_ng")
+    fig.savefig(f1, dpi=110)
+    plt.close(fig)
+
+    write_json(out_dir, "upquench", {
+        "params": p.summary(), "N": N, "t_handoff": t_h, "eps_sharp": eps_sharp,
+        "continuum_budget_minus_sharp": p.eps - eps_sharp, "runtime_continuum_s": t_cont,
+        "runtime_tracker_s": t_sharp, "continuum": {"t": tc, "clusters": Nc, "mean_radius": Rc,
+        "g": gc}, "continuum_ng_all_steps": {"t": res_c.t[::10], "ng": res_c.ng[::10]},
+        "tracker": {"t": ts, "g": gs, "clusters": Ns}, "tracker_events": kinds,
+        "vanish_times": vanish_t, "g_single_cluster": g1, "g_mu_R_late": gt,
+        "peaks": {"vanishings": n_v, "slope_drop_ratios": jumps, "local_maxima": int(n_peak)},
+        "status_tracker": res_s.status, "message_tracker": res_s.message,
+    })  # fmt: skip
+    figs = [f1, f2]
+    det = (
+        f"L = {L:g}, N = {N} (dx = 1), t_end = {t_end:g}, handoff at t = {t_h:g}, eps_sharp = "
+        f"{eps_sharp:.5f}; continuum {t_cont:.0f} s, tracker {t_sharp:.0f} s "
+        f"({res_s.n_steps} steps, events {kinds})"
+    )
+    return [
+        Claim.holds("tracker run from the continuum contour finished", res_s.status == "finished",
+                    res_s.status, "finished", details=res_s.message),
+        Claim.holds("n_g decreases towards the single-cluster coexistence value (both models)",
+                    approach,
+                    f"mu(n_g-ng_eq): continuum {gc_h:.5f} -> {g_end_c:.5f} (single cluster "
+                    f"{g1c:.5f}); tracker {gs[0]:.5f} -> {g_end_s:.5f} (single cluster {g1s:.5f})",
+                    "g(t_h) > g(t_end) >= 0.99 g1", figures=figs, details=det),
+        Claim.within("continuum quasi-static mean field g sum R / (N - L^2 n_g'/2pi): |1 - x| at "
+                     "the last snapshot", abs(1.0 - gt[-1]) if gt else float("nan"), 0.0, 0.10,
+                     figures=figs, details=det + f"; at the snapshots t >= {2 * t_h:g}: "
+                     f"{[round(float(x), 4) for x in gt]} (deviation shrinks as the clusters grow "
+                     "relative to the interface width ~25)"),
+        Claim.holds("deviation from the mean-field relation decreases as clusters grow",
+                    len(gt) >= 2 and all(abs(1 - b) <= abs(1 - a) for a, b in zip(gt, gt[1:])),
+                    str([round(float(x), 4) for x in gt]), "|1 - x| non-increasing in time",
+                    figures=figs, details=det),
+        Claim.holds("the slope of the tracker's n_g drops at every cluster disappearance",
+                    n_v > 0 and n_kink == n_v, f"{n_kink}/{n_v}", "all", figures=figs,
+                    details=det + f"; drop in units of 2 pi / L^2 (theory: 1 - g R over the "
+                    f"sampling window, i.e. a little below 1): {[round(float(x), 3) for x in jumps]}"
+                    f"; {n_peak} of {n_v} are local maxima of n_g (the Fig. 1 peaks)"),
+        Claim.check("mu (n_g - ng_eq): tracker vs continuum at the last time with equal N",
+                    g_cmp_s, g_cmp_c, 0.15, rel=True, figures=figs,
+                    details=det + f"; t = {t_cmp:g}, N = {int(Nc[same[-1]]) if same.size else -1}"),
+        Claim.within("clusters left at t_end: tracker minus continuum", N_end_s - N_end_c, -2, 2,
+                     figures=figs, details=det + f"; tracker {N_end_s}, continuum {N_end_c}"),
+    ]  # fmt: skip
+
+
+if __name__ == "__main__":
+    raise SystemExit(script_main(run, __file__))
