@@ -239,3 +239,117 @@ def test_huge_step_never_nan():
     assert res.status in ("finished", "unstable")
     assert np.all(np.isfinite(sim.front.points)) and np.isfinite(sim.ng)
     assert res.area[-1] == pytest.approx(res.area[0], rel=1e-12)
+
+
+def _fit_mode(points, k, center):
+    d = points - center
+    th = np.arctan2(d[:, 1], d[:, 0])
+    r = np.hypot(d[:, 0], d[:, 1])
+    A = np.c_[np.ones_like(th), np.cos(k * th), np.sin(k * th)]
+    c = np.linalg.lstsq(A, r, rcond=None)[0]
+    return c[0], math.hypot(c[1], c[2])
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_circle_mode_decay_rate(closure):
+    """Mode k = 4 on a circle decays at (k^2 - 1)/R^2 within 1 % under either closure."""
+    k = 4
+    R = 20.0 if closure == "area" else P.equilibrium_radii()[1]
+    h = 0.4
+    m = int(round(2 * np.pi * R / h))
+    pts = naive.loop((50.0, 50.0), R, 40 * m, modes=[(k, 1e-3, 0.0)])
+    fr = FrontState.from_curves([naive.arclength_resample(pts, m)], P.L)
+    lam = (k * k - 1) / R**2
+    ts = np.linspace(0, 2 / lam, 9)
+    res = Simulation(fr, P, closure=closure, spacing=h, dt=0.02 / lam).run(
+        ts[-1], snapshot_times=ts
+    )
+    fits = [_fit_mode(res.snapshots[t].points, k, res.snapshots[t].points.mean(0)) for t in ts]
+    rate = -np.polyfit(ts, np.log([f[1] for f in fits]), 1)[0]
+    Rm = np.mean([f[0] for f in fits])
+    assert rate == pytest.approx((k * k - 1) / Rm**2, rel=0.01)
+
+
+def test_stripe_mode_decay_rate_reservoir():
+    q = 2
+    L = P.L
+    w = L * P.supersaturation
+    curves, wnd = naive.stripe_rims(L, 50 - w / 2, 50 + w / 2, 100, amp_lo=0.01, q=q, amp_hi=0.0)
+    fr = FrontState.from_curves(curves, L, winding=wnd)
+    lam = (2 * np.pi * q / L) ** 2
+    ts = np.linspace(0, 2 / lam, 9)
+    res = Simulation(fr, P, closure="reservoir", dt=0.02 / lam).run(ts[-1], snapshot_times=ts)
+    amps = []
+    for t in ts:
+        p = res.snapshots[t].curve(0)
+        kx = 2 * np.pi * q / L
+        A = np.c_[np.ones(len(p)), np.cos(kx * p[:, 0]), np.sin(kx * p[:, 0])]
+        c = np.linalg.lstsq(A, p[:, 1], rcond=None)[0]
+        amps.append(math.hypot(c[1], c[2]))
+    rate = -np.polyfit(ts, np.log(amps), 1)[0]
+    assert rate == pytest.approx(lam, rel=0.01)
+
+
+@pytest.mark.parametrize("bdf2", [True, False])
+def test_flower_relaxes_at_large_steps(bdf2):
+    """Flower k = 6, a = 0.4 at dt = 100 h^2/2: becomes round, area exact, spacing ratio <= 3,
+    perimeter monotone (strictly for backward Euler, the energy-stable variant)."""
+    h = 0.5
+    fr = FrontState.from_curves([naive.flower((50.0, 50.0), 12.0, 6, 0.4, 200)], P.L)
+    sim = Simulation(fr, P, closure="area", spacing=h, dt=100 * h * h / 2, bdf2=bdf2)
+    rec = []
+
+    def cb(m, t):
+        f = m.front
+        p = f.curve(0)
+        s = np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+        rec.append((f.perimeters()[0], s.max() / s.min(), m.n_remesh))
+
+    res = sim.run(100.0, trackers=[CallbackTracker(cb, 12.5)])
+    assert res.success
+    Ps = np.array([r[0] for r in rec])
+    remeshed = np.diff([r[2] for r in rec]) > 0
+    dP = np.diff(Ps) / Ps[:-1]
+    assert np.max(dP[~remeshed]) < (1e-12 if not bdf2 else 1e-5)
+    assert max(r[1] for r in rec) <= 3.0
+    assert res.area[-1] == pytest.approx(res.area[0], rel=1e-13)
+    p = sim.front.points
+    r = np.hypot(*(p - p.mean(0)).T)
+    assert np.max(np.abs(r / r.mean() - 1)) < 1e-4
+
+
+def test_growing_cluster_is_refined():
+    """A cluster growing from R = 8 to ~25 (reservoir) gets markers added: spacing stays in
+    the band [h/2, 2h] and the ratio <= 2."""
+    h = 0.5
+    fr = _circle_front(8.0, h)
+    sim = Simulation(fr, P, closure="reservoir", spacing=h)
+    res = sim.run(600.0)
+    p = sim.front.points
+    s = np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+    assert res.success and sim.n_remesh >= 1
+    assert math.sqrt(res.area[-1] / math.pi) > 20.0
+    assert 0.5 * h <= s.min() and s.max() <= 2 * h and s.max() / s.min() <= 2.0
+    np.testing.assert_allclose(res.area / P.L**2 + res.ng, P.eps, atol=1e-14)
+
+
+def test_with_topology_hook_merge_and_vanish():
+    """With sharpfront.topology.Topology: a small loop is handed to the circle law and vanishes,
+    two growing clusters merge; the closure stays exact throughout."""
+    from sharpfront.topology import Topology
+
+    fr = FrontState.from_curves(
+        [
+            naive.loop((40.0, 50.0), 9.0, 120),
+            naive.loop((60.5, 50.0), 9.0, 120),
+            naive.loop((20.0, 20.0), 2.5, 30),
+        ],
+        P.L,
+    )
+    sim = Simulation(fr, P, closure="reservoir", topology=Topology(validate=True))
+    res = sim.run(60.0)
+    assert res.success
+    kinds = sim.event_log.kind
+    assert "merge" in kinds and "vanish" in kinds
+    assert res.clusters[-1] == 1
+    np.testing.assert_allclose(res.area / P.L**2 + res.ng, P.eps, atol=1e-14)

@@ -188,3 +188,26 @@ def test_default_dt_rule():
     assert default_dt(0.5, math.inf) == pytest.approx(25.0)
     assert default_dt(0.5, 10.0) == pytest.approx(0.5)
     assert default_dt(0.5, 0.1) == pytest.approx(0.125)
+
+
+@pytest.mark.parametrize("m", [12, 40])
+def test_turning_correction_gives_exact_area_rate(m):
+    """With f = 0 a closed loop loses area at exactly 2 pi (discrete Gauss-Bonnet) up to the
+    O(dt) error of one backward-Euler step; without the correction the rate is off by
+    2 m tan(pi/m) / (2 pi) - 1 = O(1/m^2)."""
+    fr, _ = _state([naive.loop((0.0, 0.0), 3.0, m)], [[0, 0]], 100.0)
+    A0 = fr.signed_areas()[0]
+    errs = {}
+    for turning in (True, False):
+        for dt in (1e-3, 5e-4):
+            st = _state([naive.loop((0.0, 0.0), 3.0, m)], [[0, 0]], 100.0)[1]
+            # lin huge, target 0: f = -A/lin ~ 1e-28, i.e. zero
+            st.advance(dt, 1, target=0.0, lin=1e30, turning=turning, **KW)
+            A1 = FrontState(st.X, st.offsets, 100.0).signed_areas()[0]
+            errs[turning, dt] = (A1 - A0) / dt / (-2 * np.pi) - 1
+    # corrected: error O(dt), halves with dt, below 1e-3 relative at dt = 1e-3
+    assert abs(errs[True, 1e-3]) < 1e-3
+    assert errs[True, 1e-3] / errs[True, 5e-4] == pytest.approx(2.0, rel=0.05)
+    # uncorrected: the O(1/m^2) bias of the BGN curvature on a regular polygon
+    bias = 2 * m * math.tan(math.pi / m) / (2 * math.pi) - 1
+    assert errs[False, 5e-4] == pytest.approx(bias, rel=0.05)
