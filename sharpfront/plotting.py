@@ -34,6 +34,7 @@ __all__ = [
     "plot_front",
     "plot_mean_radius",
     "plot_cluster_count",
+    "plot_field",
     "plot_ng",
     "plot_run",
     "plot_size_distribution",
@@ -277,10 +278,43 @@ def plot_front(obj, ax=None, L=None, color=_WHITE, background=_BLACK, title=None
     return patch
 
 
+def plot_field(snapshot: dict, ax=None, L=None, title=None, **kwargs):
+    """A continuum density field ``n`` (white n = 1, black n = 0), as in the paper's Fig. 2.
+
+    Parameters
+    ----------
+    snapshot : dict
+        ``field`` (N, N) with ``field[i, j]`` at ``(i L/N, j L/N)``, and ``L`` (or pass ``L``).
+    ax : Axes, optional
+    L : float, optional
+    title : str, optional
+    **kwargs
+        Passed to ``imshow``.
+
+    Returns
+    -------
+    matplotlib.image.AxesImage
+    """
+    n = np.asarray(snapshot["field"], float)
+    L = float(snapshot["L"]) if L is None else float(L)
+    ax = _new_ax(ax)
+    kw = {"cmap": "gray", "vmin": 0.0, "vmax": 1.0, "interpolation": "bilinear"}
+    kw.update(kwargs)
+    img = ax.imshow(n.T, origin="lower", extent=(0, L, 0, L), **kw)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title is not None:
+        ax.set_title(title)
+    return img
+
+
 def plot_snapshot(snapshot: dict, ax=None, L=None, **kwargs):
-    """:func:`plot_front` for a stored snapshot, titled with its time and gas density."""
+    """:func:`plot_front` for a stored snapshot (or :func:`plot_field` for a continuum one),
+    titled with its time."""
     t = float(snapshot.get("t", math.nan))
     title = kwargs.pop("title", f"t = {t:.4g}")
+    if "field" in snapshot:
+        return plot_field(snapshot, ax=ax, L=L, title=title, **kwargs)
     return plot_front(snapshot, ax=ax, L=L, title=title, **kwargs)
 
 
@@ -349,6 +383,7 @@ def plot_ng(
     log_t=None,
     closure=None,
     continuum=None,
+    max_marks=500,
     **kwargs,
 ):
     """n_g(t) with cluster disappearances marked (paper Fig. 1).
@@ -358,7 +393,8 @@ def plot_ng(
     series : dict
         Columns ``t`` and ``ng`` (e.g. :meth:`sharpfront.storage.RunFolder.read_series`).
     events : EventLog, optional
-        Vanishing events (``vanish``, ``hole_vanish``) are marked as ticks on the curve.
+        Vanishing events (``vanish``, ``hole_vanish``) are marked as ticks on the curve (when
+        there are at most ``max_marks`` of them; else only counted in the legend).
     params : Params, optional
         Draws the area-rule value ``ng_eq``.
     ax : Axes, optional
@@ -383,9 +419,11 @@ def plot_ng(
     (line,) = ax.plot(t, ng, lw=1.2, label=r"$n_g(t)$", **kwargs)
     if events is not None and len(events):
         te = np.array([ti for ti, k in zip(events.time, events.kind) if k in _VANISH_KINDS])
-        if te.size and t.size:
+        if te.size and t.size and te.size <= max_marks:
             ye = np.interp(te, t, ng)
             ax.plot(te, ye, "|", ms=6, color="C3", alpha=0.6, label=f"disappearances ({te.size})")
+        elif te.size:
+            ax.plot([], [], " ", label=f"{te.size} disappearances (not marked)")
     pos = t[t > 0]
     if continuum is not None and np.size(continuum["t"]):
         pos = np.concatenate([np.asarray(continuum["t"], float)[1:], pos])
@@ -575,10 +613,35 @@ def _pick_frames(n: int, k: int) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, n - 1, k)})
 
 
-def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]:
+def _panel_snapshots(folder, n_panels, panel_times=None) -> list[dict]:
+    """Snapshots for the panel figure: the stored ones nearest to ``panel_times`` (continuum
+    fields included), else the continuum fields then evenly spaced output snapshots."""
+    cont = folder.continuum_snapshots()
+    snaps = folder.list_snapshots()
+    if panel_times:
+        times = np.concatenate([[float(c["t"]) for c in cont], folder.snapshot_times()])
+        if times.size == 0:
+            return []
+        out, used = [], set()
+        for tp in panel_times:
+            k = int(np.argmin(np.abs(times - tp)))
+            if k in used:
+                continue
+            used.add(k)
+            out.append(cont[k] if k < len(cont) else folder.load_snapshot(k - len(cont)))
+        return out
+    out = list(cont[: max(0, n_panels - 1)])
+    k = n_panels - len(out)
+    out += [folder.load_snapshot(i) for i in _pick_frames(len(snaps), k)] if snaps else []
+    return out
+
+
+def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6, panel_times=None) -> list[Path]:
     """Make every figure of a run folder into ``run_dir/plots/``; returns the files written.
 
-    Figures: ``snapshots.png`` (Fig.-2-style panels), ``ng.png`` (n_g(t), disappearances marked),
+    Figures: ``snapshots.png`` (Fig.-2-style panels: the snapshots nearest ``panel_times``,
+    default the scene's ``output.panel_times``, else evenly spaced, continuum fields of a
+    ``continuum``-generator run first), ``ng.png`` (n_g(t), disappearances marked),
     ``scaling.png`` (cluster count and mean radius, log-log, fitted exponents),
     ``size_distribution.png`` (last snapshot against theory, when it has >= 10 clusters),
     ``final.png`` (the last state) and the animation (``animation.gif``; ``.mp4`` too when ffmpeg
@@ -599,6 +662,8 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
     try:
         scene = folder.read_scene()
         params, closure = params_from_scene(scene), scene["model"]["closure"]
+        if panel_times is None:
+            panel_times = scene["output"]["panel_times"]
     except (OSError, ValueError):
         params, closure = None, None
     series = folder.read_series()
@@ -612,11 +677,9 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6) -> list[Path]
         plt.close(fig)
         written.append(p)
 
-    if snaps:
-        idx = _pick_frames(len(snaps), fig_panels)
-        sel = [folder.load_snapshot(i) for i in idx]
-        if any(_has_geometry(s) for s in sel):
-            save(plot_snapshots(sel, L=L), "snapshots.png")
+    sel = _panel_snapshots(folder, fig_panels, panel_times)
+    if sel and any(_has_geometry(s) or "field" in s for s in sel):
+        save(plot_snapshots(sel, L=L), "snapshots.png")
     if series["t"].size:
         fig, ax = plt.subplots(figsize=(6, 4))
         cont = None
@@ -714,8 +777,9 @@ def animate_run(run_dir, path=None, fps=6, max_frames=60, mp4=None) -> list[Path
         L = params_from_scene(folder.read_scene()).L
     except (OSError, ValueError):
         L = None
-    frames = [folder.load_snapshot(i) for i in _pick_frames(len(snaps), max_frames)]
-    frames = [f for f in frames if _has_geometry(f)]
+    cont = folder.continuum_snapshots()[: max_frames // 4]
+    frames = [folder.load_snapshot(i) for i in _pick_frames(len(snaps), max_frames - len(cont))]
+    frames = cont + [f for f in frames if _has_geometry(f)]
     if not frames:
         return []
     fig, ax = plt.subplots(figsize=(4, 4))
@@ -723,8 +787,8 @@ def animate_run(run_dir, path=None, fps=6, max_frames=60, mp4=None) -> list[Path
     def draw(k):
         ax.clear()
         s = frames[k]
-        plot_front(s, ax=ax, L=L, title=f"t = {float(s['t']):.4g}   n_g = {float(s['ng']):.4f}")
-        return ax.artists
+        plot_snapshot(s, ax=ax, L=L, title=f"t = {float(s['t']):.4g}   n_g = {float(s['ng']):.4f}")
+        return ax.get_children()
 
     anim = animation.FuncAnimation(fig, draw, frames=len(frames), blit=False)
     path = Path(path) if path is not None else folder.path / RunFolder.PLOTS / "animation.gif"

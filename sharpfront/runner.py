@@ -174,12 +174,15 @@ class ContinuumStart:
         The continuum run's n_g(t) and mean density (every step).
     ng_continuum : float
         The continuum's n_g at ``t_start`` (the sharp closure's n_g may differ: see the guide).
+    fields : dict
+        ``{t: ndarray (N, N)}``, the field at the requested ``field_times``.
     """
 
-    def __init__(self, front, t_start, t, ng, mass):
+    def __init__(self, front, t_start, t, ng, mass, fields=None):
         self.front, self.t_start = front, float(t_start)
         self.t, self.ng, self.mass = np.asarray(t), np.asarray(ng), np.asarray(mass)
         self.ng_continuum = float(self.ng[-1])
+        self.fields = dict(fields or {})
 
 
 def _continuum_front(scene, params, rng, args):
@@ -194,11 +197,11 @@ def _continuum_front(scene, params, rng, args):
         params, N, rng, mean=a["mean"], amplitude=a["amplitude"], smoothing=a["smoothing"]
     )
     solver = ContinuumSolver(params, N, width_scale=a["width_scale"])
-    res = solver.run(n0, t_end=float(a["t_start"]))
+    res = solver.run(n0, t_end=float(a["t_start"]), snapshot_times=list(a["field_times"]))
     if not res.success:
         raise ValueError(f"the continuum up-quench failed: {res.status}: {res.message}")
     front = front_from_field(res.final, params.L, level=a["level"], spacing=spacing)
-    return ContinuumStart(front, a["t_start"], res.t, res.ng, res.mass)
+    return ContinuumStart(front, a["t_start"], res.t, res.ng, res.mass, res.snapshots)
 
 
 def _load_initial_file(path, params, kind):
@@ -402,7 +405,9 @@ def run_scene(
     scene = validate_scene(scene) if isinstance(scene, dict) else load_scene(scene)
     params = params_from_scene(scene)
     rng = np.random.default_rng(scene["run"]["seed"])
+    t_build = time.perf_counter()
     initial = build_initial(scene, params, rng)
+    t_build = time.perf_counter() - t_build
     kind = initial[0]
     model = build_model(scene, params, initial)
     run_dir = Path(out_dir) if out_dir is not None else _default_run_dir(scene)
@@ -422,6 +427,7 @@ def run_scene(
         "derived": params.summary(),
         "t_end": scene["run"]["t_end"],
         "initial": _initial_summary(initial, params),
+        "initial_wall_time": t_build,
         "status": "running",
         "message": "",
         "resumed": [],
@@ -429,8 +435,17 @@ def run_scene(
     folder = RunFolder.create(run_dir, meta, scene)
     if isinstance(initial[1], ContinuumStart):
         c = initial[1]
-        rows = "\n".join(f"{t!r},{g!r},{m!r}" for t, g, m in zip(c.t, c.ng, c.mass))
+        rows = "\n".join(
+            f"{float(t)!r},{float(g)!r},{float(m)!r}" for t, g, m in zip(c.t, c.ng, c.mass)
+        )
         atomic_write_text(folder.path / "continuum.csv", "t,ng,mass\n" + rows + "\n")
+        for i, (tf, field_) in enumerate(sorted(c.fields.items())):
+            j = int(np.argmin(np.abs(c.t - tf)))
+            folder.write_snapshot(
+                folder.path / RunFolder.SNAPSHOTS / f"continuum_{i:05d}.npz",
+                {"t": np.float64(tf), "ng": np.float64(c.ng[j]), "L": np.float64(params.L),
+                 "field": np.asarray(field_, float)},
+            )  # fmt: skip
     return _execute(folder, scene, params, kind, model, None, progress, plots, trackers)
 
 
@@ -521,6 +536,7 @@ def _execute(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - start
+    tracker.write_final_row(model)  # a stop between output times (n_stop, topology, ...)
     status = str(getattr(result, "status", "finished"))
     message = str(getattr(result, "message", ""))
     try:

@@ -163,6 +163,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "plots": Key("bool", True),
         "animation": Key("bool", True),
         "max_frames": Key("int", 60, lo=1, lo_closed=True, doc="animation frames at most"),
+        "panel_times": Key("floats", None, doc="times of the snapshot panels (nearest stored)"),
     },
 }
 
@@ -190,6 +191,7 @@ CONTINUUM_ARGS = {
     "level": 0.5,
     "spacing": None,  # marker spacing of the extracted front; default model.spacing or 1
     "width_scale": 1.0,
+    "field_times": [],  # times (0 < t <= t_start) at which the continuum field is stored
 }
 
 
@@ -359,7 +361,17 @@ def _check_initial(s: dict, problems: list[str]) -> None:
             if k not in CONTINUUM_ARGS:
                 problems.append(_unknown("initial.args.", k, CONTINUUM_ARGS))
         for k, v in args.items():
-            if k == "N":
+            if k == "field_times":
+                ok = isinstance(v, list) and all(_is_number(x) for x in v)
+                t0 = args.get("t_start", CONTINUUM_ARGS["t_start"])
+                if ok and v:
+                    ok = all(b > a for a, b in zip(v, v[1:])) and 0 < v[0] and v[-1] <= t0
+                if not ok:
+                    problems.append(
+                        f"initial.args.field_times = {v!r} is invalid; allowed: increasing "
+                        "times with 0 < t <= t_start"
+                    )
+            elif k == "N":
                 if isinstance(v, bool) or not isinstance(v, int) or v < 8 or v % 2:
                     problems.append(
                         f"initial.args.N = {v!r} is invalid; allowed: an even integer >= 8"

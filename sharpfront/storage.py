@@ -8,6 +8,8 @@ Layout of a run folder::
     events.csv           the event log (time, kind, parents, children, x, y, info)
     snapshots/snap_NNNNN.npz   model state at output times (numpy arrays only)
     snapshots/final.npz  the state at the end of the run (also after an early stop)
+    snapshots/continuum_NNNNN.npz   continuum fields before the hand-over (``continuum``
+                         generator only), with continuum.csv (t, ng, mass of that stage)
     plots/               figures (written by :func:`sharpfront.plotting.plot_run`)
 
 Crash safety: CSV rows are appended and flushed as they are produced (a reader drops a partial
@@ -203,6 +205,15 @@ class RunFolder:
                 continue
         return sorted(out)
 
+    def continuum_snapshots(self) -> list[dict]:
+        """Continuum fields stored by the ``continuum`` generator (``t``, ``ng``, ``L``,
+        ``field`` (N, N)), by time; empty for other runs."""
+        out = []
+        for p in sorted((self.path / self.SNAPSHOTS).glob("continuum_*.npz")):
+            with np.load(p, allow_pickle=False) as z:
+                out.append({k: z[k] for k in z.files})
+        return out
+
     def write_snapshot(self, path: Path, arrays: dict) -> None:
         """Write arrays as an uncompressed .npz, atomically."""
         buf = io.BytesIO()
@@ -372,6 +383,20 @@ class StorageTracker(Tracker):
             self.folder.write_snapshot(self.folder.snapshot_path(i), snapshot_payload(model, disp))
         self.n_written += 1
         self._progress(model, obs)
+
+    def write_final_row(self, model) -> bool:
+        """Append a series row for the model's current time if it is after the last row (a run
+        that stopped between output times, e.g. at ``n_stop``). Returns whether it wrote one."""
+        s = self.folder.read_series()
+        if s["t"].size and not float(model.t) > float(s["t"][-1]):
+            return False
+        obs = model.observables()
+        cols = self._columns or list(SERIES_COLUMNS)
+        with open(self.folder.path / RunFolder.SERIES, "a", newline="") as fh:
+            if not self._columns:
+                fh.write(",".join(cols) + "\n")
+            fh.write(",".join(_fmt(obs.get(k, math.nan)) for k in cols) + "\n")
+        return True
 
     def finalize(self, model) -> None:
         if self._events is not None:

@@ -102,9 +102,10 @@ def test_reservoir_and_radii_generator_and_n_stop(tmp_path):
     res = run_scene(scene, out_dir=tmp_path / "r", progress=False)
     assert res.status == "n_stop" and res.success
     s = res.series
+    assert s["clusters"][-1] == 20  # a final row at the stop, between output times
     L2 = 600.0**2
     np.testing.assert_allclose(s["area"] / L2 + s["ng"], 0.3, rtol=1e-12)
-    snap = res.load_snapshot(-1)
+    snap = res.load_snapshot("final")
     assert "circle_centers" not in snap and snap["circle_radii"].size == s["clusters"][-1]
 
 
@@ -145,7 +146,8 @@ def test_cli_errors_name_the_key(tmp_path, capsys):
 def test_cli_list_and_print_scene(capsys):
     assert main(["run", "--list"]) == 0
     out = capsys.readouterr().out
-    for name in ("default", "ripening", "ostwald", "upquench", "single_cluster", "hole_escape"):
+    for name in ("default", "ripening", "ostwald", "upquench", "single_cluster", "hole_escape",
+                 "dissolving"):  # fmt: skip
         assert name in out
     assert main(["run", "--print-scene", "--set", "run.seed=9"]) == 0
     import tomllib
@@ -164,10 +166,18 @@ def test_ripening_scene_runs_and_shows_ripening(tmp_path):
     assert math.isclose(load_scene("ripening")["run"]["t_end"], s["t"][-1])
 
 
-def test_default_scene_start(tmp_path):
-    """The default scene's first stage: holes open and merge, n_g rises (short run)."""
-    scene = load_scene(None)
-    assert scene["scene"]["name"] == "default" and scene["model"]["kind"] == "polygons"
+def test_default_scene_is_the_paper_upquench():
+    d, u = load_scene(None), load_scene("upquench")
+    assert d["scene"]["name"] == "default" and d["initial"]["generator"] == "continuum"
+    d.pop("scene"), u.pop("scene")
+    assert d == u
+    p = d["params"]
+    assert (p["n_star"], p["C"], p["L"]) == (0.2, 0.3125, 500.0)  # ng_eq = 0.05, Fig. 2 box
+
+
+def test_dissolving_scene_start(tmp_path):
+    """Holes open and merge in a dissolving precipitate, n_g rises (short run)."""
+    scene = load_scene("dissolving")
     scene["run"]["t_end"] = 60.0
     scene["output"]["plots"] = False
     res = run_scene(scene, out_dir=tmp_path / "d", progress=False)
@@ -215,4 +225,34 @@ def test_polygon_resume_after_crash_is_bitwise_identical(tmp_path):
         run_scene(scene, out_dir=tmp_path / "b", progress=False, trackers=[Crash(70.0)])
     b = resume(tmp_path / "b", progress=False)
     assert b.status == a.status == "finished"
+    assert_same_folders(tmp_path / "a", tmp_path / "b")
+
+
+def continuum_scene():
+    return {
+        "scene": {"name": "cont"},
+        "params": {"n_star": 0.2, "C": 0.3125, "eps": 0.3, "L": 128.0},
+        "initial": {"generator": "continuum", "args": {"t_start": 150.0}},
+        "model": {"closure": "reservoir"},
+        "run": {"t_end": 400.0, "output": "fixed", "interval": 50.0, "seed": 1},
+        "output": {"plots": False},
+    }
+
+
+def test_continuum_generator_hands_over_and_resumes(tmp_path):
+    """The up-quench pipeline on a small box: continuum to t_start, its contour to polygons."""
+    a = run_scene(continuum_scene(), out_dir=tmp_path / "a", progress=False)
+    assert a.status == "finished" and a.model == "polygons"
+    s = a.series
+    assert s["t"][0] == 150.0 and s["t"][-1] == 400.0 and s["clusters"][0] >= 1
+    np.testing.assert_allclose(s["area"] / 128.0**2 + s["ng"], 0.3, rtol=1e-12)
+    meta = RunFolder(a.run_dir).read_metadata()["initial"]
+    assert meta["generator"] == "continuum" and meta["t_start"] == 150.0
+    cont = np.loadtxt(a.run_dir / "continuum.csv", delimiter=",", skiprows=1)
+    assert cont[0, 0] == 0.0 and cont[-1, 0] == pytest.approx(150.0)
+    np.testing.assert_allclose(cont[:, 1] + cont[:, 2], 0.3, rtol=1e-12)  # L^-2 int n + n_g = eps
+    assert meta["ng_continuum"] == pytest.approx(cont[-1, 1])
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(continuum_scene(), out_dir=tmp_path / "b", progress=False, trackers=[Crash(270)])
+    resume(tmp_path / "b", progress=False)
     assert_same_folders(tmp_path / "a", tmp_path / "b")

@@ -235,3 +235,15 @@ def test_file_generator_path_resolved_relative_to_scene(tmp_path):
     s["initial"]["args"] = {"x": 1}
     _, msg = problems_of(s)
     assert "initial.args is not used" in msg
+
+
+def test_continuum_generator_arguments():
+    s = minimal()
+    s["initial"] = {"generator": "continuum", "args": {"t_start": 5.0, "N": 64, "levle": 0.5}}
+    _, msg = problems_of(s)
+    assert "initial.args.'levle'" in msg and "did you mean 'level'" in msg
+    s["initial"]["args"] = {"t_start": 50.0, "N": 63, "level": 1.5}
+    p, msg = problems_of(s)
+    assert "even integer" in msg and "0 < t_start < run.t_end" in msg and "0 < level < 1" in msg
+    s["initial"]["args"] = {"t_start": 5.0}
+    assert validate_scene(s)["initial"]["args"] == {"t_start": 5.0}
