@@ -222,6 +222,9 @@ def _close_pairs_kernel(
     """
     m = a.shape[0]
     d2max = dist * dist
+    hl = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
     cnt = 0
     for i in range(m):
         ci = cell[i]
@@ -240,10 +243,16 @@ def _close_pairs_kernel(
                         continue
                     mjx = 0.5 * (a[j, 0] + b[j, 0])
                     mjy = 0.5 * (a[j, 1] + b[j, 1])
-                    sx = int(round((mix - mjx) / L))
-                    sy = int(round((miy - mjy) / L))
+                    sx = int(math.floor((mix - mjx) / L + 0.5))
+                    sy = int(math.floor((miy - mjy) / L + 0.5))
                     ox = sx * L
                     oy = sy * L
+                    # cheap rejection: midpoints farther apart than the half lengths + dist
+                    ex = mix - mjx - ox
+                    ey = miy - mjy - oy
+                    rr = hl[i] + hl[j] + dist
+                    if ex * ex + ey * ey >= rr * rr:
+                        continue
                     d2 = _seg_seg_dist2(
                         a[i, 0],
                         a[i, 1],
@@ -282,6 +291,9 @@ def _crossing_kernel(
 ):
     """Find pairs of non-adjacent segments that intersect (touching counts)."""
     m = a.shape[0]
+    hl = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
     cnt = 0
     for i in range(m):
         ci = cell[i]
@@ -300,8 +312,13 @@ def _crossing_kernel(
                         continue
                     mjx = 0.5 * (a[j, 0] + b[j, 0])
                     mjy = 0.5 * (a[j, 1] + b[j, 1])
-                    sx = int(round((mix - mjx) / L))
-                    sy = int(round((miy - mjy) / L))
+                    sx = int(math.floor((mix - mjx) / L + 0.5))
+                    sy = int(math.floor((miy - mjy) / L + 0.5))
+                    ex = mix - mjx - sx * L
+                    ey = miy - mjy - sy * L
+                    rr = (hl[i] + hl[j]) * 1.000001 + 1e-300
+                    if ex * ex + ey * ey > rr * rr:
+                        continue
                     c = seg_curve[i]
                     if c == seg_curve[j]:
                         f = offsets[c]

@@ -89,6 +89,17 @@ def _curve_areas(front: FrontState, table) -> np.ndarray:
     return s + 0.5 * (p0[:, 0] * W[:, 1] - p0[:, 1] * W[:, 0])
 
 
+def _precipitate_area(front: FrontState) -> float:
+    """``front.precipitate_area()``, vectorised over curves."""
+    from sharpfront import _spatial
+
+    if front.n_curves == 0:
+        return front.L * front.L * front.background
+    s = float(np.sum(_curve_areas(front, _spatial.segment_table(front))))
+    L2 = front.L * front.L
+    return s % L2 if front.wraps else s + L2 * front.background
+
+
 class _Curve:
     """One curve during a surgery pass: markers (m, 2), winding (2,), id."""
 
@@ -295,7 +306,7 @@ class Topology:
         h = self._resolve_spacing(front, spacing)
         d, r_round, r_forced = self.distances(h)
         L = front.L
-        A0 = front.precipitate_area()
+        A0 = _precipitate_area(front)
         circ = {"centers": [], "radii": [], "ids": [], "sign": []}
         next_id = [int(front.next_id)]
         wraps0 = front.wraps
