@@ -38,23 +38,21 @@ def _tri_disc(px, py, qx, qy, r):
         r2 = c / qq if qq != 0.0 else r1
         t1 = min(r1, r2)
         t2 = max(r1, r2)
-    ts = np.empty(4)
-    n = 0
-    ts[n] = 0.0
-    n += 1
-    if 0.0 < t1 < 1.0:
-        ts[n] = t1
-        n += 1
-    if 0.0 < t2 < 1.0:
-        ts[n] = t2
-        n += 1
-    ts[n] = 1.0
-    n += 1
+    # sub-segments [0, t1], [t1, t2], [t2, 1] (empty ones skipped): no allocation
+    u0 = 0.0
+    u1 = t1 if 0.0 < t1 < 1.0 else 0.0
+    u2 = t2 if 0.0 < t2 < 1.0 else u1
     r2 = r * r
     out = 0.0
-    for k in range(n - 1):
-        ta = ts[k]
-        tb = ts[k + 1]
+    for k in range(3):
+        if k == 0:
+            ta, tb = u0, u1
+        elif k == 1:
+            ta, tb = u1, u2
+        else:
+            ta, tb = u2, 1.0
+        if tb <= ta:
+            continue
         ax = px + ta * dx
         ay = py + ta * dy
         bx = px + tb * dx

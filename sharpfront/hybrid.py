@@ -95,8 +95,8 @@ def shape_errors(front: FrontState) -> dict[str, np.ndarray]:
     (centre, :math:`p_i`, :math:`p_{i+1}`) cut by the disc, each in closed form (a polygonal part
     :math:`\tfrac12\, a\times b` for sub-segments inside the disc, a sector
     :math:`\tfrac12 r^2 \Delta\theta` outside). Exact up to round-off for any simple polygon.
-    For a regular m-gon of the same area, :math:`e \approx \pi^2/(3 m^2)\cdot 2/\ldots` — see
-    docs/hybrid.md for the measured floor at a given marker spacing.
+    For the equal-area regular m-gon, :math:`e = 4\pi^2/(9\sqrt3\, m^2) + O(m^{-4})`
+    (docs/hybrid.md).
     """
     from ._hybrid_kernels import _shape_errors
 
@@ -366,21 +366,21 @@ class ModelSwitcher(Tracker):
     tolerance : float
         Largest shape error :math:`e = |P\triangle D|/|P|` (relative symmetric-difference area
         against the equal-area disc at the centroid) at which a loop is demoted,
-        ``0 <= tolerance < 2`` (default 0.02; docs/hybrid.md gives the measured error/speed
+        ``0 <= tolerance < 2`` (default 0.05; docs/hybrid.md gives the measured error/speed
         trade-off). It must exceed the discretisation floor of a round loop at the marker
-        spacing, :math:`e_{floor} \approx 2\pi^2/(3 m^2)`-ish for :math:`m` markers, else
-        nothing is ever demoted.
+        spacing, :math:`e_{floor} = 4\pi^2/(9\sqrt3\,m^2)` for an equal-area regular m-gon
+        (0.0025 at m = 32), else nothing is ever demoted.
     margin : float, optional
         Gap (boundary to boundary) below which a circle is promoted, ``> 0``. Default
         ``margin_factor * spacing``.
     margin_factor : float
-        Default margin in marker spacings (4.0). The topology contact distance (default one
+        Default margin in marker spacings (3.0). The topology contact distance (default one
         spacing) must stay below :math:`(1 - 2\,\mathrm{safety})\,margin`.
     check_every : float, optional
         Longest time between two checks (``> 0``); default: no cap beyond the speed rule.
     hysteresis : float
         A loop is demoted only if its gap to every other interface is at least
-        ``hysteresis * margin`` (``>= 1``, default 2), so a freshly promoted polygon is not
+        ``hysteresis * margin`` (``>= 1``, default 1.5), so a freshly promoted polygon is not
         demoted again at once.
     safety : float
         Fraction of ``margin`` any interface may move between checks, ``0 < safety < 0.5``
@@ -404,12 +404,12 @@ class ModelSwitcher(Tracker):
 
     def __init__(
         self,
-        tolerance: float = 0.02,
+        tolerance: float = 0.05,
         margin: float | None = None,
         check_every: float | None = None,
         *,
-        margin_factor: float = 4.0,
-        hysteresis: float = 2.0,
+        margin_factor: float = 3.0,
+        hysteresis: float = 1.5,
         safety: float = 0.25,
         min_promote_radius: float | None = None,
         demote: bool = True,
@@ -473,8 +473,9 @@ class ModelSwitcher(Tracker):
 
     def on_event(self, model, first_new_event) -> None:
         # a topology event (merger, vanishing) changes the neighbourhoods: re-check now
+        # (circle vanishings only widen gaps; switches are our own)
         kinds = model.event_log.kind[first_new_event:]
-        if any(k not in ("promote", "demote") for k in kinds):
+        if any(k not in ("promote", "demote", "vanish", "hole_vanish") for k in kinds):
             nxt = self._next_check
             self.check(model)
             # the run loop keeps the earlier scheduled time; never postpone it

@@ -252,9 +252,12 @@ def test_promotion_happens_before_contact():
     ev = sim.event_log
     kinds = ev.kind
     assert kinds.count("promote") == 3
-    assert "merge" in kinds
-    t_merge = ev.times("merge")[0]
-    assert max(ev.times("promote")) < t_merge
+    assert kinds.count("merge") == 2
+    # every circle was promoted (earlier in the log) before it took part in a merger
+    promoted_at = {ev.parents[k][0]: k for k in range(len(ev)) if kinds[k] == "promote"}
+    for k in (k for k in range(len(ev)) if kinds[k] == "merge"):
+        for pid in set(ev.parents[k]) & {1, 2, 3}:
+            assert promoted_at[pid] < k and ev.time[promoted_at[pid]] < ev.time[k]
     margin = sim.switcher.resolved_margin(sim.spacing)
     d = Topology().distances(sim.spacing)[0]
     for info in (i for k, i in zip(kinds, ev.info) if k == "promote"):

@@ -1,0 +1,278 @@
+"""Hybrid ("auto") against all-polygons on a ripening scene with coalescence (issue #10).
+
+Scene: random non-overlapping circular clusters (radii uniform in [3, 9], rims at least 1 apart,
+area fraction 0.1; n* = 0.2, C = 0.3125, eps = 0.3, area closure, marker spacing 1), run with
+the topology hook (mergers happen) by
+
+* ``model="polygons"`` — every cluster a polygon (the reference);
+* ``model="auto"`` — :class:`sharpfront.hybrid.ModelSwitcher` at the default tolerance, plus a
+  sweep of tolerances (the error/speed trade-off of docs/hybrid.md).
+
+Compared on a common time grid: cluster number N(t), mean radius <R>(t), gas density
+n_g(t) (as f/mu = n_g - ng_eq, its varying part), and the final size distribution (two-sample
+Kolmogorov-Smirnov distance). Error measures, over the window in which the reference still has
+at least ``N_floor`` clusters: for N the relative L1 distance of the exact step functions,
+int |N_auto - N_poly| dt / int N_poly dt (pointwise, one vanishing straddling a grid time is
+1/N); for <R> and n_g - ng_eq the mean relative deviation on the grid (max reported too). Wall times are those of
+``Simulation.run`` (numba compiled and cached beforehand by a tiny warm-up run); the process
+CPU times are recorded too (the machine is shared, so wall times carry the load).
+Set ``HYBRID_SPARSE_HASH=1`` to measure with a proposed cap of the topology's hash grid
+(see ``_sparse_hash``).
+
+Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 150 clusters to t = 300.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import Claim, figure_path, script_main, timer, write_json
+
+from sharpfront import Params, Simulation, scenes
+from sharpfront.hybrid import ModelSwitcher
+from sharpfront.topology import Topology
+from sharpfront.trackers import SeriesTracker, TimeList
+
+N_STAR, C, EPS = 0.2, 0.3125, 0.3
+PHI = 0.1
+R_LO, R_HI = 3.0, 9.0
+H = 1.0
+DEFAULT_TOL = 0.05
+
+
+def _sparse_hash():
+    """Opt-in (env HYBRID_SPARSE_HASH=1): cap the topology's spatial-hash grid at ~sqrt(M) cells
+    per side (a *proposed* change to sharpfront._spatial._hash, measured here only; cells stay
+    >= the minimum size, so the pairs found are the same)."""
+    import os
+
+    from sharpfront import _spatial
+
+    if os.environ.get("HYBRID_SPARSE_HASH") != "1" or getattr(_spatial, "_hybrid_patched", 0):
+        return False
+    orig = _spatial.grid_size
+
+    def _hash(table, L, cell_min):
+        n = orig(L, cell_min)
+        if n >= 3:
+            n = max(3, min(n, math.isqrt(max(int(table["a"].shape[0]), 1)) + 1))
+        if n < 3:
+            raise ValueError(f"box L = {L!r} is too small for the spatial hash")
+        cell, start, order = _spatial._bin_segments(table["a"], table["b"], float(L), n)
+        return n, cell, start, order
+
+    _spatial._hash = _hash
+    _spatial._hybrid_patched = 1
+    return True
+
+
+def make_scene(n_clusters, seed):
+    """Box side for ``n_clusters`` at area fraction PHI, and the polygon front."""
+    mean_r2 = (R_HI**3 - R_LO**3) / (3 * (R_HI - R_LO))
+    L = math.sqrt(n_clusters * math.pi * mean_r2 / PHI)
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(R_LO, R_HI, n_clusters)
+    fr = scenes.random_circles(L, area_fraction=PHI, radii=radii, rng=rng, min_gap=1.0, spacing=H)
+    return Params(n_star=N_STAR, C=C, eps=EPS, L=L), fr
+
+
+def cluster_radii(sim):
+    """Equivalent radii of all clusters (CCW closed loops and cluster circles)."""
+    fr = sim.front
+    a = fr.signed_areas() if fr.n_curves else np.zeros(0)
+    closed = np.all(fr.winding == 0, axis=1) if fr.n_curves else np.zeros(0, bool)
+    c = sim.circles
+    return np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), c["radii"][c["sign"] > 0]])
+
+
+def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL):
+    sw = ModelSwitcher(tolerance=tolerance) if model == "auto" else None
+    sim = Simulation(
+        front, params, "area", spacing=H, topology=Topology(), model=model, switcher=sw
+    )
+    A0 = sim.area
+    tr = SeriesTracker(TimeList(times))
+    cpu0 = time.process_time()
+    with timer() as el:
+        res = sim.run(t_end, trackers=[tr])
+    cpu = time.process_time() - cpu0
+    d = tr.as_arrays()
+    # N(t) exactly: the run records at every event (a right-continuous step function)
+    ev = sim.event_log
+    out = {
+        "model": model,
+        "tolerance": tolerance if model == "auto" else None,
+        "status": res.status,
+        "wall_s": el(),
+        "cpu_s": cpu,
+        "n_steps": res.n_steps,
+        "t": d["t"],
+        "N": d["clusters"],
+        "rec_t": res.t,
+        "rec_N": res.clusters,
+        "R_mean": d["mean_radius"],
+        "ng": d["ng"],
+        "n_markers": d["n_markers"],
+        "n_circles": d["n_circles"],
+        "area_dev": float(np.max(np.abs(res.area - A0)) / A0),
+        "final_radii": cluster_radii(sim),
+        "events": {k: ev.count(k) for k in sorted(set(ev.kind))},
+        "switch_promote": ev.count("promote"),
+        "switch_demote": sum(
+            k == "demote" and i.startswith("shape_error") for k, i in zip(ev.kind, ev.info)
+        ),
+        "checks": sw.n_checks if sw else 0,
+        "check_s": sw.check_time if sw else 0.0,
+    }
+    return out
+
+
+def ks_distance(a, b):
+    a = np.sort(a)
+    b = np.sort(b)
+    x = np.concatenate([a, b])
+    fa = np.searchsorted(a, x, side="right") / a.size
+    fb = np.searchsorted(b, x, side="right") / b.size
+    return float(np.max(np.abs(fa - fb)))
+
+
+def step_l1(ta, na, tb, nb, t_end):
+    """Relative L1 distance of two right-continuous step functions on [0, t_end]:
+    int |a - b| dt / int b dt."""
+    grid = np.unique(np.concatenate([ta, tb, [t_end]]))
+    grid = grid[(grid >= 0) & (grid <= t_end)]
+    va = na[np.searchsorted(ta, grid[:-1], side="right") - 1]
+    vb = nb[np.searchsorted(tb, grid[:-1], side="right") - 1]
+    w = np.diff(grid)
+    return float(np.sum(np.abs(va - vb) * w) / np.sum(vb * w))
+
+
+def compare(ref, run, params, n_floor, t_end):
+    ok = ref["N"] >= n_floor
+    t_ok = float(ref["t"][ok][-1])
+    dN = np.abs(run["N"][ok] / ref["N"][ok] - 1)
+    dR = np.abs(run["R_mean"][ok] / ref["R_mean"][ok] - 1)
+    f_ref = ref["ng"] - params.ng_eq
+    f_run = run["ng"] - params.ng_eq
+    dg = np.abs(f_run[ok] - f_ref[ok]) / np.abs(f_ref[ok])
+    return {
+        "t_window": t_ok,
+        "err_N": step_l1(run["rec_t"], run["rec_N"], ref["rec_t"], ref["rec_N"], t_ok),
+        "err_N_max_grid": float(dN.max()),
+        "err_R": float(dR.mean()),
+        "err_R_max_grid": float(dR.max()),
+        "err_ng_excess": float(dg.mean()),
+        "err_ng_excess_max_grid": float(dg.max()),
+        "ks_final": ks_distance(ref["final_radii"], run["final_radii"]),
+        "speedup": ref["wall_s"] / run["wall_s"],
+        "speedup_cpu": ref["cpu_s"] / run["cpu_s"],
+    }
+
+
+def run(quick: bool, out_dir: Path) -> list[Claim]:
+    import matplotlib.pyplot as plt
+
+    patched = _sparse_hash()
+    n_clusters, t_end = (150, 300.0) if quick else (1000, 400.0)
+    n_floor = 30 if quick else 100
+    params, front = make_scene(n_clusters, seed=7)
+    times = np.linspace(0.0, t_end, 41)
+    # warm-up: compile/cache every kernel on a tiny scene
+    pw, fw = make_scene(12, seed=1)
+    for m in ("polygons", "auto"):
+        run_model(pw, fw, m, 20.0, np.linspace(0, 20.0, 3))
+    ref = run_model(params, front, "polygons", t_end, times)
+    print(f"polygons: {ref['wall_s']:.1f} s, N {ref['N'][0]} -> {ref['N'][-1]}, {ref['events']}")
+    tols = [0.01, 0.02, 0.05, 0.1, 0.2] if not quick else [0.02, 0.05, 0.2]
+    runs = {}
+    for tol in tols:
+        r = run_model(params, front, "auto", t_end, times, tolerance=tol)
+        r["cmp"] = compare(ref, r, params, n_floor, t_end)
+        runs[tol] = r
+        print(
+            f"auto tol={tol}: {r['wall_s']:.2f} s (checks {r['checks']}, {r['check_s']:.2f} s), "
+            f"switches +{r['switch_promote']}/-{r['switch_demote']}, {r['cmp']}"
+        )
+    aut = runs[DEFAULT_TOL]
+    c = aut["cmp"]
+
+    fig, ax = plt.subplots(2, 2, figsize=(10, 8))
+    for r, lab, st in ((ref, "polygons", "k-"), (aut, f"auto (tol {DEFAULT_TOL})", "r--")):
+        ax[0, 0].plot(r["t"], r["N"], st, label=lab)
+        ax[0, 1].plot(r["t"], r["R_mean"], st, label=lab)
+        ax[1, 0].plot(r["t"], r["ng"], st, label=lab)
+    ax[0, 0].set(xlabel="t", ylabel="N(t)", yscale="log")
+    ax[0, 1].set(xlabel="t", ylabel="<R>(t)")
+    ax[1, 0].set(xlabel="t", ylabel="n_g(t)")
+    bins = np.linspace(0, 2.5, 21)
+    for r, lab, st in ((ref, "polygons", "k"), (aut, "auto", "r")):
+        x = r["final_radii"] / r["final_radii"].mean()
+        ax[1, 1].hist(x, bins=bins, histtype="step", color=st, density=True, label=lab)
+    ax[1, 1].set(xlabel="R/<R> at t_end", ylabel="density")
+    for a in ax.flat:
+        a.legend()
+    fig.suptitle(
+        f"{n_clusters} clusters, area closure: auto {c['speedup']:.1f}x faster, "
+        f"L1 |dN|/N {c['err_N']:.2%}, mean |d<R>|/<R> {c['err_R']:.2%}"
+    )
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "comparison"), dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    tt = np.array(tols)
+    ax[0].loglog(tt, [runs[t]["cmp"]["err_N"] + 1e-5 for t in tols], "o-", label="L1 |dN|/N")
+    ax[0].loglog(tt, [runs[t]["cmp"]["err_R"] + 1e-5 for t in tols], "s-", label="mean |d<R>|/<R>")
+    ax[0].set(xlabel="tolerance", ylabel="error vs polygons (+1e-5)")
+    ax[0].legend()
+    ax[1].semilogx(tt, [runs[t]["cmp"]["speedup"] for t in tols], "o-")
+    ax[1].set(xlabel="tolerance", ylabel="wall-time ratio polygons/auto")
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "tolerance_tradeoff"), dpi=110)
+    plt.close(fig)
+
+    write_json(
+        out_dir,
+        "hybrid_vs_polygons",
+        {
+            "params": {"n_star": N_STAR, "C": C, "eps": EPS, "L": params.L, "phi": PHI},
+            "n_clusters": n_clusters,
+            "t_end": t_end,
+            "n_floor": n_floor,
+            "sparse_hash_patch": patched,
+            "reference": ref,
+            "auto": {str(k): v for k, v in runs.items()},
+        },
+    )
+    figs = [figure_path(out_dir, "comparison"), figure_path(out_dir, "tolerance_tradeoff")]
+    det = (
+        f"{n_clusters} clusters, t_end {t_end}, grid of 41 times, N >= {n_floor}; "
+        f"tolerance {DEFAULT_TOL}; polygons {ref['wall_s']:.1f} s, auto {aut['wall_s']:.1f} s"
+        f"{'; with the sparse-hash patch' if patched else ''}"
+    )
+    return [
+        Claim.check("auto vs polygons: int |dN| dt / int N dt", c["err_N"], 0.0, 0.01,
+                    figures=figs, details=det + f"; max on grid {c['err_N_max_grid']:.3g}"),
+        Claim.check("auto vs polygons: mean |d<R>|/<R> on the grid", c["err_R"], 0.0, 0.01,
+                    figures=figs, details=det + f"; max on grid {c['err_R_max_grid']:.3g}"),
+        Claim.check("auto vs polygons: mean |d(n_g - ng_eq)|/(n_g - ng_eq)", c["err_ng_excess"],
+                    0.0, 0.01, figures=figs,
+                    details=det + f"; max on grid {c['err_ng_excess_max_grid']:.3g}"),
+        Claim.check("auto vs polygons: KS distance of final radii", c["ks_final"], 0.0, 0.1,
+                    figures=figs, details=det),
+        Claim.within("wall-time ratio polygons/auto", c["speedup"], 10.0 if not quick else 2.0,
+                     math.inf, figures=figs, details=det),
+        Claim.check("area conservation (both models)", max(ref["area_dev"], aut["area_dev"]),
+                    0.0, 1e-12, details=det),
+        Claim.holds("switches in both directions happened", aut["switch_promote"] > 0
+                    and aut["switch_demote"] > 0,
+                    f"+{aut['switch_promote']} / -{aut['switch_demote']}", "> 0 each",
+                    details=det),
+    ]  # fmt: skip
+
+
+if __name__ == "__main__":
+    raise SystemExit(script_main(run, __file__))
