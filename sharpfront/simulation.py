@@ -256,6 +256,11 @@ class Simulation:
                     "front has self-intersecting or overlapping polygons (intersecting segment "
                     f"pairs, first few: {pairs.tolist()}); fix the initial curves"
                 )
+            from .validity import check_front
+
+            problems = check_front(front)
+            if problems:
+                raise ValueError("front is not a valid initial state: " + "; ".join(problems[:5]))
             clash = np.intersect1d(front.ids, circles["ids"])
             if clash.size:
                 raise ValueError(f"circle ids {clash.tolist()} clash with curve ids")

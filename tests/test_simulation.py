@@ -210,6 +210,11 @@ def test_bad_inputs():
     )
     with pytest.raises(ValueError, match="self-intersecting or overlapping"):
         Simulation(overlap, P)
+    nested_wrong = FrontState.from_curves(
+        [naive.loop((50, 50), 10.0, 100), naive.loop((50, 50), 4.0, 40)], P.L
+    )  # a "hole" running CCW inside a cluster
+    with pytest.raises(ValueError, match="not a valid initial state"):
+        Simulation(nested_wrong, P)
     with pytest.raises(ValueError, match="dt"):
         Simulation(good, P, dt=0.0)
     with pytest.raises(ValueError, match="dt"):
