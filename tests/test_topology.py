@@ -288,3 +288,41 @@ def test_random_scenes_through_simulation(seed, closure):
     cons = r.area + (r.ng * Lb**2 if closure == "reservoir" else 0.0)
     assert np.max(np.abs(cons - cons[0])) <= 1e-10 * cons[0]
     assert check_front(sim.front) == []
+
+
+def test_vanishing_follows_circle_law():
+    """Hand-off conserves the area exactly and the circle then obeys the exact circle ODE."""
+    from sharpfront import Params, reference
+    from sharpfront.simulation import Simulation
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.1, L=L)
+    loop = circle((50, 50), 1.9, n=12)
+    f = FrontState.from_curves([loop], L)
+    top = Topology()
+    log = EventLog()
+    g, circ = top.apply(f, 0.0, log, spacing=H)
+    assert g.n_curves == 0 and log.kind == ["demote"]
+    a = f.precipitate_area()
+    r_h = math.sqrt(a / math.pi)
+    assert circ["radii"][0] == r_h  # same area, bit for bit
+    assert float(log.info[0].split()[0].split("=")[1]) == a  # exact area in the log
+    sim = Simulation(g, p, closure="reservoir", spacing=H, topology=top, circles=circ, dt=1e-3)
+    t_ode = reference.single_circle_vanish_time(p, r_h)
+    res = sim.run(1.5 * t_ode)
+    t_sim = [t for k, t in zip(res.events.kind, res.events.time) if k == "vanish"]
+    assert len(t_sim) == 1
+    assert abs(t_sim[0] - t_ode) <= 1e-6 * t_ode
+
+
+def test_vectorised_area_matches_front(rng):
+    from sharpfront.topology import _precipitate_area
+
+    for _ in range(20):
+        f, _ = naive.random_scene(rng, L=60.0, h=H)
+        assert _precipitate_area(f) == pytest.approx(f.precipitate_area(), rel=1e-13, abs=1e-10)
+
+
+def test_check_fraction_validated():
+    with pytest.raises(ValueError, match="check_fraction"):
+        Topology(check_fraction=0.0)
+    assert Topology(check_fraction=0.05).max_step_displacement(1.0) == pytest.approx(0.05)
