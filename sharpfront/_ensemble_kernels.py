@@ -1,0 +1,452 @@
+"""Compiled kernels of the circle ensemble (private; the public wrappers live in ensemble.py).
+
+Every kernel takes contiguous float64/int64 arrays and scalars only. The state is the vector of
+squared radii ``S_i = R_i**2`` of the live clusters; all clusters share one scalar
+``g = mu (n_g - ng_eq)``, so that
+
+.. math:: dS_i/dt = 2 (g \\sqrt{S_i} - 1).
+
+Closures (``closure`` code): 0 = area (``g = N / sum R``, which keeps ``sum S`` fixed), 1 =
+reservoir (``g = ga - gb * sum S`` with ``ga = mu (eps - ng_eq)``, ``gb = mu pi / L**2``).
+
+Status codes returned by the steppers: 0 ok, 1 a cluster not predicted to vanish went
+non-positive (step must be rejected and retried smaller), 2 the vanishing cluster became
+supercritical (``g R_v >= 1``) during an R_v-parametrised step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+AREA = 0
+RESERVOIR = 1
+
+
+@njit
+def _closure_g(closure, n, sum_r, sum_s, ga, gb):
+    """The multiplier ``g`` from the closure, given N, sum R and sum S."""
+    if closure == AREA:
+        if sum_r > 0.0:
+            return n / sum_r
+        return 0.0
+    return ga - gb * sum_s
+
+
+@njit
+def _sums(S):
+    """Neumaier-compensated ``sum S`` and plain ``sum sqrt(S)``."""
+    s = 0.0
+    c = 0.0
+    r = 0.0
+    for i in range(S.size):
+        x = S[i]
+        t = s + x
+        if abs(s) >= abs(x):
+            c += (s - t) + x
+        else:
+            c += (x - t) + s
+        s = t
+        r += math.sqrt(x) if x > 0.0 else 0.0
+    return s + c, r
+
+
+@njit
+def _vanish_time(R0, g0, gdot, n_sub):
+    """Time for a shrinking cluster of radius R0 to vanish under ``g(tau) = g0 + gdot tau``.
+
+    Integrates the regular ODE ``dtau/dR = R / (g(tau) R - 1)`` from ``R0`` down to 0 with
+    ``n_sub`` classical RK4 steps in R. Returns ``inf`` if the cluster is (or becomes) not
+    subcritical (``g R >= 1``).
+    """
+    if g0 * R0 >= 1.0:
+        return np.inf
+    dR = -R0 / n_sub
+    tau = 0.0
+    R = R0
+    for _ in range(n_sub):
+        d1 = g0 + gdot * tau
+        den = d1 * R - 1.0
+        if den >= 0.0:
+            return np.inf
+        k1 = R / den
+        Rm = R + 0.5 * dR
+        den = (g0 + gdot * (tau + 0.5 * dR * k1)) * Rm - 1.0
+        if den >= 0.0:
+            return np.inf
+        k2 = Rm / den
+        den = (g0 + gdot * (tau + 0.5 * dR * k2)) * Rm - 1.0
+        if den >= 0.0:
+            return np.inf
+        k3 = Rm / den
+        Re = R + dR
+        den = (g0 + gdot * (tau + dR * k3)) * Re - 1.0
+        if den >= 0.0:
+            return np.inf
+        k4 = Re / den
+        tau += dR * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        R = Re
+    return tau
+
+
+@njit
+def _hermite_s(S0, dS0, tv, tau):
+    """Cubic Hermite S(tau) on [0, tv] with S(0)=S0, S'(0)=dS0, S(tv)=0, S'(tv)=-2; 0 after."""
+    if tau >= tv:
+        return 0.0
+    x = tau / tv
+    h00 = (1.0 + 2.0 * x) * (1.0 - x) * (1.0 - x)
+    h10 = x * (1.0 - x) * (1.0 - x)
+    h11 = x * x * (x - 1.0)
+    v = h00 * S0 + h10 * tv * dS0 + h11 * tv * (-2.0)
+    return v if v > 0.0 else 0.0
+
+
+@njit
+def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
+    """One classical RK4 step of size ``h`` in time, with in-step vanishing located.
+
+    Clusters with ``S_i < theta * h`` that are subcritical get their vanishing time ``tv[i]``
+    (relative to the step start) from :func:`_vanish_time` with ``g`` extrapolated linearly
+    (``gdot``). Those with ``tv[i] <= h`` vanish inside the step: during the step they follow a
+    cubic Hermite curve in S that reaches 0 with slope -2 at ``tv[i]`` and they enter the closure
+    (count and radius) only while alive; all others are advanced by RK4 with the stage value of
+    ``g`` solved from the closure. ``S`` is left unchanged; the new values are written to ``acc``
+    (vanished ones set to 0 exactly); ``tv`` holds ``inf`` for survivors.
+
+    Returns ``(status, n_vanished, g_start, g_end_estimate)``.
+    """
+    n = S.size
+    n_big = 0
+    sum_s0 = 0.0
+    sum_r0 = 0.0
+    for i in range(n):
+        sum_s0 += S[i]
+        sum_r0 += math.sqrt(S[i])
+    g0 = _closure_g(closure, float(n), sum_r0, sum_s0, ga, gb)
+    # Locate vanishings inside the step.
+    nv = 0
+    for i in range(n):
+        tv[i] = np.inf
+        if S[i] < theta * h:
+            t = _vanish_time(math.sqrt(S[i]), g0, gdot, n_sub)
+            if t <= h:
+                tv[i] = t
+                nv += 1
+    n_big = n - nv
+    # Contributions of the vanishing clusters at the stage times 0, h/2, h.
+    vr_half = 0.0
+    vs_half = 0.0
+    vn_half = 0.0
+    for i in range(n):
+        if tv[i] <= h:
+            R0 = math.sqrt(S[i])
+            dS0 = 2.0 * (g0 * R0 - 1.0)
+            if tv[i] > 0.5 * h:
+                sh = _hermite_s(S[i], dS0, tv[i], 0.5 * h)
+                vs_half += sh
+                vr_half += math.sqrt(sh)
+                vn_half += 1.0
+    # Stage 1.
+    g1 = g0
+    sr = 0.0
+    ss = 0.0
+    for i in range(n):
+        if tv[i] <= h:
+            continue
+        k = 2.0 * (g1 * math.sqrt(S[i]) - 1.0)
+        acc[i] = S[i] + h / 6.0 * k
+        y = S[i] + 0.5 * h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(y) if y > 0.0 else 0.0
+    g2 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
+    sr = 0.0
+    ss = 0.0
+    for i in range(n):
+        if tv[i] <= h:
+            continue
+        y = S[i] + 0.5 * h * K[i]
+        k = 2.0 * (g2 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
+        acc[i] += h / 3.0 * k
+        y = S[i] + 0.5 * h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(y) if y > 0.0 else 0.0
+    g3 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
+    sr = 0.0
+    ss = 0.0
+    for i in range(n):
+        if tv[i] <= h:
+            continue
+        y = S[i] + 0.5 * h * K[i]
+        k = 2.0 * (g3 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
+        acc[i] += h / 3.0 * k
+        y = S[i] + h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(y) if y > 0.0 else 0.0
+    g4 = _closure_g(closure, float(n_big), sr, ss, ga, gb)
+    status = 0
+    for i in range(n):
+        if tv[i] <= h:
+            acc[i] = 0.0
+            continue
+        y = S[i] + h * K[i]
+        k = 2.0 * (g4 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
+        snew = acc[i] + h / 6.0 * k
+        if not snew > 0.0:
+            status = 1
+        acc[i] = snew
+    return status, nv, g0, g4
+
+
+@njit
+def _rv_step(S, v, s0, s1, n_sub, closure, ga, gb, acc, K, Y):
+    """Advance all clusters with the radius ``s = R_v`` of cluster ``v`` as independent variable.
+
+    Integrates, with ``n_sub`` RK4 steps uniform in s from ``s0`` to ``s1`` (``s1 < s0``),
+
+    .. math:: dS_i/ds = 2 (g \\sqrt{S_i} - 1)\\, w,\\qquad dt/ds = w = s / (g s - 1),
+
+    which is regular through ``s -> 0`` (the vanishing of cluster v), so ``s1 = 0`` locates that
+    vanishing to the accuracy of the integrator. ``S[v]`` is set to ``s1**2`` at the end.
+    Returns ``(status, dt)``.
+    """
+    n = S.size
+    ds = (s1 - s0) / n_sub
+    s = s0
+    t = 0.0
+    for _ in range(n_sub):
+        acc_t = 0.0
+        for stage in range(4):
+            if stage == 0:
+                sc = s
+                a = 0.0
+            elif stage == 1 or stage == 2:
+                sc = s + 0.5 * ds
+                a = 0.5 * ds
+            else:
+                sc = s + ds
+                a = ds
+            sr = sc
+            ss = sc * sc
+            for i in range(n):
+                if i == v:
+                    continue
+                if stage == 0:
+                    y = S[i]
+                else:
+                    y = S[i] + a * K[i]
+                Y[i] = y
+                ss += y
+                sr += math.sqrt(y) if y > 0.0 else 0.0
+            g = _closure_g(closure, float(n), sr, ss, ga, gb)
+            den = g * sc - 1.0
+            if den >= 0.0:
+                return 2, t
+            w = sc / den
+            b = ds / 6.0 if (stage == 0 or stage == 3) else ds / 3.0
+            for i in range(n):
+                if i == v:
+                    continue
+                y = Y[i]
+                k = 2.0 * (g * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0) * w
+                if stage == 0:
+                    acc[i] = S[i] + b * k
+                else:
+                    acc[i] += b * k
+                K[i] = k
+            acc_t += b * w
+        for i in range(n):
+            if i != v:
+                S[i] = acc[i]
+        t += acc_t
+        s = s + ds
+    S[v] = s1 * s1
+    status = 0
+    for i in range(n):
+        if i != v and not S[i] > 0.0:
+            status = 1
+    return status, t
+
+
+@njit
+def _project_area(S, target):
+    """Shift the live S_i (weights proportional to R_i) so that ``sum S == target`` exactly.
+
+    This is the update affine in a step-averaged multiplier: ``S_i += 2 dg h R_i`` with the
+    scalar ``dg`` solved exactly; two passes make the compensated sum hit ``target`` to
+    round-off. Returns the relative correction applied.
+    """
+    total = 0.0
+    for _ in range(2):
+        s, r = _sums(S)
+        d = target - s
+        if r <= 0.0:
+            return 0.0
+        f = d / r
+        for i in range(S.size):
+            if S[i] > 0.0:
+                S[i] += f * math.sqrt(S[i])
+        total += abs(d)
+    return total / target if target > 0.0 else 0.0
+
+
+@njit
+def _compact(S, ids, keep_mask):
+    """Move the kept entries of S and ids to the front (in order); returns their count."""
+    j = 0
+    for i in range(S.size):
+        if keep_mask[i]:
+            S[j] = S[i]
+            ids[j] = ids[i]
+            j += 1
+    return j
+
+
+@njit
+def _compact_xy(S, ids, xy, keep_mask):
+    """As :func:`_compact`, also moving the centres ``xy`` (shape (n, 2))."""
+    j = 0
+    for i in range(S.size):
+        if keep_mask[i]:
+            S[j] = S[i]
+            ids[j] = ids[i]
+            xy[j, 0] = xy[i, 0]
+            xy[j, 1] = xy[i, 1]
+            j += 1
+    return j
+
+
+# ---------------------------------------------------------------------- neighbour search
+@njit
+def _pair_hit(x, y, r, L, extra, i, j):
+    dx = x[j] - x[i]
+    dy = y[j] - y[i]
+    dx -= L * np.floor(dx / L + 0.5)
+    dy -= L * np.floor(dy / L + 0.5)
+    lim = r[i] + r[j] + extra
+    return dx * dx + dy * dy <= lim * lim
+
+
+@njit
+def _pairs_kernel(x, y, r, L, extra, m):
+    """Pairs (i < j) with minimum-image distance <= r_i + r_j + extra; m x m cell list.
+
+    ``x, y`` must lie in [0, L). With ``m < 3`` all pairs are tested.
+    """
+    n = x.size
+    cap = 4 * n + 16
+    out = np.empty((cap, 2), np.int64)
+    p = 0
+    if m < 3:
+        for i in range(n):
+            for j in range(i + 1, n):
+                if _pair_hit(x, y, r, L, extra, i, j):
+                    if p == cap:
+                        cap *= 2
+                        new = np.empty((cap, 2), np.int64)
+                        new[:p] = out[:p]
+                        out = new
+                    out[p, 0] = i
+                    out[p, 1] = j
+                    p += 1
+        return out[:p].copy()
+    cs = L / m
+    cell = np.empty(n, np.int64)
+    count = np.zeros(m * m + 1, np.int64)
+    for i in range(n):
+        cx = int(x[i] / cs)
+        cy = int(y[i] / cs)
+        if cx >= m:
+            cx = m - 1
+        if cy >= m:
+            cy = m - 1
+        c = cx * m + cy
+        cell[i] = c
+        count[c + 1] += 1
+    for c in range(m * m):
+        count[c + 1] += count[c]
+    order = np.empty(n, np.int64)
+    fill = count[:-1].copy()
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    for i in range(n):
+        c = cell[i]
+        cx = c // m
+        cy = c % m
+        for ox in range(-1, 2):
+            nx = (cx + ox) % m
+            for oy in range(-1, 2):
+                ny = (cy + oy) % m
+                nc = nx * m + ny
+                for q in range(count[nc], count[nc + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    if _pair_hit(x, y, r, L, extra, i, j):
+                        if p == cap:
+                            cap *= 2
+                            new = np.empty((cap, 2), np.int64)
+                            new[:p] = out[:p]
+                            out = new
+                        out[p, 0] = i
+                        out[p, 1] = j
+                        p += 1
+    return out[:p].copy()
+
+
+# ---------------------------------------------------------------------- coalescence
+@njit
+def _merge_pairs(S, xy, ids, L, pairs, next_id, ev_parents, ev_child, ev_xy):
+    """Merge touching circles pairwise, in the order of ``pairs`` (union-find on roots).
+
+    Each merge of roots a, b (a keeps the slot) sets ``S_a <- S_a + S_b`` (area conserved
+    exactly) and moves the centre to the area-weighted mean, using the minimum-image
+    displacement: ``x_a <- x_a + S_b / (S_a + S_b) * mi(x_b - x_a)``, wrapped into [0, L).
+    The slot b gets ``S_b = 0``; the merged circle gets a new id. Events are written to
+    ``ev_parents`` (k, 2), ``ev_child`` (k,), ``ev_xy`` (k, 2). Returns the number of merges.
+    """
+    n = S.size
+    parent = np.arange(n)
+    k = 0
+    for q in range(pairs.shape[0]):
+        a = pairs[q, 0]
+        while parent[a] != a:
+            a = parent[a]
+        b = pairs[q, 1]
+        while parent[b] != b:
+            b = parent[b]
+        if a == b:
+            continue
+        if b < a:
+            a, b = b, a
+        sa = S[a]
+        sb = S[b]
+        st = sa + sb
+        f = sb / st
+        for d in range(2):
+            dd = xy[b, d] - xy[a, d]
+            dd -= L * np.floor(dd / L + 0.5)
+            v = xy[a, d] + f * dd
+            v -= L * np.floor(v / L)
+            if v >= L:
+                v = 0.0
+            xy[a, d] = v
+        ev_parents[k, 0] = ids[a]
+        ev_parents[k, 1] = ids[b]
+        ev_child[k] = next_id + k
+        ev_xy[k, 0] = xy[a, 0]
+        ev_xy[k, 1] = xy[a, 1]
+        ids[a] = next_id + k
+        S[a] = st
+        S[b] = 0.0
+        parent[b] = a
+        k += 1
+    return k
