@@ -321,8 +321,10 @@ class StorageTracker(Tracker):
 
     Notes
     -----
-    New events are written at each output time (and at the end), not in ``on_event``: models may
-    build their event log on demand, and a resume cuts the log back to the snapshot's time anyway.
+    New events are written with each snapshot (and at the end), not in ``on_event`` or at every
+    output: models may build their event log on demand (the circle ensemble rebuilds it, O(events)
+    per access), and a resume cuts the log back to the snapshot's time anyway. After a crash,
+    ``events.csv`` therefore reaches the last snapshot, ``series.csv`` the last output.
     Progress and storage add no interrupt times beyond ``times``, so a run gives the same numbers
     whether or not it is stored or shows progress, and a resumed run sees the same interrupts as
     the uninterrupted one.
@@ -366,7 +368,6 @@ class StorageTracker(Tracker):
         return super().initialize(model)
 
     def handle(self, model, t: float) -> None:
-        self._write_events(model)
         if t <= self.resume_from:
             return
         obs = model.observables()
@@ -379,6 +380,7 @@ class StorageTracker(Tracker):
         self._series.flush()
         i = int(np.searchsorted(self.times, t - 1e-12 * max(1.0, abs(t))))
         if i % self.snapshot_every == 0 or i == self.times.size - 1:
+            self._write_events(model)
             disp = self.display(model) if self.display is not None else None
             self.folder.write_snapshot(self.folder.snapshot_path(i), snapshot_payload(model, disp))
         self.n_written += 1

@@ -247,3 +247,19 @@ def test_continuum_generator_arguments():
     assert "even integer" in msg and "0 < t_start < run.t_end" in msg and "0 < level < 1" in msg
     s["initial"]["args"] = {"t_start": 5.0}
     assert validate_scene(s)["initial"]["args"] == {"t_start": 5.0}
+
+
+def test_guide_documents_every_scene_key():
+    from pathlib import Path
+
+    from sharpfront.scenefile import CONTINUUM_ARGS, SCHEMA
+
+    guide = (Path(__file__).parent.parent / "docs" / "guide.md").read_text()
+    for table, keys in SCHEMA.items():
+        assert f"### `[{table}]`" in guide, table
+        for key in keys:
+            assert f"`{key}`" in guide, f"{table}.{key}"
+    for key in CONTINUUM_ARGS:
+        assert f"`{key}`" in guide, f"continuum argument {key}"
+    for name in builtin_scenes():
+        assert f"`{name}`" in guide, name
