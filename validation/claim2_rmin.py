@@ -175,7 +175,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     from sharpfront.sweep import sweep
 
     out_dir = Path(out_dir)
-    Ls = [100.0, 200.0, 400.0, 800.0, 1600.0]
+    Ls = [100.0, 400.0, 1600.0] if quick else [100.0, 200.0, 400.0, 800.0, 1600.0]
     spreads = [0.12, 0.2, 0.28] if quick else [0.1, 0.15, 0.2, 0.25, 0.3]
     iters = 7 if quick else 11
     t0 = time.perf_counter()

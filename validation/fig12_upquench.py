@@ -62,7 +62,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
 
     out_dir = Path(out_dir)
     if quick:
-        L, t_end, times = 500.0, 1200.0, [100.0, 160.0, 300.0, 600.0, 900.0, 1200.0]
+        L, t_end, times = 400.0, 900.0, [100.0, 160.0, 300.0, 500.0, 700.0, 900.0]
     else:
         L, t_end, times = 500.0, 6000.0, [100.0, 160.0, 300.0, 600.0, 4000.0, 6000.0]
     N = int(L)  # dx = 1
