@@ -403,6 +403,9 @@ def run_scene(
     RunResult
     """
     scene = validate_scene(scene) if isinstance(scene, dict) else load_scene(scene)
+    ini = scene["initial"]
+    if ini["generator"] == "file" and not Path(ini["path"]).is_absolute():
+        ini["path"] = str(Path(ini["path"]).resolve())  # scene.toml must work from the run folder
     params = params_from_scene(scene)
     rng = np.random.default_rng(scene["run"]["seed"])
     t_build = time.perf_counter()

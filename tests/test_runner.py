@@ -268,3 +268,23 @@ def test_continuum_generator_hands_over_and_resumes(tmp_path):
         run_scene(continuum_scene(), out_dir=tmp_path / "b", progress=False, trackers=[Crash(270)])
     resume(tmp_path / "b", progress=False)
     assert_same_folders(tmp_path / "a", tmp_path / "b")
+
+
+@needs_ensemble
+def test_file_generator_polygons_and_circles(tmp_path, monkeypatch):
+    from sharpfront import scenes
+
+    monkeypatch.chdir(tmp_path)
+    f = scenes.circle(200.0, 20.0)
+    np.savez("front.npz", **{k: v for k, v in f.to_arrays().items() if k != "L"})
+    scene = polygon_scene("single_cluster", 20.0, 10.0)
+    scene["initial"] = {"generator": "file", "path": "front.npz", "args": None}
+    res = run_scene(scene, out_dir=tmp_path / "p", progress=False)
+    assert res.model == "polygons" and res.series["area"][0] == pytest.approx(f.precipitate_area())
+    assert RunFolder(res.run_dir).read_scene()["initial"]["path"] == str(tmp_path / "front.npz")
+    np.savez("radii.npz", radii=np.array([5.0, 8.0, 13.0]))
+    scene = ensemble_scene()
+    scene["initial"] = {"generator": "file", "path": "radii.npz"}
+    scene["model"]["kind"] = "auto"
+    res = run_scene(scene, out_dir=tmp_path / "c", progress=False)
+    assert res.model == "circles" and res.series["clusters"][0] == 3

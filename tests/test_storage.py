@@ -278,3 +278,22 @@ def test_killed_process_leaves_readable_folder_and_resumes(tmp_path):
     m, _ = resume_toy(folder, every=1)
     assert (ref.path / "series.csv").read_bytes() == (path / "series.csv").read_bytes()
     assert (ref.path / "events.csv").read_bytes() == (path / "events.csv").read_bytes()
+
+
+def test_progress_is_updated_at_outputs_without_adding_interrupts(tmp_path, rng):
+    import io
+
+    from sharpfront.progress import Progress
+
+    r = radii(rng)
+    a = fresh(tmp_path, "a")
+    run_toy(a, r)
+    buf = io.StringIO()
+    bar = Progress(TIMES[-1], desc="toy", unit="t", stream=buf, enabled=True, min_interval=0)
+    b = fresh(tmp_path, "b")
+    m = ToyModel(r, PARAMS)
+    m.run(TIMES[-1], trackers=[StorageTracker(b, TIMES, snapshot_every=3, progress=bar)])
+    bar.close()
+    out = buf.getvalue()
+    assert "toy" in out and "100%" in out and f"clusters={m.S.size}" in out and "<0:00" in out
+    assert (a.path / "series.csv").read_bytes() == (b.path / "series.csv").read_bytes()
