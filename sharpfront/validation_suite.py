@@ -810,12 +810,14 @@ def run_benchmarks(
                 rc = None
         elapsed = time.perf_counter() - t0
         data, bad = {}, []
-        for jf in sorted(od.rglob("*.json")):
+        # the benchmark's own JSON lies at the top of its folder (nested folders hold run data)
+        jfiles = sorted(od.glob("*.json")) or sorted(od.rglob("*.json"))
+        for jf in jfiles:
             try:
                 data[str(jf.relative_to(od))] = json.loads(jf.read_text())
             except ValueError:
                 bad.append(jf.name)
-        figs = [str(f) for f in sorted(od.rglob("*.png"))]
+        figs = [str(f) for f in sorted(od.glob("*.png"))]
         if rc is None:
             status, msg = "timeout", f"killed after {timeout} s"
         elif rc != 0:
@@ -931,6 +933,7 @@ def write_report(
     figures_dir: str | Path | None = None,
     title: str = "sharpfront validation report",
     command: str = "",
+    notes: str = "",
 ) -> Path:
     """Write the Markdown report: date, machine, summary and per-claim tables, embedded figures.
 
@@ -946,6 +949,8 @@ def write_report(
         git-ignored) and link the copies; by default the figures are linked where they are.
     title, command : str
         Header and the command that produced the report.
+    notes : str
+        Free text added under the header (e.g. which scripts ran in which mode).
     """
     path = Path(path).resolve()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -968,6 +973,8 @@ def write_report(
     ]
     if command:
         lines.append(f"- Command: `{command}`")
+    if notes:
+        lines.append(f"- Note: {notes}")
     lines += [
         f"- Result: **{'ALL PASSED' if ok else 'FAILURES'}** — {n_pass}/{n_claims} claims passed "
         f"in {len(results)} scripts, {sum(r.runtime_s for r in results):.0f} s in total",
@@ -1110,8 +1117,12 @@ def write_bench_report(
                     lines.append("| " + " | ".join(_fmt(f.get(c)) for c in cols) + " |")
                 lines.append("")
             rest = doc
-            if isinstance(doc, dict) and rows:
-                rest = {k: v for k, v in doc.items() if _table_rows({k: v}) is None}
+            if isinstance(doc, dict):
+                rest = {
+                    k: v
+                    for k, v in doc.items()
+                    if k != "_machine" and not (rows and _table_rows({k: v}) is not None)
+                }
             if isinstance(rest, dict):
                 for k, v in _flatten(rest):
                     lines.append(f"- {_md_cell(k)}: {_fmt(v)}")
