@@ -117,6 +117,8 @@ import sys
 from _common import bench_main
 
 def bench(quick, out_dir):
+    (out_dir / "runs").mkdir()
+    (out_dir / "runs" / "inner.json").write_text("{}")
     return {"rows": [{"n": 10, "seconds": 0.5}, {"n": 100, "seconds": 4.0}], "quick": quick}
 
 if __name__ == "__main__":
@@ -268,9 +270,11 @@ def test_cli_bench(tmp_path, capsys):
     by = {b["script"]: b for b in doc["benchmarks"]}
     assert by["bench_x"]["status"] == "ok"
     assert by["bench_x"]["data"]["bench_x.json"]["rows"][1]["seconds"] == 4.0
+    assert list(by["bench_x"]["data"]) == ["bench_x.json"]  # nested run data not collected
     assert by["bench_broken"]["status"] == "error"
     md = (out / "performance.md").read_text()
     assert "| n | seconds |" in md and "| 100 | 4 |" in md
+    assert "_machine" not in md
 
 
 def test_real_suite_scripts_follow_protocol():
