@@ -40,6 +40,7 @@ __all__ = [
     "plot_size_distribution",
     "plot_snapshot",
     "plot_snapshots",
+    "run_summary",
     "single_cluster_ng",
     "wagner_2d",
 ]
@@ -607,6 +608,41 @@ def _snapshot_radii(snap: dict) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def run_summary(series: dict, events=None, min_clusters=10) -> dict:
+    """Figures of a run's series: final values and the fitted scaling exponents.
+
+    Returns
+    -------
+    dict
+        ``t_end``, ``ng_end``, ``clusters_start``, ``clusters_end``, ``mean_radius_end``,
+        ``n_events`` (by kind), and ``exponent_clusters``, ``exponent_mean_radius`` with their
+        ``fit_window`` (as in :func:`plot_cluster_count`; NaN when the run has no scaling
+        window).
+    """
+    t = np.asarray(series["t"], float)
+    n = np.asarray(series["clusters"], float)
+    lo, hi = _fit_window(series, min_clusters)
+    bn = bR = math.nan
+    if lo is not None:
+        bn = fit_power_law(t, n, lo, hi)[0]
+        bR = fit_power_law(t, np.asarray(series["mean_radius"], float), lo, hi)[0]
+    kinds = {}
+    if events is not None:
+        for k in events.kind:
+            kinds[k] = kinds.get(k, 0) + 1
+    return {
+        "t_end": float(t[-1]),
+        "ng_end": float(series["ng"][-1]),
+        "clusters_start": int(n[0]),
+        "clusters_end": int(n[-1]),
+        "mean_radius_end": float(series["mean_radius"][-1]),
+        "n_events": kinds,
+        "exponent_clusters": bn,
+        "exponent_mean_radius": bR,
+        "fit_window": [math.nan, math.nan] if lo is None else [float(lo), float(hi)],
+    }
+
+
 def _pick_frames(n: int, k: int) -> list[int]:
     if n <= k:
         return list(range(n))
@@ -644,7 +680,7 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6, panel_times=N
     ``continuum``-generator run first), ``ng.png`` (n_g(t), disappearances marked),
     ``scaling.png`` (cluster count and mean radius, log-log, fitted exponents),
     ``size_distribution.png`` (last snapshot against theory, when it has >= 10 clusters),
-    ``final.png`` (the last state) and the animation (``animation.gif``; ``.mp4`` too when ffmpeg
+    ``final.png`` (the last state), ``summary.json`` (:func:`run_summary`) and the animation (``animation.gif``; ``.mp4`` too when ffmpeg
     is available), skipped with ``animation=False``.
     """
     import matplotlib
@@ -681,6 +717,12 @@ def plot_run(run_dir, animation=True, max_frames=60, fig_panels=6, panel_times=N
     if sel and any(_has_geometry(s) or "field" in s for s in sel):
         save(plot_snapshots(sel, L=L), "snapshots.png")
     if series["t"].size:
+        import json
+
+        summary = run_summary(series, events)
+        p = out_dir / "summary.json"
+        p.write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+        written.append(p)
         fig, ax = plt.subplots(figsize=(6, 4))
         cont = None
         cpath = folder.path / "continuum.csv"

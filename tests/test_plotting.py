@@ -140,6 +140,12 @@ def test_series_plots_return_artists_and_fits():
     assert line.axes is ax and line.fitted_exponent == pytest.approx(-1.0, abs=0.02)
     line = plot_mean_radius(series, ax=ax)
     assert line.fitted_exponent == pytest.approx(0.5, abs=1e-9)
+    from sharpfront.plotting import run_summary
+
+    summ = run_summary(series)
+    assert summ["exponent_mean_radius"] == pytest.approx(0.5, abs=1e-9)
+    assert summ["exponent_clusters"] == pytest.approx(-1.0, abs=0.02)
+    assert summ["fit_window"][0] >= 4.0  # after N fell to a quarter of N(1) = 1e4
     log = EventLog()
     for te in (5.0, 50.0):
         log.append(te, "vanish", [1])
@@ -186,6 +192,10 @@ def test_plot_run_and_animation(tmp_path):
     files = plot_run(folder.path, animation=True, max_frames=3)
     names = {p.name for p in files}
     assert {"snapshots.png", "ng.png", "scaling.png", "final.png", "animation.gif"} <= names
+    import json
+
+    summ = json.loads((folder.path / "plots" / "summary.json").read_text())
+    assert summ["clusters_start"] == 20 and summ["clusters_end"] == 12 and summ["t_end"] == 4.0
     assert "size_distribution.png" in names  # last snapshot has 12 clusters
     with Image.open(folder.path / "plots" / "animation.gif") as im:
         assert im.n_frames == 3
