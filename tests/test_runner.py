@@ -295,3 +295,25 @@ def test_file_generator_polygons_and_circles(tmp_path, monkeypatch):
     scene["model"]["kind"] = "auto"
     res = run_scene(scene, out_dir=tmp_path / "c", progress=False)
     assert res.model == "circles" and res.series["clusters"][0] == 3
+
+
+def test_early_stop_exit_status_and_error_status(tmp_path, capsys):
+    out = tmp_path / "t"
+    rc = main(["run", "hole_escape", "--out", str(out), "--no-progress", "--no-plots",
+               "--set", "model.topology=false", "--set", "run.t_end=160.0"])  # fmt: skip
+    assert rc == 1  # the rims touch at t ~ 112 and, without topology, the run stops there
+    meta = RunFolder(out).read_metadata()
+    assert meta["status"] == "topology" and meta["topology"] is False
+    s = RunFolder(out).read_series()
+    assert 100.0 < s["t"][-1] < 160.0  # final row at the stop
+    assert "status     : topology" in capsys.readouterr().out
+
+    class Boom(Tracker):
+        def handle(self, model, t):
+            raise RuntimeError("boom")
+
+    scene = polygon_scene("single_cluster", 20.0, 10.0)
+    with pytest.raises(RuntimeError, match="boom"):
+        run_scene(scene, out_dir=tmp_path / "e", progress=False, trackers=[Boom([5.0])])
+    meta = RunFolder(tmp_path / "e").read_metadata()
+    assert meta["status"] == "error" and "boom" in meta["message"]
