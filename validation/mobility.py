@@ -57,9 +57,57 @@ def _measure(p: Params, rel: float, dx: float, dt=None):
     }
 
 
-def run(quick: bool, out_dir: Path):
+def _plot(rows, out_dir):
     import matplotlib.pyplot as plt
 
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for i, ns in enumerate(N_STARS):
+        col = f"C{i}"
+        r = [x for x in rows if x["n_star"] == ns and x["scan"] == "dx"]
+        axes[0].loglog(
+            [x["dx"] for x in r],
+            [abs(x["sym_err"]) + 1e-12 for x in r],
+            "o-",
+            color=col,
+            label=f"n*={ns}",
+        )
+        r = [x for x in rows if x["n_star"] == ns and (x["scan"] == "dt" or x["dx"] == 0.25)]
+        r = [x for x in r if x["rel_d"] == REL_D and x["dx"] == 0.25]
+        r.sort(key=lambda x: x["dt"])
+        axes[1].loglog(
+            [x["dt"] for x in r],
+            [abs(x["sym_err"]) + 1e-12 for x in r],
+            "o-",
+            color=col,
+            label=f"n*={ns}",
+        )
+        r = [
+            x
+            for x in rows
+            if x["n_star"] == ns and (x["scan"] == "d" or (x["dx"] == 0.125 and x["scan"] == "dx"))
+        ]
+        r.sort(key=lambda x: x["rel_d"])
+        if len(r) > 1:
+            rel = [x["rel_d"] for x in r]
+            axes[2].loglog(rel, [abs(x["sym_err"]) + 1e-12 for x in r], "o-", color=col)
+            axes[2].loglog(rel, [abs(x["plus_err"]) for x in r], "s--", color=col, label=f"n*={ns}")
+    axes[0].axhline(0.01, color="k", lw=0.8)
+    axes[0].set(xlabel="dx", ylabel="|mu_sym / mu - 1|", title=f"grid (d = {REL_D} ng_eq)")
+    axes[1].set(xlabel="dt", ylabel="|mu_sym / mu - 1|", title="time step (dx = 0.25)")
+    axes[2].set(
+        xlabel="d / ng_eq",
+        ylabel="relative error",
+        title="symmetric (o, ~d^2) vs one-sided (s, ~d)",
+    )
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "mobility"), dpi=110)
+    plt.close(fig)
+
+
+def run(quick: bool, out_dir: Path):
     rows = []
     dxs = (0.25,) if quick else (0.5, 0.25, 0.125)
     for ns in N_STARS:
@@ -109,44 +157,7 @@ def run(quick: bool, out_dir: Path):
         out_dir, "mobility", {"rows": rows, "pinning": pinning, "rel_d": REL_D, "quick": quick}
     )
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    for ns in N_STARS:
-        r = [x for x in rows if x["n_star"] == ns and x["scan"] == "dx"]
-        axes[0].loglog(
-            [x["dx"] for x in r], [abs(x["sym_err"]) + 1e-12 for x in r], "o-", label=f"n*={ns}"
-        )
-        r = [x for x in rows if x["n_star"] == ns and (x["scan"] == "dt" or x["dx"] == 0.25)]
-        r = [x for x in r if x["rel_d"] == REL_D and x["dx"] == 0.25]
-        r.sort(key=lambda x: x["dt"])
-        axes[1].loglog(
-            [x["dt"] for x in r], [abs(x["sym_err"]) + 1e-12 for x in r], "o-", label=f"n*={ns}"
-        )
-        r = [
-            x
-            for x in rows
-            if x["n_star"] == ns and (x["scan"] == "d" or (x["dx"] == 0.125 and x["scan"] == "dx"))
-        ]
-        r.sort(key=lambda x: x["rel_d"])
-        if len(r) > 1:
-            rel = [x["rel_d"] for x in r]
-            (ln,) = axes[2].loglog(rel, [abs(x["sym_err"]) + 1e-12 for x in r], "o-")
-            axes[2].loglog(
-                rel, [abs(x["plus_err"]) for x in r], "s--", color=ln.get_color(), label=f"n*={ns}"
-            )
-    axes[0].axhline(0.01, color="k", lw=0.8)
-    axes[0].set(xlabel="dx", ylabel="|mu_sym / mu - 1|", title=f"grid (d = {REL_D} ng_eq)")
-    axes[1].set(xlabel="dt", ylabel="|mu_sym / mu - 1|", title="time step (dx = 0.25)")
-    axes[2].set(
-        xlabel="d / ng_eq",
-        ylabel="relative error",
-        title="symmetric (o, ~d^2) vs one-sided (s, ~d)",
-    )
-    for ax in axes:
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(figure_path(out_dir, "mobility"), dpi=110)
-    plt.close(fig)
+    _plot(rows, out_dir)
 
     claims = []
     finest = min(dxs)
