@@ -43,7 +43,7 @@ from .storage import RunFolder, StorageTracker, atomic_write_text
 __all__ = ["RunResult", "build_initial", "build_model", "resume", "run_scene"]
 
 #: Statuses after which a run counts as complete (resume has nothing to do).
-DONE_STATUSES = ("finished", "n_stop", "stopped")
+DONE_STATUSES = ("finished", "n_stop", "empty")
 
 
 @dataclass
@@ -85,7 +85,7 @@ class RunResult:
 
     @property
     def success(self) -> bool:
-        """Whether the run reached its end (t_end, or n_stop clusters)."""
+        """Whether the run reached its end (t_end, n_stop clusters, or no cluster left)."""
         return self.status in DONE_STATUSES
 
     @property
@@ -491,7 +491,7 @@ def resume(run_dir, progress=True, plots=None, command=None, trackers=()) -> Run
     t_snap = float(snap["t"])
     folder.truncate_after(t_snap)
     model = _model_from_snapshot(scene, params, kind, RunFolder.state_arrays(snap))
-    meta["resumed"].append(
+    meta.setdefault("resumed", []).append(
         {
             "from_t": t_snap,
             "at": _now(),
@@ -557,7 +557,7 @@ def _execute(
         last_t=float(model.t),
         finished=_now(),
         wall_time=_wall(folder) + wall,
-        n_events=len(model.event_log),
+        n_events=len(folder.read_events()),
     )
     do_plots = scene["output"]["plots"] if plots is None else bool(plots)
     written = []
