@@ -482,6 +482,7 @@ def _plot_loglog(series, key, label, ax, min_clusters, expected, **kwargs):
     t, y = np.asarray(series["t"], float), np.asarray(series[key], float)
     m = (t > 0) & (y > 0)
     (line,) = ax.loglog(t[m], y[m], ".", ms=3, label=label, **kwargs)
+    line.fitted_exponent = line.fitted_prefactor = math.nan  # no scaling window (yet)
     lo, hi = _fit_window(series, min_clusters)
     if lo is not None:
         b, a = fit_power_law(t, y, lo, hi)
@@ -502,7 +503,8 @@ def plot_cluster_count(series: dict, ax=None, min_clusters=10, **kwargs):
 
     The fit uses the times after the count fell to a quarter of its initial value and while at
     least ``min_clusters`` clusters remain (the scaling regime, if the run reached it).
-    The returned ``Line2D`` carries ``fitted_exponent`` and ``fitted_prefactor`` when a fit was made.
+    The returned ``Line2D`` carries ``fitted_exponent`` and ``fitted_prefactor`` (NaN when the
+    run has no scaling window).
     """
     return _plot_loglog(series, "clusters", "clusters", ax, min_clusters, "-1", **kwargs)
 
