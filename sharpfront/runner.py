@@ -409,6 +409,9 @@ def run_scene(
     params = params_from_scene(scene)
     rng = np.random.default_rng(scene["run"]["seed"])
     t_build = time.perf_counter()
+    if progress and scene["initial"]["generator"] == "continuum" and _isatty(sys.stderr):
+        t_start = (scene["initial"]["args"] or {}).get("t_start", 300.0)
+        print(f"initial state: continuum up-quench to t = {t_start:g} ...", file=sys.stderr)
     initial = build_initial(scene, params, rng)
     t_build = time.perf_counter() - t_build
     kind = initial[0]
@@ -578,6 +581,13 @@ def _start_time(folder, times) -> float:
         return float(folder.read_metadata().get("initial", {}).get("t_start", 0.0))
     except (OSError, ValueError):  # pragma: no cover
         return 0.0
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
 
 
 def _wall(folder) -> float:
