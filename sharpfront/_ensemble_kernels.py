@@ -208,7 +208,7 @@ def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
 def _rv_step(S, v, s0, s1, n_sub, closure, ga, gb, acc, K, Y):
     """Advance all clusters with the radius ``s = R_v`` of cluster ``v`` as independent variable.
 
-    Integrates, with ``n_sub`` RK4 steps uniform in s from ``s0`` to ``s1`` (``s1 < s0``),
+    Integrates, with ``n_sub`` RK4 steps uniform in s**2 from ``s0`` to ``s1`` (``s1 < s0``),
 
     .. math:: dS_i/ds = 2 (g \\sqrt{S_i} - 1)\\, w,\\qquad dt/ds = w = s / (g s - 1),
 
@@ -217,10 +217,14 @@ def _rv_step(S, v, s0, s1, n_sub, closure, ga, gb, acc, K, Y):
     Returns ``(status, dt)``.
     """
     n = S.size
-    ds = (s1 - s0) / n_sub
     s = s0
     t = 0.0
-    for _ in range(n_sub):
+    q0 = s0 * s0
+    dq = (s1 * s1 - q0) / n_sub
+    for sub in range(n_sub):
+        # substeps uniform in s**2 (each covers about the same time)
+        s_next = s1 if sub == n_sub - 1 else math.sqrt(max(q0 + (sub + 1) * dq, 0.0))
+        ds = s_next - s
         acc_t = 0.0
         for stage in range(4):
             if stage == 0:
@@ -265,7 +269,7 @@ def _rv_step(S, v, s0, s1, n_sub, closure, ga, gb, acc, K, Y):
             if i != v:
                 S[i] = acc[i]
         t += acc_t
-        s = s + ds
+        s = s_next
     S[v] = s1 * s1
     status = 0
     for i in range(n):

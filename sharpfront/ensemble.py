@@ -688,14 +688,16 @@ class CircleEnsemble:
         h_max = self._h_max()
         tau = _vanish_time(Rv, g, self._gdot, 8) if n > 1 or self._code == 1 else math.inf
         dt_left = t_target - self.t
-        if tau <= st.approach * h_max and (n > 1 or self._code == 1):
+        if (tau <= st.approach * h_max or g * Rv <= 0.25) and (n > 1 or self._code == 1):
+            # substeps grow with the approach length (a lone cluster sets h_max itself)
+            n_sub = st.n_sub * min(64, max(1, math.ceil(tau / (st.approach * h_max))))
             X = S.copy()
             status, dt = _rv_step(
                 X,
                 v,
                 Rv,
                 0.0,
-                st.n_sub,
+                n_sub,
                 self._code,
                 self._ga,
                 self._gb,
@@ -708,7 +710,7 @@ class CircleEnsemble:
                 return
             if status == 0:
                 # the target time falls inside the final approach: stop at it exactly
-                self._rv_to_time(v, Rv, dt_left, g)
+                self._rv_to_time(v, Rv, dt_left, g, n_sub)
                 return
             tau = math.inf  # supercritical turn: fall back to time steps
         h = min(h_max, dt_left, tau / st.q_t)
@@ -755,11 +757,10 @@ class CircleEnsemble:
         self._finish_step(self.t + dt, g_start, g_start, 0.0, gone)
         # g-rate estimate across an event is not meaningful; keep the previous one.
 
-    def _rv_to_time(self, v, Rv, dt_target, g_start):
+    def _rv_to_time(self, v, Rv, dt_target, g_start, n_sub):
         """Final-approach integration stopped at ``t + dt_target`` (secant on the end radius)."""
         from ._ensemble_kernels import _rv_step
 
-        st = self.settings
         n = self._n
         S = self._S[:n]
 
@@ -770,7 +771,7 @@ class CircleEnsemble:
                 v,
                 Rv,
                 s1,
-                st.n_sub,
+                n_sub,
                 self._code,
                 self._ga,
                 self._gb,
