@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .scenefile import (
+    CONTINUUM_ARGS,
     load_scene,
     output_times,
     params_from_scene,
@@ -188,7 +189,6 @@ class ContinuumStart:
 def _continuum_front(scene, params, rng, args):
     from .continuum import ContinuumSolver, initial_upquench
     from .contour import front_from_field
-    from .scenefile import CONTINUUM_ARGS
 
     a = {**CONTINUUM_ARGS, **args}
     N = a["N"] if a["N"] is not None else max(8, 2 * int(round(params.L / 2)))
@@ -410,7 +410,7 @@ def run_scene(
     rng = np.random.default_rng(scene["run"]["seed"])
     t_build = time.perf_counter()
     if progress and scene["initial"]["generator"] == "continuum" and _isatty(sys.stderr):
-        t_start = (scene["initial"]["args"] or {}).get("t_start", 300.0)
+        t_start = (scene["initial"]["args"] or {}).get("t_start", CONTINUUM_ARGS["t_start"])
         print(f"initial state: continuum up-quench to t = {t_start:g} ...", file=sys.stderr)
     initial = build_initial(scene, params, rng)
     t_build = time.perf_counter() - t_build
