@@ -45,6 +45,8 @@ __all__ = ["RunResult", "build_initial", "build_model", "resume", "run_scene"]
 
 #: Statuses after which a run counts as complete (resume has nothing to do).
 DONE_STATUSES = ("finished", "n_stop", "empty")
+#: Statuses of a run that did not end by itself (killed, Ctrl-C, an exception): resume continues.
+RESUMABLE_STATUSES = ("running", "interrupted", "error")
 
 
 @dataclass
@@ -459,8 +461,9 @@ def resume(run_dir, progress=True, plots=None, command=None, trackers=()) -> Run
     """Continue a run from its last complete snapshot (after a crash or interruption).
 
     The files are cut back to the snapshot's time and the run goes on with the same remaining
-    output times, so the result equals that of the uninterrupted run. A finished run is returned
-    as it is.
+    output times, so the result equals that of the uninterrupted run. A run that ended by
+    itself (finished, or stopped by the model with a status such as ``"topology"``) is returned
+    as it is: resuming it would only repeat the same stop.
 
     Parameters
     ----------
@@ -474,7 +477,8 @@ def resume(run_dir, progress=True, plots=None, command=None, trackers=()) -> Run
     scene = folder.read_scene()
     params = params_from_scene(scene)
     kind = meta["model"]
-    if meta.get("status") in DONE_STATUSES:
+    if meta.get("status") not in RESUMABLE_STATUSES:
+        # finished, or stopped by the model (topology, unstable, ...): the same stop again
         return _result_from_folder(folder, scene, params, kind, meta, 0.0, [], None)
     snaps = folder.list_snapshots()
     if not snaps:

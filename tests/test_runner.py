@@ -307,6 +307,8 @@ def test_early_stop_exit_status_and_error_status(tmp_path, capsys):
     s = RunFolder(out).read_series()
     assert 100.0 < s["t"][-1] < 160.0  # final row at the stop
     assert "status     : topology" in capsys.readouterr().out
+    again = resume(out, progress=False)  # a model stop is not resumed (it would repeat)
+    assert again.status == "topology" and again.model_result is None
 
     class Boom(Tracker):
         def handle(self, model, t):
