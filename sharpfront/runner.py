@@ -155,14 +155,24 @@ def build_initial(scene: dict, params, rng: np.random.Generator):
     if kind == "circles":
         if gen != "random_circles":
             raise ValueError(f"model.kind = 'circles' cannot use initial.generator = {gen!r}")
-        centers, radii = func(params.L, as_polygons=False, **args)
+        centers, radii = _call_generator(func, gen, params.L, as_polygons=False, **args)
         return "circles", (np.asarray(centers, float), np.asarray(radii, float))
     spacing = scene["model"]["spacing"]
     if spacing is not None and "spacing" in sig and "spacing" not in args:
         if "n_markers" not in args:
             args["spacing"] = spacing
-    front = func(params.L, **args)
+    front = _call_generator(func, gen, params.L, **args)
     return "polygons", front
+
+
+def _call_generator(func, name, L, **args):
+    """Call a scene generator; its ValueError/TypeError is prefixed with the scene key."""
+    try:
+        return func(L, **args)
+    except ValueError as exc:
+        raise ValueError(f"initial.args (scenes.{name}): {exc}") from exc
+    except TypeError as exc:
+        raise TypeError(f"initial.args (scenes.{name}): {exc}") from exc
 
 
 class ContinuumStart:
@@ -195,10 +205,13 @@ def _continuum_front(scene, params, rng, args):
     a = {**CONTINUUM_ARGS, **args}
     N = a["N"] if a["N"] is not None else max(8, 2 * int(round(params.L / 2)))
     spacing = a["spacing"] if a["spacing"] is not None else (scene["model"]["spacing"] or 1.0)
-    n0 = initial_upquench(
-        params, N, rng, mean=a["mean"], amplitude=a["amplitude"], smoothing=a["smoothing"]
-    )
-    solver = ContinuumSolver(params, N, width_scale=a["width_scale"])
+    try:
+        n0 = initial_upquench(
+            params, N, rng, mean=a["mean"], amplitude=a["amplitude"], smoothing=a["smoothing"]
+        )
+        solver = ContinuumSolver(params, N, width_scale=a["width_scale"])
+    except ValueError as exc:
+        raise ValueError(f"initial.args (continuum): {exc}") from exc
     res = solver.run(n0, t_end=float(a["t_start"]), snapshot_times=list(a["field_times"]))
     if not res.success:
         raise ValueError(f"the continuum up-quench failed: {res.status}: {res.message}")

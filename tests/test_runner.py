@@ -150,6 +150,10 @@ def test_cli_errors_name_the_key(tmp_path, capsys):
     assert main(["run", "no_such_scene", "--no-progress"]) == 2
     assert "built-in scenes" in capsys.readouterr().err
     assert main(["run", "--set", "t_end=4", "--print-scene"]) == 2
+    assert main(["run", "single_cluster", "--set", "initial.args.radius=-5.0", "--out",
+                 str(tmp_path / "neg"), "--no-progress"]) == 2  # fmt: skip
+    assert "initial.args (scenes.circle): radius = -5.0" in capsys.readouterr().err
+    assert not (tmp_path / "neg").exists()  # no folder for a scene that cannot start
     assert main(["plot", str(tmp_path)]) == 2
     assert "not a run folder" in capsys.readouterr().err
 
