@@ -41,6 +41,11 @@ def _n_star(r):
     return (1.0 - 1.0 / r) / B
 
 
+def _ng_eq(r):
+    ns = _n_star(r)
+    return ns**3 / (C * (1 - ns) ** 3)
+
+
 def _eps_min(r, L):
     """Sharp-interface single-cluster threshold eps_min(L) at force ratio r (Params formula)."""
     ns = _n_star(r)
@@ -113,9 +118,56 @@ def bisect_edge(L, dx, lo, hi, steps, t_max, log):
     return lo, hi, runs, True
 
 
-def run(quick: bool, out_dir: Path):
+def _plot(rows1, coef, r_pred, r_naive, edges, out_dir):
     import matplotlib.pyplot as plt
 
+    rr = np.array([x["r"] for x in rows1])
+    vv = np.array([x["v"] for x in rows1])
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    ax = axes[0]
+    ax.plot(rr, vv, "o", label="continuum planar front at $n_g=\\varepsilon$")
+    x = np.linspace(rr.min(), rr.max(), 100)
+    ax.plot(x, np.polyval(coef, x - r_pred), "-", lw=0.8, label="quadratic fit")
+    ax.plot(
+        rr, [q["v_linear"] for q in rows1], "s", mfc="none", label="$\\mu(\\varepsilon-n_g^{eq})$"
+    )
+    ax.axhline(0, color="k", lw=0.5)
+    ax.axvline(r_pred, color="C3", ls="--", label=f"predicted edge {r_pred:.4f}")
+    ax.set(xlabel="$F_0/mg$", ylabel="front speed", title="A: infinite box (1-D)")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    Lgrid = np.geomspace(32, 4096, 60)
+    ax.semilogx(
+        Lgrid,
+        [finite_box_edge(L) for L in Lgrid],
+        "-",
+        label="sharp: $\\varepsilon_{min}(L)=\\varepsilon$",
+    )
+    for e in edges:
+        ax.errorbar(
+            e["L"] * (1.03 if e["dx"] < 1 else 1.0),
+            e["edge"],
+            yerr=0.5 * (e["hi"] - e["lo"]),
+            fmt="o",
+            color="C1" if e["dx"] == 1.0 else "C2",
+            capsize=3,
+            label=f"continuum, dx={e['dx']}",
+        )
+    ax.axhline(r_pred, color="C3", ls="--", label="infinite box")
+    ax.set(
+        xlabel="L",
+        ylabel="upper edge of $F_0/mg$",
+        title=f"B: finite box (naive edge: {r_naive:.0f})",
+    )
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "coexistence_window"), dpi=110)
+    plt.close(fig)
+
+
+def run(quick: bool, out_dir: Path):
     t0 = time.perf_counter()
     r_pred = coexistence_window(B, C, EPS)[1]
     r_naive = naive_coexistence_window(B)[1]
@@ -198,47 +250,7 @@ def run(quick: bool, out_dir: Path):
         },
     )
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
-    ax = axes[0]
-    ax.plot(rr, vv, "o", label="continuum planar front at $n_g=\\varepsilon$")
-    x = np.linspace(rr.min(), rr.max(), 100)
-    ax.plot(x, np.polyval(coef, x - r_pred), "-", lw=0.8, label="quadratic fit")
-    ax.plot(
-        rr, [q["v_linear"] for q in rows1], "s", mfc="none", label="$\\mu(\\varepsilon-n_g^{eq})$"
-    )
-    ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(r_pred, color="C3", ls="--", label=f"predicted edge {r_pred:.4f}")
-    ax.set(xlabel="$F_0/mg$", ylabel="front speed", title="A: infinite box (1-D)")
-    ax.legend(fontsize=8)
-    ax = axes[1]
-    Lgrid = np.geomspace(32, 4096, 60)
-    ax.semilogx(
-        Lgrid,
-        [finite_box_edge(L) for L in Lgrid],
-        "-",
-        label="sharp: $\\varepsilon_{min}(L)=\\varepsilon$",
-    )
-    for e in edges:
-        ax.errorbar(
-            e["L"] * (1.03 if e["dx"] < 1 else 1.0),
-            e["edge"],
-            yerr=0.5 * (e["hi"] - e["lo"]),
-            fmt="o",
-            capsize=3,
-            label=f"continuum, dx={e['dx']}",
-        )
-    ax.axhline(r_pred, color="C3", ls="--", label="infinite box")
-    ax.set(
-        xlabel="L",
-        ylabel="upper edge of $F_0/mg$",
-        title=f"B: finite box (naive edge: {r_naive:.0f})",
-    )
-    handles, labels = ax.get_legend_handles_labels()
-    uniq = dict(zip(labels, handles))
-    ax.legend(uniq.values(), uniq.keys(), fontsize=8)
-    fig.tight_layout()
-    fig.savefig(figure_path(out_dir, "coexistence_window"), dpi=110)
-    plt.close(fig)
+    _plot(rows1, coef, r_pred, r_naive, edges, out_dir)
 
     claims = [
         Claim.check(
@@ -271,8 +283,8 @@ def run(quick: bool, out_dir: Path):
                 details=(
                     f"bisection bracket [{e['lo']:.4f}, {e['hi']:.4f}] (bracket ok: "
                     f"{e['bracket_ok']}); expected: sharp eps_min(L) = eps; tolerance = half "
-                    f"bracket + 0.015 (finite interface width at cluster radius "
-                    f"~{e['L'] * 0.12:.0f})"
+                    f"bracket + 0.015 (finite interface width; sharp cluster radius at the "
+                    f"edge {e['L'] * math.sqrt((EPS - _ng_eq(e['sharp_finite_box'])) / (3 * math.pi)):.0f})"
                 ),
             )
         )
