@@ -606,6 +606,7 @@ class ContinuumSolver:
         self.event_log = EventLog()
         self.t = 0.0
         self.n = None
+        self._nhat = None
         self._reset_history()
 
     # -------------------------------------------------------------- state
@@ -615,7 +616,11 @@ class ContinuumSolver:
         self._h_prev = None
 
     def set_state(self, n0, t0: float = 0.0) -> None:
-        """Set the field (shape (N,)*dim) and time; clears the multistep history."""
+        """Set the field (shape (N,)*dim) and time; clears the multistep history.
+
+        Change the state only through this method: the solver keeps the Fourier transform of
+        ``self.n`` between steps, so editing ``self.n`` in place would be ignored.
+        """
         n0 = np.asarray(n0, dtype=np.float64)
         if n0.shape != self.shape:
             raise ValueError(f"n0 must have shape {self.shape}, got {n0.shape}")
@@ -625,6 +630,7 @@ class ContinuumSolver:
         if not math.isfinite(t0):
             raise ValueError(f"t0 = {t0!r}; allowed range: finite")
         self.n = np.array(n0, dtype=np.float64, order="C")
+        self._nhat = None  # Fourier transform of self.n, kept by _step (saves one FFT per step)
         self.t = t0
         self._reset_history()
 
@@ -688,6 +694,8 @@ class ContinuumSolver:
             "ng": np.float64(self.ng),
             "dt": np.float64(self.dt),
         }
+        if self._nhat is not None:
+            out["nhat"] = self._nhat.copy()
         if self._nhat_prev is not None:
             out["nhat_prev"] = self._nhat_prev.copy()
             out["fhat_prev"] = self._fhat_prev.copy()
@@ -703,6 +711,8 @@ class ContinuumSolver:
         solver = cls(params, n.shape[0], **options)
         solver.set_state(n, float(arrays["t"]))
         solver.dt = float(arrays["dt"])
+        if "nhat" in arrays:
+            solver._nhat = np.array(arrays["nhat"], dtype=np.complex128)
         if "nhat_prev" in arrays:
             solver._nhat_prev = np.array(arrays["nhat_prev"], dtype=np.complex128)
             solver._fhat_prev = np.array(arrays["fhat_prev"], dtype=np.complex128)
@@ -715,7 +725,7 @@ class ContinuumSolver:
         n = self.n
         ng = self._ng_of(n)
         f = reaction(n, ng, self.params, self.width_scale)
-        nhat = np.fft.rfftn(n)
+        nhat = self._nhat if self._nhat is not None else np.fft.rfftn(n)
         fhat = np.fft.rfftn(f)
         k2 = self._k2
         bdf2 = self.options.scheme == "imex-bdf2" and self._nhat_prev is not None
@@ -733,6 +743,7 @@ class ContinuumSolver:
             new = (nhat + h * fhat) / (1.0 + h * k2)
         self._nhat_prev, self._fhat_prev, self._h_prev = nhat, fhat, h
         self.n = np.fft.irfftn(new, s=self.shape, axes=self._axes)
+        self._nhat = new
         self.t += h
 
     def run(self, n0=None, t_end: float = 100.0, snapshot_times=None, trackers=()):
