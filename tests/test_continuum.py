@@ -227,3 +227,14 @@ def test_model_params_outside_coexistence():
         ModelParams(1.2, 1.0, 0.25, 10.0)
     with pytest.raises(ValueError, match="force_ratio"):
         ModelParams.from_physical(0.9, 8 / 9, 1.0, 0.25, 10.0)
+
+
+def test_observables_1d_slabs():
+    p = Params(n_star=0.3, C=1.0, eps=0.5, L=200.0)
+    n0 = np.maximum(slab_field(p, 800, 40.0, center=50.0), slab_field(p, 800, 30.0, center=150.0))
+    s = ContinuumSolver(p, 800, dim=1)
+    s.set_state(n0)
+    o = s.observables()
+    assert o["clusters"] == 2 and o["holes"] == 0
+    assert abs(o["area"] - 70.0) <= 2 * s.dx
+    assert o["ng"] + o["mass"] == pytest.approx(p.eps, abs=1e-14)
