@@ -218,70 +218,81 @@ def _close_pairs_kernel(
 ):
     """Find segment pairs closer than ``dist`` (see :func:`close_segment_pairs`).
 
-    With ``fill`` False only counts; otherwise writes ``out_*`` (sized by a counting pass).
+    Cell pairs are visited once each with the half stencil (0,0), (1,0), (-1,1), (0,1), (1,1)
+    (needs ``n >= 3``). With ``fill`` False only counts; otherwise writes ``out_*`` (sized by a
+    counting pass).
     """
     m = a.shape[0]
     d2max = dist * dist
     hl = np.empty(m)
+    mx = np.empty(m)
+    my = np.empty(m)
     for k in range(m):
         hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
+        mx[k] = 0.5 * (a[k, 0] + b[k, 0])
+        my[k] = 0.5 * (a[k, 1] + b[k, 1])
+    offx = np.array([0, 1, -1, 0, 1])
+    offy = np.array([0, 0, 1, 1, 1])
     cnt = 0
-    for i in range(m):
-        ci = cell[i]
-        cix = ci % n
-        ciy = ci // n
-        mix = 0.5 * (a[i, 0] + b[i, 0])
-        miy = 0.5 * (a[i, 1] + b[i, 1])
-        for dyc in range(-1, 2):
-            for dxc in range(-1, 2):
-                nx = (cix + dxc) % n
-                ny = (ciy + dyc) % n
-                cc = ny * n + nx
-                for q in range(start[cc], start[cc + 1]):
-                    j = order[q]
-                    if j <= i:
-                        continue
-                    mjx = 0.5 * (a[j, 0] + b[j, 0])
-                    mjy = 0.5 * (a[j, 1] + b[j, 1])
-                    sx = int(math.floor((mix - mjx) / L + 0.5))
-                    sy = int(math.floor((miy - mjy) / L + 0.5))
-                    ox = sx * L
-                    oy = sy * L
-                    # cheap rejection: midpoints farther apart than the half lengths + dist
-                    ex = mix - mjx - ox
-                    ey = miy - mjy - oy
-                    rr = hl[i] + hl[j] + dist
-                    if ex * ex + ey * ey >= rr * rr:
-                        continue
-                    d2 = _seg_seg_dist2(
-                        a[i, 0],
-                        a[i, 1],
-                        b[i, 0],
-                        b[i, 1],
-                        a[j, 0] + ox,
-                        a[j, 1] + oy,
-                        b[j, 0] + ox,
-                        b[j, 1] + oy,
-                    )
-                    if d2 >= d2max:
-                        continue
-                    if seg_curve[i] == seg_curve[j]:
-                        g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
-                        if g < arc_min:
+    for cy in range(n):
+        for cx in range(n):
+            c0 = cy * n + cx
+            lo0 = start[c0]
+            hi0 = start[c0 + 1]
+            if lo0 == hi0:
+                continue
+            for kk in range(5):
+                c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
+                hi1 = start[c1 + 1]
+                for q in range(lo0, hi0):
+                    p = order[q]
+                    r0 = q + 1 if kk == 0 else start[c1]
+                    for r in range(r0, hi1):
+                        t = order[r]
+                        if p < t:
+                            i = p
+                            j = t
+                        else:
+                            i = t
+                            j = p
+                        sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
+                        sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                        ox = sx * L
+                        oy = sy * L
+                        ex = mx[i] - mx[j] - ox
+                        ey = my[i] - my[j] - oy
+                        rr = hl[i] + hl[j] + dist
+                        if ex * ex + ey * ey >= rr * rr:
                             continue
-                    if antiparallel_only:
-                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
-                            b[j, 1] - a[j, 1]
+                        d2 = _seg_seg_dist2(
+                            a[i, 0],
+                            a[i, 1],
+                            b[i, 0],
+                            b[i, 1],
+                            a[j, 0] + ox,
+                            a[j, 1] + oy,
+                            b[j, 0] + ox,
+                            b[j, 1] + oy,
                         )
-                        if dot > 0.0:
+                        if d2 >= d2max:
                             continue
-                    if fill:
-                        out_i[cnt] = i
-                        out_j[cnt] = j
-                        out_s[cnt, 0] = sx
-                        out_s[cnt, 1] = sy
-                        out_d[cnt] = math.sqrt(d2)
-                    cnt += 1
+                        if seg_curve[i] == seg_curve[j]:
+                            g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                            if g < arc_min:
+                                continue
+                        if antiparallel_only:
+                            dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
+                                b[i, 1] - a[i, 1]
+                            ) * (b[j, 1] - a[j, 1])
+                            if dot > 0.0:
+                                continue
+                        if fill:
+                            out_i[cnt] = i
+                            out_j[cnt] = j
+                            out_s[cnt, 0] = sx
+                            out_s[cnt, 1] = sy
+                            out_d[cnt] = math.sqrt(d2)
+                        cnt += 1
     return cnt
 
 
