@@ -544,6 +544,8 @@ class ModelSwitcher(Tracker):
             dt = min(dt, self.check_every)
         if not math.isfinite(dt):
             dt = 1e300
+        # never schedule at (or within round-off of) the current time: the run loop would spin
+        dt = max(dt, 1e-9 * max(1.0, abs(float(sim.t))))
         self._next_check = float(sim.t) + dt
         self.check_time += time.perf_counter() - w0
         return promoted, demoted

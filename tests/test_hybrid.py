@@ -209,6 +209,12 @@ def test_no_demotion_when_a_neighbour_is_within_the_margin():
     _, demoted = sw.check(sim)
     assert len(demoted) == 1
     assert sim.circles["sign"].tolist() == [-1] and sim.front.n_curves == 1
+    # the next check comes after safety * margin / v_max, capped by check_every
+    sw2 = ModelSwitcher(margin=2.0, check_every=0.5)
+    sw2.check(sim)
+    v = sw2.speed_bound(sim)
+    assert v > 0
+    assert sw2._next_check - sim.t == pytest.approx(min(0.5, 0.25 * 2.0 / v), rel=1e-12)
     # protected ids and non-round loops stay polygons
     fr = scenes.circles(P.L, [(20.0, 20.0), (70.0, 70.0)], [6.0, 6.0], spacing=1.0)
     sim = Simulation(fr, P, spacing=1.0)
