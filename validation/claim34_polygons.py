@@ -134,6 +134,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     # per-cluster radii at the snapshot times, matched by id
     dr_snap = []
     for ts in (t_end / 4, t_end):
+        if ts not in pr.snapshots or ts not in er.snapshots:
+            continue  # the run stopped early (see the status claim)
         fr, circ = pr.snapshots[ts], pr.circle_snapshots[ts]
         a = fr.signed_areas()
         rp = dict(zip(fr.ids.tolist(), np.sqrt(np.abs(a) / np.pi).tolist()))
@@ -201,6 +203,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         f"{int(m.sum())} clusters, max rel. diff {dtv.max() if dtv.size else math.nan:.2e}"
     )
     for ax, ts in ((axes[1, 1], 0.0), (axes[1, 2], t_end)):
+        if ts not in pr.snapshots:
+            ts = max(pr.snapshots)
         plotting.plot_front(_display(pr.snapshots[ts], pr.circle_snapshots.get(ts)), ax=ax, L=L)
         ax.set_title(f"polygon tracker, t = {ts:g}")
         ax.set_aspect("equal")
