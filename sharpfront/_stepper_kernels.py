@@ -5,7 +5,7 @@ Private module; the public entry points are :class:`sharpfront.stepper.Stepper` 
 
 Layout of the float64 configuration vector ``cfg`` (indices below):
 dt, dt_prev, n_steps, bdf2, target, lin, h_lo, h_hi, area_min, disp_budget, alpha_t,
-allow_negative_circles, n_min, x_safe, q_safe, turn, r_max.
+allow_negative_circles, n_min, x_safe, q_safe, turn, r_max, step_max.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ C_XSAFE = 13
 C_QSAFE = 14
 C_TURN = 15
 C_RMAX = 16
-N_CFG = 17
+C_STEP_MAX = 17
+N_CFG = 18
 
 # out indices
 O_STEPS = 0
@@ -50,6 +51,7 @@ F_SMALL_LOOP = 2
 F_CIRCLE_VANISH = 3
 F_UNSTABLE = 4
 F_BUDGET = 5
+F_TOO_FAR = 6
 
 
 @njit
@@ -361,6 +363,8 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     q_safe = cfg[C_QSAFE]
     turn = cfg[C_TURN] != 0.0
     r_max = cfg[C_RMAX]
+    step_max = cfg[C_STEP_MAX]
+    check_far = np.isfinite(step_max)
 
     Xs = np.empty((M, 2))
     U = np.empty((M, 2))
@@ -468,6 +472,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             out[O_FLAG] = F_CIRCLE_VANISH
             break
         dmax = 0.0
+        dnmax = 0.0
         for c in range(n):
             o0 = offsets[c]
             o1 = offsets[c + 1]
@@ -500,6 +505,19 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 dd = ddx * ddx + ddy * ddy
                 if dd > dmax:
                     dmax = dd
+                if check_far:
+                    # normal part of the displacement (tangential sliding cannot cause contact)
+                    if k == 0:
+                        px = X[o1 - 1, 0] - wx
+                        py = X[o1 - 1, 1] - wy
+                    else:
+                        px = X[i - 1, 0]
+                        py = X[i - 1, 1]
+                    cx = X[j1, 0] + ex - px
+                    cy = X[j1, 1] + ey - py
+                    dn = abs(ddx * cy - ddy * cx) / np.sqrt(cx * cx + cy * cy)
+                    if dn > dnmax:
+                        dnmax = dn
                 hh = np.sqrt(nx_ * nx_ + ny_ * ny_)
                 smin = min(smin, hh)
                 smax = max(smax, hh)
@@ -512,6 +530,12 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                     cflag[c] = F_SMALL_LOOP
         if bad or not np.isfinite(dmax):
             out[O_FLAG] = F_UNSTABLE
+            break
+        if dnmax > step_max:
+            # one step would move a marker (normally) farther than allowed between two
+            # proximity checks
+            out[O_FLAG] = F_TOO_FAR
+            out[O_DISP] = dnmax
             break
         # commit
         for i in range(M):

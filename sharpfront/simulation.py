@@ -358,7 +358,8 @@ class Simulation:
             return self._dt_user
         from .stepper import default_dt
 
-        return default_dt(self.spacing, self._rho())
+        f = self._f if math.isfinite(self._f) else 0.0
+        return default_dt(self.spacing, self._rho(), f)
 
     def _rho(self) -> float:
         from .geometry import signed_areas
@@ -781,8 +782,9 @@ class Simulation:
                 budget=budget,
                 bdf2=self.bdf2,
                 ratio_max=self.ratio_max,
+                step_max=budget if self.topology is not None else math.inf,
             )
-            steps, flag, f, _, curve = self.state.advance(dt_eff, n, **kw)
+            steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
             if steps:
                 self._f = f
                 self.step_count += steps
@@ -795,7 +797,17 @@ class Simulation:
                 else:
                     status, message = self._small_loop(curve)
             elif flag == Flag.CIRCLE_VANISH:
-                self._vanish_circles(dt_eff, kw)
+                if not self._vanish_circles(dt_eff, kw):
+                    self._dt_scale *= 0.5  # the trial step was rejected: retry smaller
+            elif flag == Flag.TOO_FAR:
+                # shrink the step so one step stays within the hook's displacement budget
+                self._dt_scale *= max(0.1, min(0.9, 0.8 * budget / max(disp, 1e-300)))
+                ok_chunks = 0
+                if dt * self._dt_scale < 1e-6 * self.spacing**2:
+                    status = "unstable"
+                    message = (
+                        f"the step needed to resolve contacts fell below 1e-6 h^2 at t = {self.t!r}"
+                    )
             elif flag == Flag.UNSTABLE:
                 self._dt_scale *= 0.5
                 ok_chunks = 0
@@ -805,7 +817,7 @@ class Simulation:
                         f"the step could not be stabilised at t = {self.t!r} (dt down to "
                         f"{dt * 0.5:.3g}); state kept at the last good step"
                     )
-            if flag != Flag.UNSTABLE and steps:
+            if flag not in (Flag.UNSTABLE, Flag.TOO_FAR) and steps:
                 ok_chunks += 1
                 if self._dt_scale < 1.0 and ok_chunks >= 4:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)

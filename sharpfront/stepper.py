@@ -34,7 +34,10 @@ import numpy as np
 __all__ = ["StepperState", "Flag", "default_dt", "DT_RULE"]
 
 #: The default time-step rule (see :func:`default_dt`).
-DT_RULE = "dt = clip(0.005 * rho^2, h^2/2, 100 h^2), rho = smallest loop/circle radius"
+DT_RULE = (
+    "dt = min(clip(0.005 rho^2, h^2/2, 100 h^2), h/|f|), rho = smallest loop/circle radius, "
+    "f = mu (n_g - ng_eq)"
+)
 
 
 class Flag:
@@ -46,19 +49,26 @@ class Flag:
     CIRCLE_VANISH = 3
     UNSTABLE = 4
     BUDGET = 5
-    NAMES = ("done", "remesh", "small_loop", "circle_vanish", "unstable", "budget")
+    TOO_FAR = 6
+    NAMES = ("done", "remesh", "small_loop", "circle_vanish", "unstable", "budget", "too_far")
 
 
-def default_dt(spacing: float, rho: float) -> float:
-    r"""Default step: :math:`\Delta t = \mathrm{clip}(0.005\,\rho^2,\ h^2/2,\ 100h^2)`.
+def default_dt(spacing: float, rho: float, f: float = 0.0) -> float:
+    r"""Default step :math:`\Delta t = \min\bigl(\mathrm{clip}(0.005\,\rho^2,\ h^2/2,\ 100h^2),
+    \ h/|f|\bigr)`.
 
-    ``rho`` is the smallest radius of a closed loop or circle (``inf`` if there is none). The
-    step is at least the explicit limit :math:`h^2/2` and at most 200x; the scheme itself is
-    stable far beyond (tests run at 100x and more).
+    ``rho`` is the smallest radius of a closed loop or circle (``inf`` if there is none), ``f``
+    the current :math:`\mu (n_g - n_g^{eq})`: the uniform part of the normal velocity may move
+    a front by at most one spacing per step (fast reservoir transients at large mu). The
+    curvature part is at least the explicit limit :math:`h^2/2` and at most 200x; the scheme
+    itself is stable far beyond (tests run at 100x and more).
     """
     h2 = spacing * spacing
     dt = 0.005 * rho * rho if math.isfinite(rho) else 100.0 * h2
-    return float(min(max(dt, 0.5 * h2), 100.0 * h2))
+    dt = min(max(dt, 0.5 * h2), 100.0 * h2)
+    if math.isfinite(f) and f != 0.0:
+        dt = min(dt, spacing / abs(f))
+    return float(dt)
 
 
 class StepperState:
@@ -119,6 +129,7 @@ class StepperState:
         q_safe: float = 1.5,
         turning: bool = True,
         ratio_max: float = math.inf,
+        step_max: float = math.inf,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -165,6 +176,9 @@ class StepperState:
             and a shrinking loop loses area at the exact rate :math:`2\pi` (docs/methods.md).
         ratio_max : float
             A curve whose max/min segment-length ratio exceeds this requests a remesh.
+        step_max : float
+            A step that would move a marker farther than this along the normal (of the old
+            chord) is not committed (flag ``TOO_FAR``, that displacement is returned).
 
         Returns
         -------
@@ -196,6 +210,7 @@ class StepperState:
         cfg[K.C_QSAFE] = q_safe
         cfg[K.C_TURN] = 1.0 if turning else 0.0
         cfg[K.C_RMAX] = ratio_max
+        cfg[K.C_STEP_MAX] = step_max
         out = np.zeros(K.N_OUT)
         K._run_chunk(
             self.X,

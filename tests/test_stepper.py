@@ -188,6 +188,7 @@ def test_default_dt_rule():
     assert default_dt(0.5, math.inf) == pytest.approx(25.0)
     assert default_dt(0.5, 10.0) == pytest.approx(0.5)
     assert default_dt(0.5, 0.1) == pytest.approx(0.125)
+    assert default_dt(0.5, 10.0, f=-100.0) == pytest.approx(0.005)  # h / |f|
 
 
 @pytest.mark.parametrize("m", [12, 40])
