@@ -62,10 +62,17 @@ def close_pairs(front, distance, arc_min=None, antiparallel_only=False):
     arc_min = 2.0 * distance if arc_min is None else arc_min
     a, b, curve, s0, s1, perim = segments(front)
     L = front.L
+    mid = 0.5 * (a + b)
+    half = 0.5 * np.hypot(*(b - a).T)
     out = {}
-    for i, j in itertools.combinations(range(len(a)), 2):
-        for sx, sy in itertools.product((-1, 0, 1), repeat=2):
-            S = L * np.array([sx, sy], float)
+    for sx, sy in itertools.product((-1, 0, 1), repeat=2):
+        S = L * np.array([sx, sy], float)
+        # triangle inequality: segments whose midpoints are farther apart than the half
+        # lengths plus the distance cannot be closer than the distance
+        dm = np.hypot(*(mid[:, None, :] - mid[None, :, :] - S).transpose(2, 0, 1))
+        cand = np.argwhere(np.triu(dm <= half[:, None] + half[None, :] + distance, 1))
+        for i, j in cand:
+            i, j = int(i), int(j)
             d = seg_dist(a[i], b[i], a[j] + S, b[j] + S)
             if d >= distance:
                 continue
@@ -84,9 +91,16 @@ def crossing_pairs(front):
     a, b, curve, s0, s1, perim = segments(front)
     L = front.L
     off = front.offsets
+    mid = 0.5 * (a + b)
+    half = 0.5 * np.hypot(*(b - a).T)
     out = set()
-    for i, j in itertools.combinations(range(len(a)), 2):
-        for sx, sy in itertools.product((-1, 0, 1), repeat=2):
+    for sx, sy in itertools.product((-1, 0, 1), repeat=2):
+        S0 = L * np.array([sx, sy], float)
+        dm = np.hypot(*(mid[:, None, :] - mid[None, :, :] - S0).transpose(2, 0, 1))
+        # too far apart to touch (triangle inequality)
+        cand = np.argwhere(np.triu(dm <= (half[:, None] + half[None, :]) * (1 + 1e-9), 1))
+        for i, j in cand:
+            i, j = int(i), int(j)
             c = curve[i]
             if curve[j] == c:
                 if j == i + 1 and sx == 0 and sy == 0:

@@ -7,7 +7,8 @@ The run advances in slices of simulated time until at most ``N0 / 100`` clusters
 and circles counted together). Reported: wall time to the target, the time spent inside the
 topology hook (detection and surgery separately), steps, events per kind, markers over time.
 
-``--quick``: N0 = 1000 -> 10.
+``--quick``: N0 = 1000 -> 10. The run stops at 600 s wall (the target) and reports how far it
+got if the target count is not reached by then.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     N0 = 1000 if quick else 10_000
     target = N0 // 100
+    wall_cap = 600.0  # the target itself: report how far the run got if it is not reached
     h = 1.0
     rng = np.random.default_rng(44)
     radii = rng.uniform(2.5, 4.5, N0)
@@ -93,7 +95,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
             f"markers={sim.front.n_markers:7d} wall={rows[-1]['wall_s']:7.1f} s",
             flush=True,
         )
-        if ob["clusters"] <= target or rows[-1]["wall_s"] > 1500:
+        if ob["clusters"] <= target or rows[-1]["wall_s"] > wall_cap:
             break
         t_sim += dt_slice
         res = sim.run(t_sim)
