@@ -212,3 +212,18 @@ def test_turning_correction_gives_exact_area_rate(m):
     # uncorrected: the O(1/m^2) bias of the BGN curvature on a regular polygon
     bias = 2 * m * math.tan(math.pi / m) / (2 * math.pi) - 1
     assert errs[False, 5e-4] == pytest.approx(bias, rel=0.05)
+
+
+def test_too_far_flag():
+    """step_max limits the normal displacement of one step (the step is not committed)."""
+    fr, st = _state([naive.loop((10.0, 10.0), 3.0, 32)], [[0, 0]], 40.0)
+    target = float(fr.signed_areas()[0]) * 1.5  # area closure to a larger area: fast growth
+    X0 = st.X.copy()
+    steps, flag, f, d, _ = st.advance(1.0, 3, target=target, lin=0.0, step_max=0.1, **KW)
+    assert steps == 0 and flag == Flag.TOO_FAR and d > 0.1
+    np.testing.assert_array_equal(st.X, X0)
+    # (the area closure imposes the jump in one step whatever dt); at the current area the
+    # loop hardly moves and the steps pass
+    t0 = float(fr.signed_areas()[0])
+    steps, flag, *_ = st.advance(0.01, 3, target=t0, lin=0.0, step_max=0.1, **KW)
+    assert steps == 3 and flag == Flag.DONE
