@@ -74,8 +74,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
     t_init = time.perf_counter() - t0
     rows = []
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     t_sim = 0.0
-    dt_slice = 2.0
+    dt_slice = 1.0
     steps = 0
     status = "finished"
     while True:
@@ -88,11 +89,13 @@ def bench(quick: bool, out_dir: Path) -> dict:
                 "markers": int(sim.front.n_markers),
                 "polygons": int(sim.front.n_curves),
                 "wall_s": time.perf_counter() - wall0,
+                "cpu_s": time.process_time() - cpu0,
             }
         )
         print(
             f"t={sim.t:9.2f} clusters={ob['clusters']:6d} polygons={sim.front.n_curves:6d} "
-            f"markers={sim.front.n_markers:7d} wall={rows[-1]['wall_s']:7.1f} s",
+            f"markers={sim.front.n_markers:7d} wall={rows[-1]['wall_s']:7.1f} s "
+            f"cpu={rows[-1]['cpu_s']:7.1f} s",
             flush=True,
         )
         if ob["clusters"] <= target or rows[-1]["wall_s"] > wall_cap:
@@ -103,8 +106,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
         status = res.status
         if res.status != "finished":
             break
-        dt_slice *= 1.25
+        dt_slice = min(dt_slice * 1.25, 0.2 * sim.t + 1.0)
     wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
     kinds = {}
     for k in sim.event_log.kind:
         kinds[k] = kinds.get(k, 0) + 1
@@ -131,6 +135,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "reached": rows[-1]["clusters"] <= target,
         "status": status,
         "wall_s": wall,
+        "cpu_s": cpu,
         "scene_s": t_scene,
         "init_s": t_init,
         "topology_detect_s": top.t_detect,
@@ -143,7 +148,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "rows": rows,
     }
     print(
-        f"{N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall (target <= 600 s); "
+        f"{N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
+        f"(target <= 600 s); "
         f"topology: detect {top.t_detect:.1f} s / {top.n_detect} calls, apply {top.t_apply:.1f} s"
         f" / {top.n_apply} calls; {steps} steps; events {kinds}"
     )
