@@ -358,3 +358,29 @@ def test_with_topology_hook_merge_and_vanish():
     assert "merge" in kinds and "vanish" in kinds
     assert res.clusters[-1] == 1
     np.testing.assert_allclose(res.area / P.L**2 + res.ng, P.eps, atol=1e-14)
+
+
+def test_polygon_holes_in_box_filling_precipitate():
+    """Two polygon holes (CW) in a precipitate filling the box, area closure: the hole radii
+    follow the hole ODE dr/dt = -f - 1/r with sum 2 pi r (-f - 1/r) = 0 (relative 1e-4)."""
+    h = 0.25
+    holes = [
+        naive.loop((25.0, 25.0), 5.0, 126, cw=True),
+        naive.loop((70.0, 60.0), 8.0, 201, cw=True),
+    ]
+    fr = FrontState.from_curves(holes, P.L, background=1)
+    r0 = np.sqrt(np.abs(fr.signed_areas()) / np.pi)
+    sim = Simulation(fr, P, closure="area", spacing=h)
+    res = sim.run(5.0, snapshot_times=[5.0])
+    assert res.success and res.holes[-1] == 2 and res.clusters[-1] == 0
+    assert res.area[0] == pytest.approx(P.L**2 - np.pi * np.sum(r0**2), rel=1e-13)
+    assert res.area[-1] == pytest.approx(res.area[0], rel=1e-13)
+
+    def rhs(t, y):
+        f = -2.0 / (y[0] + y[1])
+        return [-f - 1 / y[0], -f - 1 / y[1]]
+
+    sol = solve_ivp(rhs, (0, 5), r0, rtol=1e-12, atol=1e-12)
+    r = np.sqrt(np.abs(res.snapshots[5.0].signed_areas()) / np.pi)
+    np.testing.assert_allclose(r, sol.y[:, -1], rtol=1e-4)
+    assert r[0] < r0[0] and r[1] > r0[1]  # the small hole shrinks, the large one grows
