@@ -230,8 +230,6 @@ class Simulation:
         self._dt_user = _check_pos("dt", dt, allow_none=True)
         if spacing is None:
             if front.n_markers:
-                seg = np.diff(np.vstack([front.points, front.points[:1]]), axis=0)
-                # per-curve closing segments
                 lens = []
                 for c in range(front.n_curves):
                     p = front.curve(c)
@@ -239,7 +237,6 @@ class Simulation:
                     q[-1] = p[0] + front.L * front.winding[c]
                     lens.append(np.hypot(*(q - p).T))
                 spacing = float(np.median(np.concatenate(lens)))
-                del seg
             else:
                 spacing = 1.0
         self.spacing = _check_pos("spacing", spacing)
