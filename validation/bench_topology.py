@@ -7,13 +7,14 @@ The run advances in slices of simulated time until at most ``N0 / 100`` clusters
 and circles counted together). Reported: wall time to the target, the time spent inside the
 topology hook (detection and surgery separately), steps, events per kind, markers over time.
 
-``--quick``: N0 = 1000 -> 10. The run stops at 600 s wall (the target) and reports how far it
+``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0. The run stops at 600 s wall (the target) and reports how far it
 got if the target count is not reached by then.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 
@@ -56,7 +57,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     from sharpfront import Params, Simulation, scenes
 
-    N0 = 1000 if quick else 10_000
+    N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000 if quick else 10_000))
     target = N0 // 100
     wall_cap = 600.0  # the target itself: report how far the run got if it is not reached
     h = 1.0
