@@ -20,9 +20,30 @@ _LAZY = {
     "Simulation": "sharpfront.simulation",
     "SimulationResult": "sharpfront.simulation",
     "check_front": "sharpfront.validity",
+    "Topology": "sharpfront.topology",
+    "ContinuumSolver": "sharpfront.continuum",
+    "front_from_field": "sharpfront.contour",
+    "run_scene": "sharpfront.runner",
+    "resume": "sharpfront.runner",
+    "load_scene": "sharpfront.scenefile",
+    # sharpfront.sweep is both the function and (after its import) the module, which is callable.
     "sweep": "sharpfront.sweep",
 }
-_LAZY_MODULES = {"scenes", "continuum", "plotting", "trackers", "storage", "topology"}
+_LAZY_MODULES = {
+    "scenes",
+    "reference",
+    "continuum",
+    "contour",
+    "geometry",
+    "hybrid",
+    "plotting",
+    "trackers",
+    "storage",
+    "topology",
+    "runner",
+    "scenefile",
+    "events",
+}
 
 __all__ = [
     "NU",
