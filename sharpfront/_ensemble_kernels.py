@@ -93,69 +93,153 @@ def _vanish_time(R0, g0, gdot, n_sub):
 
 
 @njit
-def _hermite_s(S0, dS0, tv, tau):
-    """Cubic Hermite S(tau) on [0, tv] with S(0)=S0, S'(0)=dS0, S(tv)=0, S'(tv)=-2; 0 after."""
-    if tau >= tv:
-        return 0.0
-    x = tau / tv
-    h00 = (1.0 + 2.0 * x) * (1.0 - x) * (1.0 - x)
-    h10 = x * (1.0 - x) * (1.0 - x)
-    h11 = x * x * (x - 1.0)
-    v = h00 * S0 + h10 * tv * dS0 + h11 * tv * (-2.0)
-    return v if v > 0.0 else 0.0
+def _dtau_dR(R, tau, g0, gdot):
+    """``dtau/dR = R / (g(tau) R - 1)``; returns +1 (invalid flag) if not subcritical."""
+    den = (g0 + gdot * tau) * R - 1.0
+    if den >= 0.0:
+        return 1.0
+    return R / den
 
 
 @njit
-def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
+def _hermite_inverse(Ra, Rb, ta, tb, fa, fb, target):
+    """R in [Rb, Ra] where the cubic Hermite tau(R) through (Ra, ta, fa), (Rb, tb, fb) = target."""
+    dR = Rb - Ra
+    lo = 0.0
+    hi = 1.0
+    x = (target - ta) / (tb - ta) if tb > ta else 1.0
+    for _ in range(40):
+        x2 = x * x
+        x3 = x2 * x
+        val = (
+            (2 * x3 - 3 * x2 + 1) * ta
+            + (x3 - 2 * x2 + x) * dR * fa
+            + (-2 * x3 + 3 * x2) * tb
+            + (x3 - x2) * dR * fb
+        )
+        der = (
+            (6 * x2 - 6 * x) * ta
+            + (3 * x2 - 4 * x + 1) * dR * fa
+            + (-6 * x2 + 6 * x) * tb
+            + (3 * x2 - 2 * x) * dR * fb
+        )
+        f = val - target
+        if f > 0.0:
+            hi = x
+        else:
+            lo = x
+        xn = x - f / der if der > 0.0 else 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-15:
+            x = xn
+            break
+        x = xn
+    return Ra + x * dR
+
+
+@njit
+def _doomed_path(R0, g0, gdot, n_sub, h):
+    """Path of a small shrinking cluster over a step of length h, with ``g = g0 + gdot tau``.
+
+    Integrates ``dtau/dR = R/(g(tau) R - 1)`` (regular through R = 0) with ``n_sub`` RK4 steps
+    uniform in R from ``R0`` to 0, and reads off, by inverse cubic Hermite interpolation on the
+    substep that crosses them, the radii at ``tau = h/2`` and ``tau = h``.
+
+    Returns ``(tv, R_half, R_end)``: ``tv`` the vanishing time (``> h`` if it survives the step;
+    ``inf`` if the cluster is or becomes supercritical, in which case the radii are undefined).
+    """
+    if g0 * R0 >= 1.0:
+        return np.inf, 0.0, 0.0
+    dR = -R0 / n_sub
+    tau = 0.0
+    R = R0
+    f = _dtau_dR(R, tau, g0, gdot)
+    r_half = -1.0
+    r_end = -1.0
+    for sub in range(n_sub):
+        k1 = f
+        Re = R0 * (1.0 - (sub + 1.0) / n_sub) if sub < n_sub - 1 else 0.0
+        dR = Re - R
+        Rm = 0.5 * (R + Re)
+        k2 = _dtau_dR(Rm, tau + 0.5 * dR * k1, g0, gdot)
+        k3 = _dtau_dR(Rm, tau + 0.5 * dR * k2, g0, gdot)
+        k4 = _dtau_dR(Re, tau + dR * k3, g0, gdot)
+        if k2 > 0.0 or k3 > 0.0 or k4 > 0.0:
+            return np.inf, 0.0, 0.0
+        tn = tau + dR * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        fn = _dtau_dR(Re, tn, g0, gdot)
+        if fn > 0.0:
+            return np.inf, 0.0, 0.0
+        if r_half < 0.0 and tn >= 0.5 * h:
+            r_half = _hermite_inverse(R, Re, tau, tn, f, fn, 0.5 * h)
+        if r_end < 0.0 and tn >= h:
+            r_end = _hermite_inverse(R, Re, tau, tn, f, fn, h)
+            return max(tn, h * (1.0 + 1e-15)), r_half, r_end
+        tau = tn
+        f = fn
+        R = Re
+    if r_half < 0.0:
+        r_half = 0.0
+    return tau, r_half, 0.0
+
+
+@njit
+def _t_step(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
     """One classical RK4 step of size ``h`` in time, with in-step vanishing located.
 
-    Clusters with ``S_i < theta * h`` that are subcritical get their vanishing time ``tv[i]``
-    (relative to the step start) from :func:`_vanish_time` with ``g`` extrapolated linearly
-    (``gdot``). Those with ``tv[i] <= h`` vanish inside the step: during the step they follow a
-    cubic Hermite curve in S that reaches 0 with slope -2 at ``tv[i]`` and they enter the closure
-    (count and radius) only while alive; all others are advanced by RK4 with the stage value of
-    ``g`` solved from the closure. ``S`` is left unchanged; the new values are written to ``acc``
-    (vanished ones set to 0 exactly); ``tv`` holds ``inf`` for survivors.
+    Clusters with ``S_i < theta * h`` that are subcritical ("doomed") do not take part in the
+    RK4 update: each follows its own regular path :func:`_doomed_path` (``g`` extrapolated
+    linearly with ``gdot``), which gives its vanishing time ``tv[i]`` (relative to the step
+    start) and its radius at the stage times; it enters the closure (count and radius) only
+    while alive. All other clusters are advanced by RK4 with the stage value of ``g`` solved
+    from the closure. ``S`` is left unchanged; the new values are written to ``acc`` (0 exactly
+    for those that vanished); ``tv`` holds ``inf`` for non-doomed clusters and ``> h`` for
+    doomed survivors. ``K`` is work space.
+
+    ``sum_s0, sum_r0`` are ``sum S`` and ``sum sqrt(S)`` at the step start.
 
     Returns ``(status, n_vanished, g_start, g_end_estimate)``.
     """
     n = S.size
-    n_big = 0
-    sum_s0 = 0.0
-    sum_r0 = 0.0
-    for i in range(n):
-        sum_s0 += S[i]
-        sum_r0 += math.sqrt(S[i])
     g0 = _closure_g(closure, float(n), sum_r0, sum_s0, ga, gb)
-    # Locate vanishings inside the step.
+    # Paths of the doomed clusters; their contributions at the stage times h/2 and h.
     nv = 0
-    for i in range(n):
-        tv[i] = np.inf
-        if S[i] < theta * h:
-            t = _vanish_time(math.sqrt(S[i]), g0, gdot, n_sub)
-            if t <= h:
-                tv[i] = t
-                nv += 1
-    n_big = n - nv
-    # Contributions of the vanishing clusters at the stage times 0, h/2, h.
+    n_doomed = 0
     vr_half = 0.0
     vs_half = 0.0
     vn_half = 0.0
+    vr_end = 0.0
+    vs_end = 0.0
+    vn_end = 0.0
     for i in range(n):
-        if tv[i] <= h:
-            R0 = math.sqrt(S[i])
-            dS0 = 2.0 * (g0 * R0 - 1.0)
-            if tv[i] > 0.5 * h:
-                sh = _hermite_s(S[i], dS0, tv[i], 0.5 * h)
-                vs_half += sh
-                vr_half += math.sqrt(sh)
-                vn_half += 1.0
+        tv[i] = np.inf
+        if S[i] < theta * h:
+            t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h)
+            if t < np.inf:
+                if t > h and re == 0.0:
+                    t = h  # survives to within round-off of the step end: vanishes there
+                tv[i] = t
+                n_doomed += 1
+                if t <= h:
+                    nv += 1
+                    acc[i] = 0.0
+                else:
+                    acc[i] = re * re
+                    vr_end += re
+                    vs_end += re * re
+                    vn_end += 1.0
+                if t > 0.5 * h:
+                    vr_half += rh
+                    vs_half += rh * rh
+                    vn_half += 1.0
+    n_big = n - n_doomed
     # Stage 1.
     g1 = g0
     sr = 0.0
     ss = 0.0
     for i in range(n):
-        if tv[i] <= h:
+        if tv[i] < np.inf:
             continue
         k = 2.0 * (g1 * math.sqrt(S[i]) - 1.0)
         acc[i] = S[i] + h / 6.0 * k
@@ -167,7 +251,7 @@ def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
     sr = 0.0
     ss = 0.0
     for i in range(n):
-        if tv[i] <= h:
+        if tv[i] < np.inf:
             continue
         y = S[i] + 0.5 * h * K[i]
         k = 2.0 * (g2 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
@@ -180,7 +264,7 @@ def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
     sr = 0.0
     ss = 0.0
     for i in range(n):
-        if tv[i] <= h:
+        if tv[i] < np.inf:
             continue
         y = S[i] + 0.5 * h * K[i]
         k = 2.0 * (g3 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
@@ -189,11 +273,10 @@ def _t_step(S, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
         K[i] = k
         ss += y
         sr += math.sqrt(y) if y > 0.0 else 0.0
-    g4 = _closure_g(closure, float(n_big), sr, ss, ga, gb)
+    g4 = _closure_g(closure, n_big + vn_end, sr + vr_end, ss + vs_end, ga, gb)
     status = 0
     for i in range(n):
-        if tv[i] <= h:
-            acc[i] = 0.0
+        if tv[i] < np.inf:
             continue
         y = S[i] + h * K[i]
         k = 2.0 * (g4 * (math.sqrt(y) if y > 0.0 else 0.0) - 1.0)
@@ -298,6 +381,40 @@ def _project_area(S, target):
                 S[i] += f * math.sqrt(S[i])
         total += abs(d)
     return total / target if target > 0.0 else 0.0
+
+
+@njit
+def _project_and_sums(S, target):
+    """:func:`_project_area`, then return the new compensated ``sum S`` and ``sum R``.
+
+    The shift pass accumulates the new sums, so this costs two passes (a third only when
+    the first shift left more than 1e-15 relative).
+    """
+    s, r = _sums(S)
+    for _ in range(3):
+        if r <= 0.0:
+            return s, r
+        f = (target - s) / r
+        ns = 0.0
+        c = 0.0
+        nr = 0.0
+        for i in range(S.size):
+            x = S[i]
+            if x > 0.0:
+                x += f * math.sqrt(x)
+                S[i] = x
+            t = ns + x
+            if abs(ns) >= abs(x):
+                c += (ns - t) + x
+            else:
+                c += (x - t) + ns
+            ns = t
+            nr += math.sqrt(x) if x > 0.0 else 0.0
+        s = ns + c
+        r = nr
+        if abs(target - s) <= 1e-15 * abs(target):
+            break
+    return s, r
 
 
 @njit

@@ -72,6 +72,9 @@ class EnsembleSettings:
     q_t : float
         Event mode: plain time steps are at most ``1/q_t`` of the predicted time to the next
         vanishing, ``>= 1``.
+    approach_tol : float
+        Event mode: the substeps of a final approach are doubled until two resolutions agree
+        to ``approach_tol`` (in time and in S, relative to ``mean(S)``), ``> 0``.
     s_tol : float
         At a vanishing, other clusters with ``S <= s_tol * mean(S)`` (exact ties) vanish with
         it, ``0 <= s_tol < 1e-6``.
@@ -85,6 +88,7 @@ class EnsembleSettings:
     approach: float = 1.0
     q_t: float = 4.0
     s_tol: float = 1e-12
+    approach_tol: float = 1e-10
 
     def __post_init__(self):
         def chk(name, ok, allowed):
@@ -99,6 +103,7 @@ class EnsembleSettings:
         chk("approach", lambda v: v > 0, "approach > 0")
         chk("q_t", lambda v: v >= 1, "q_t >= 1")
         chk("s_tol", lambda v: 0 <= v < 1e-6, "0 <= s_tol < 1e-6")
+        chk("approach_tol", lambda v: v > 0, "approach_tol > 0")
         for name in ("n_sub", "n_sub_vanish", "n_event"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
@@ -452,6 +457,7 @@ class CircleEnsemble:
             )
         self._max_cons_err = 0.0
         self._max_removed = 0.0
+        self._cache = None
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -483,11 +489,17 @@ class CircleEnsemble:
             self._log_cache = self._events.to_event_log()
         return self._log_cache
 
-    def _g(self) -> float:
-        from ._ensemble_kernels import _sums
+    def _state_sums(self) -> tuple[float, float]:
+        """Cached (compensated sum S, sum R) of the live clusters."""
+        if self._cache is None:
+            from ._ensemble_kernels import _sums
 
-        S = self._S[: self._n]
-        ss, sr = _sums(S) if S.size else (0.0, 0.0)
+            S = self._S[: self._n]
+            self._cache = tuple(float(x) for x in _sums(S)) if S.size else (0.0, 0.0)
+        return self._cache
+
+    def _g(self) -> float:
+        ss, sr = self._state_sums()
         if self._code == 0:
             return self._n / sr if sr > 0 else 0.0
         return self._ga - self._gb * ss
@@ -501,16 +513,11 @@ class CircleEnsemble:
 
     def total_s(self) -> float:
         """Compensated :math:`\\sum S_i` (area / pi)."""
-        from ._ensemble_kernels import _sums
-
-        return float(_sums(self._S[: self._n])[0]) if self._n else 0.0
+        return self._state_sums()[0]
 
     def observables(self) -> dict:
         """``t, ng, clusters, holes, area, perimeter, mean_radius`` (tracker protocol)."""
-        from ._ensemble_kernels import _sums
-
-        S = self._S[: self._n]
-        ss, sr = _sums(S) if S.size else (0.0, 0.0)
+        ss, sr = self._state_sums()
         return {
             "t": self.t,
             "ng": self.ng,
@@ -552,6 +559,7 @@ class CircleEnsemble:
             **options,
         )
         obj._S[: S.size] = S  # bit-exact (sqrt then square is not)
+        obj._cache = None
         obj._A0 = float(arrays["A0"])
         obj._gdot = float(arrays["gdot"])
         obj._next_id = int(arrays["next_id"])
@@ -604,13 +612,10 @@ class CircleEnsemble:
 
     # ------------------------------------------------------------------ stepping
     def _h_max(self) -> float:
-        from ._ensemble_kernels import _sums
-
-        S = self._S[: self._n]
-        return self.settings.eta * float(_sums(S)[0]) / self._n
+        return self.settings.eta * self._state_sums()[0] / self._n
 
     def _finish_step(self, t_new, g_start, g_end, h, removed_mask=None):
-        from ._ensemble_kernels import _compact, _compact_xy, _project_area
+        from ._ensemble_kernels import _compact, _compact_xy, _project_and_sums
 
         n = self._n
         S = self._S[:n]
@@ -624,11 +629,14 @@ class CircleEnsemble:
         if h > 0:
             self._gdot = (g_end - g_start) / h
         self._steps += 1
+        self._cache = None
         if self.coalescence and self._n > 1:
             self._coalesce()
+            self._cache = None
         if self._code == 0 and self._n:
-            _project_area(self._S[: self._n], self._A0)
-            err = abs(self.total_s() - self._A0) / self._A0
+            ss, sr = _project_and_sums(self._S[: self._n], self._A0)
+            self._cache = (float(ss), float(sr))
+            err = abs(ss - self._A0) / self._A0
             self._max_cons_err = max(self._max_cons_err, err)
 
     def _batch_step(self, t_target, n_stop):
@@ -642,9 +650,12 @@ class CircleEnsemble:
         K = self._K[:n]
         tv = self._tv[:n]
         h = min(self._h_max(), t_target - self.t)
+        ss0, sr0 = self._state_sums()
         for _ in range(60):
             status, nv, g0, g1 = _t_step(
                 S,
+                ss0,
+                sr0,
                 h,
                 self._code,
                 self._ga,
@@ -659,8 +670,10 @@ class CircleEnsemble:
             if status == 0 and n_stop is not None and n - nv < n_stop:
                 # stop exactly at the vanishing that brings N to n_stop
                 tvs = np.sort(tv[tv <= h])
-                h = float(tvs[n - n_stop - 1])
-                continue
+                h_stop = float(tvs[n - n_stop - 1])
+                if h_stop > 0.0:
+                    h = h_stop
+                    continue
             if status == 0:
                 break
             self._rejected += 1
@@ -670,7 +683,8 @@ class CircleEnsemble:
         gone = tv <= h
         if nv:
             self._events.add_vanish(self.t + tv[gone], self._ids[:n][gone])
-        S[:] = acc
+        # the new values are in the work buffer: swap buffers instead of copying
+        self._S, self._acc = self._acc, self._S
         t_new = self.t + h if h < t_target - self.t else t_target
         self._finish_step(t_new, g0, g1, h, gone if nv else None)
         return True
@@ -689,22 +703,41 @@ class CircleEnsemble:
         tau = _vanish_time(Rv, g, self._gdot, 8) if n > 1 or self._code == 1 else math.inf
         dt_left = t_target - self.t
         if (tau <= st.approach * h_max or g * Rv <= 0.25) and (n > 1 or self._code == 1):
-            # substeps grow with the approach length (a lone cluster sets h_max itself)
+            # substeps grow with the approach length (a lone cluster sets h_max itself), then
+            # double until two successive resolutions agree to approach_tol (near-simultaneous
+            # vanishings need more substeps: the next cluster's S is near its own singularity)
             n_sub = st.n_sub * min(64, max(1, math.ceil(tau / (st.approach * h_max))))
-            X = S.copy()
-            status, dt = _rv_step(
-                X,
-                v,
-                Rv,
-                0.0,
-                n_sub,
-                self._code,
-                self._ga,
-                self._gb,
-                self._acc[:n],
-                self._K[:n],
-                self._Y[:n],
-            )
+            scale = float(S.mean())
+
+            def approach(m):
+                X = S.copy()
+                status, dt = _rv_step(
+                    X,
+                    v,
+                    Rv,
+                    0.0,
+                    m,
+                    self._code,
+                    self._ga,
+                    self._gb,
+                    self._acc[:n],
+                    self._K[:n],
+                    self._Y[:n],
+                )
+                return X, status, dt
+
+            Xc, status, dtc = approach(n_sub)
+            while status == 0:
+                X, status, dt = approach(2 * n_sub)
+                if status != 0:
+                    break
+                err = max(abs(dt - dtc), 0.5 * float(np.max(np.abs(X - Xc)))) / scale
+                n_sub *= 2
+                if err <= st.approach_tol or n_sub >= 1024:
+                    break
+                Xc, dtc = X, dt
+            else:
+                X, dt = Xc, dtc
             if status == 0 and dt <= dt_left:
                 self._remove_after_rv(X, v, dt, g)
                 return
@@ -714,9 +747,12 @@ class CircleEnsemble:
                 return
             tau = math.inf  # supercritical turn: fall back to time steps
         h = min(h_max, dt_left, tau / st.q_t)
+        ss0, sr0 = self._state_sums()
         for _ in range(60):
             status, nv, g0, g1 = _t_step(
                 S,
+                ss0,
+                sr0,
                 h,
                 self._code,
                 self._ga,
