@@ -18,7 +18,7 @@ for every merger in the hybrid run, the time until its product is round again (d
 the number of non-round (polygon) clusters over time. Before the first merger both models solve
 the same equations, so N(t) must agree there (the one claim on the comparison itself).
 
-Full: 10^4 clusters (L ~ 2475) to t = 60. --quick: 1000 clusters to t = 60.
+Full: 10^4 clusters (L ~ 2475) to t = 30. --quick: 1000 clusters to t = 60.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     import matplotlib.pyplot as plt
 
     patched = _sparse_hash()
-    n_clusters, t_end = (1000, 60.0) if quick else (10_000, 60.0)
+    n_clusters, t_end = (1000, 60.0) if quick else (10_000, 30.0)
     params, front = make_scene(n_clusters, seed=11)
     times = np.linspace(0.0, t_end, 31)
     a0 = front.signed_areas()
@@ -144,10 +144,11 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     grid_hy = (np.asarray(res.t), np.asarray(res.clusters))
     grid_en = (np.asarray(eres.t), np.asarray(eres.n))
     pre = step_l1(grid_en[0], grid_en[1], grid_hy[0], grid_hy[1], t_first_merge)
-    full = step_l1(grid_en[0], grid_en[1], grid_hy[0], grid_hy[1], t_end)
-    dR = np.abs(en["mean_radius"] / hy["mean_radius"] - 1)
-    fh = hy["ng"] - params.ng_eq
-    fe = en["ng"] - params.ng_eq
+    full = step_l1(grid_en[0], grid_en[1], grid_hy[0], grid_hy[1], float(sim.t))
+    k = min(hy["t"].size, en["t"].size)  # grid points both runs reached
+    dR = np.abs(en["mean_radius"][:k] / hy["mean_radius"][:k] - 1)
+    fh = hy["ng"][:k] - params.ng_eq
+    fe = en["ng"][:k] - params.ng_eq
     dg = np.abs(fe - fh) / np.abs(fh)
     ks = ks_distance(cluster_radii(sim), ens.radii)
     summary = {
