@@ -188,6 +188,158 @@ def startup_times(repeats: int) -> dict:
     return out
 
 
+# ------------------------------------------------------------------------- circle ensemble
+def _ens_radii(n: int) -> np.ndarray:
+    return np.random.default_rng(2002).uniform(0.5, 1.5, n)
+
+
+def ensemble_t(n: int, **settings) -> tuple[float, float, float]:
+    """t(N/10) of :class:`sharpfront.ensemble.CircleEnsemble` (area closure): (t, wall, CPU)."""
+    from sharpfront.ensemble import CircleEnsemble
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=1e4)
+    R = _ens_radii(n)
+    t0, c0 = time.perf_counter(), time.thread_time()
+    res = CircleEnsemble(R, p, closure="area", **settings).run(n_stop=n // 10)
+    return res.time_of_count(n // 10), time.perf_counter() - t0, time.thread_time() - c0
+
+
+def ivp_events_t(n: int, rtol: float, method: str = "RK45") -> tuple[float, float, float]:
+    """The theorist's solve_ivp: S_i = R_i^2, dS_i/dt = 2 (f R_i - 1), f = N / sum R (area
+    closure); a terminal event min(S) = 0, remove that cluster, restart; until N/10 are left."""
+    from scipy.integrate import solve_ivp
+
+    S = _ens_radii(n) ** 2
+    t = 0.0
+    t0, c0 = time.perf_counter(), time.thread_time()
+
+    def rhs(_t, y):
+        r = np.sqrt(np.maximum(y, 0.0))
+        return 2.0 * (y.size / r.sum() * r - 1.0)
+
+    def vanish(_t, y):
+        return y.min()
+
+    vanish.terminal = True
+    vanish.direction = -1
+    while S.size > n // 10:
+        sol = solve_ivp(rhs, (t, t + 1e3), S, method=method, rtol=rtol, atol=rtol * 1e-3,
+                        events=vanish)  # fmt: skip
+        if sol.status != 1:
+            raise RuntimeError(f"solve_ivp did not reach a vanishing: {sol.message}")
+        t = float(sol.t_events[0][0])
+        y = sol.y_events[0][0]
+        S = np.delete(y, int(np.argmin(y)))
+    return t, time.perf_counter() - t0, time.thread_time() - c0
+
+
+def rk4_t(n: int, dt: float) -> tuple[float, float, float]:
+    """The theorist's numpy RK4 in S = R^2 with a fixed step; clusters with S <= 0 after a step
+    are removed; t(N/10) is the first step end with at most N/10 clusters."""
+    S = _ens_radii(n) ** 2
+    t = 0.0
+    t0, c0 = time.perf_counter(), time.thread_time()
+
+    def rhs(y):
+        r = np.sqrt(np.maximum(y, 0.0))
+        return 2.0 * (y.size / r.sum() * r - 1.0)
+
+    while S.size > n // 10:
+        k1 = rhs(S)
+        k2 = rhs(S + 0.5 * dt * k1)
+        k3 = rhs(S + 0.5 * dt * k2)
+        k4 = rhs(S + dt * k3)
+        S = S + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        S = S[S > 0.0]
+        t += dt
+    return t, time.perf_counter() - t0, time.thread_time() - c0
+
+
+def ensemble_study(quick: bool) -> dict:
+    """Error in t(N/10) against cost: the ensemble's settings, solve_ivp, numpy RK4."""
+    Ns = [1000, 10_000] if quick else [1000, 10_000, 100_000, 1_000_000]
+    rows = []
+    ensemble_t(200)  # warm-up (numba cache load)
+    exact = {}
+    # independent reference at N = 1000: solve_ivp DOP853, rtol 1e-12, event by event
+    t_ex, w, c = ivp_events_t(1000, 1e-12, "DOP853")
+    exact[1000] = t_ex
+    rows.append({"method": "solve_ivp DOP853 (reference)", "N": 1000, "setting": "rtol=1e-12",
+                 "t": t_ex, "wall_s": w, "cpu_s": c})  # fmt: skip
+    for n in Ns:
+        etas = [0.05, 0.02, 0.01, 0.005] if n <= 100_000 else [0.05, 0.02, 0.01]
+        eta_ref = 0.001 if n <= 100_000 else 0.002
+        t_ref, w, c = ensemble_t(n, eta=eta_ref, n_sub=4, n_sub_vanish=16)
+        ref = exact.get(n, t_ref)
+        rows.append({"method": "ensemble (tight reference)", "N": n, "setting": f"eta={eta_ref}",
+                     "t": t_ref, "wall_s": w, "cpu_s": c, "error": abs(t_ref / ref - 1)})  # fmt: skip
+        for eta in etas:
+            t, w, c = ensemble_t(n, eta=eta)
+            rows.append({"method": "ensemble", "N": n, "setting": f"eta={eta}", "t": t,
+                         "wall_s": w, "cpu_s": c, "error": abs(t / ref - 1)})  # fmt: skip
+        if n <= (1000 if quick else 3000):
+            for rtol in (1e-3, 1e-6, 1e-9):
+                t, w, c = ivp_events_t(n, rtol)
+                rows.append({"method": "solve_ivp RK45 + events", "N": n,
+                             "setting": f"rtol={rtol:g}", "t": t, "wall_s": w, "cpu_s": c,
+                             "error": abs(t / ref - 1)})  # fmt: skip
+        dts = [0.1, 0.03, 0.01] if n <= 100_000 else [0.1, 0.03]
+        for dt in dts:
+            t, w, c = rk4_t(n, dt)
+            rows.append({"method": "numpy RK4 (fixed dt)", "N": n, "setting": f"dt={dt}",
+                         "t": t, "wall_s": w, "cpu_s": c, "error": abs(t / ref - 1)})  # fmt: skip
+        for r in rows:
+            if r["N"] == n:
+                print(f"ensemble study N = {n:8d} {r['method']:28s} {r['setting']:11s}: "
+                      f"t(N/10) = {r['t']:.10g}, error {r.get('error', 0.0):.2e}, "
+                      f"{r['cpu_s']:.3f} s CPU", flush=True)  # fmt: skip
+    if not quick:  # one more solve_ivp size for its cost exponent
+        t, w, c = ivp_events_t(3000, 1e-6)
+        rows.append({"method": "solve_ivp RK45 + events", "N": 3000, "setting": "rtol=1e-06",
+                     "t": t, "wall_s": w, "cpu_s": c, "error": math.nan})  # fmt: skip
+    expo = {}
+    for meth, setting in (("ensemble", "eta=0.01"), ("numpy RK4 (fixed dt)", "dt=0.03"),
+                          ("solve_ivp RK45 + events", "rtol=1e-06")):  # fmt: skip
+        rr = [r for r in rows if r["method"] == meth and r["setting"] == setting]
+        if len(rr) >= 2:
+            expo[f"{meth} {setting}"] = _fit([r["N"] for r in rr], [r["cpu_s"] for r in rr])
+    print("ensemble study: CPU cost exponents in N:", expo, flush=True)
+    return {"rows": rows, "cost_exponents": expo,
+            "notes": "t(N/10): time at which N/10 clusters are left, area closure, R0 uniform "
+            "in [0.5, 1.5]; error against solve_ivp DOP853 rtol 1e-12 (event by event) at "
+            "N = 1000, against the ensemble's tight setting (eta 1e-3 or 2e-3, n_sub 4, "
+            "n_sub_vanish 16) above"}  # fmt: skip
+
+
+def _ensemble_figure(ens: dict, out_dir: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in ens["rows"] if np.isfinite(r.get("error", math.nan))]
+    Ns = sorted({r["N"] for r in rows})
+    fig, axes = plt.subplots(1, len(Ns), figsize=(3.6 * len(Ns), 3.6), squeeze=False)
+    style = {"ensemble": ("o-", "C0"), "solve_ivp RK45 + events": ("s--", "C1"),
+             "numpy RK4 (fixed dt)": ("^:", "C2")}  # fmt: skip
+    for ax, n in zip(axes[0], Ns):
+        for m, (mk, col) in style.items():
+            rr = sorted((r for r in rows if r["N"] == n and r["method"] == m),
+                        key=lambda r: r["cpu_s"])  # fmt: skip
+            if not rr:
+                continue
+            err = np.maximum([r["error"] for r in rr], 1e-16)
+            ax.loglog([r["cpu_s"] for r in rr], err, mk, color=col, label=m)
+            for r, e in zip(rr, err):
+                ax.annotate(r["setting"], (r["cpu_s"], e), fontsize=6, xytext=(2, 2),
+                            textcoords="offset points")  # fmt: skip
+        ax.set_title(f"N = {n}", fontsize=9)
+        ax.set_xlabel("CPU seconds")
+        ax.set_ylabel("|t(N/10) / reference - 1|", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "ensemble_workprecision"), dpi=90)
+    plt.close(fig)
+
+
 def _fit(x, y) -> float:
     x, y = np.asarray(x, float), np.asarray(y, float)
     return float(np.polyfit(np.log(x), np.log(y), 1)[0])
@@ -243,6 +395,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         if sweep == "clusters":
             expo["simulation_vs_clusters"] = _fit(M, [r["sim_cpu_s_per_step"] for r in rr])
     print("fitted exponents (CPU time against markers):", expo, flush=True)
+    ens = ensemble_study(quick)
     st = startup_times(2 if quick else 3)
     print(f"start-up (fresh process, import + Simulation with topology through a vanishing): "
           f"first {st['first_s'][0]:.1f} s (empty numba cache), then "
@@ -288,11 +441,13 @@ def bench(quick: bool, out_dir: Path) -> dict:
     fig.tight_layout()
     fig.savefig(figure_path(out_dir, "bench_scaling"), dpi=100)
     plt.close(fig)
+    _ensemble_figure(ens, out_dir)
     return {
         "rows": rows,
         "exponents": expo,
         "exponent_goal": 1.1,
         "startup": st,
+        "ensemble": ens,
         "startup_goal_s": 2.0,
         "spacing": H,
         "target_marker_steps_per_s": 1e7,

@@ -242,6 +242,17 @@ CASES = {
 }  # fmt: skip
 
 
+def _safe(fn, *args, **kw):
+    """``fn(*args, **kw)``; an exception becomes a row with NaN error and the message (a crash
+    of one setting is a finding to report, not a reason to lose the sweep)."""
+    try:
+        return fn(*args, **kw)
+    except Exception as exc:  # noqa: BLE001
+        return {"error": math.nan, "Q": math.nan, "Q_exact": math.nan, "wall_s": math.nan,
+                "cpu_s": math.nan, "steps": 0, "markers": 0,
+                "status": f"exception: {type(exc).__name__}: {exc}"}  # fmt: skip
+
+
 def _slope(x, y):
     x, y = np.asarray(x, float), np.asarray(y, float)
     ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
@@ -250,61 +261,13 @@ def _slope(x, y):
     return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
 
 
-def bench(quick: bool, out_dir: Path) -> dict:
+def figure(rows, summary, load0, out_dir) -> None:
+    """Error against wall time per case (one line per step setting); defaults starred."""
     import matplotlib.pyplot as plt
 
-    load0 = os.getloadavg()
-    rows, summary = [], {}
-    for name, (fn, hs, dts, hq, dq, _lab) in CASES.items():
-        hs, dts = (hq, dq) if quick else (hs, dts)
-        fn(hs[0], None)  # warm-up: numba cache load outside the timings
-        for h in hs:
-            for dt in [None] + dts:
-                r = fn(h, dt)
-                rows.append({"case": name, "h": h, "dt": "default" if dt is None else dt, **r})
-                print(f"{name:17s} h = {h:6.3f} dt = {str(dt):8s}: error {r['error']:.3e}, "
-                      f"{r['wall_s']:.3f} s wall, {r['cpu_s']:.3f} s CPU, {r['steps']} steps "
-                      f"({r['status']})", flush=True)  # fmt: skip
-        if name == "hole_escape":
-            # the escape is seen at a proximity check; checks come every check_fraction * d of
-            # marker displacement, which bounds the time resolution whatever h and dt are
-            for cf in [0.1, 0.04] if quick else [0.1, 0.04, 0.016]:
-                r = fn(hs[-1], None, check_fraction=cf)
-                rows.append({"case": name, "h": hs[-1], "dt": f"rule, check {cf:g}", **r})
-                print(f"{name:17s} h = {hs[-1]:6.3f} check_fraction {cf:g}: error "
-                      f"{r['error']:.3e}, {r['wall_s']:.3f} s wall", flush=True)  # fmt: skip
-        rr = [r for r in rows if r["case"] == name and not str(r["dt"]).startswith("rule, ")]
-        dmin = min(dts)
-        hmin = min(hs)
-        sp = [r for r in rr if r["dt"] == dmin]
-        o_h = _slope([r["h"] for r in sp], [r["error"] for r in sp])
-        sd = [r for r in rr if r["dt"] == "default"]
-        o_hd = _slope([r["h"] for r in sd], [r["error"] for r in sd])
-        q_ref = next(r["Q"] for r in rr if r["h"] == hmin and r["dt"] == dmin)
-        tm = [r for r in rr if r["h"] == hmin and r["dt"] not in ("default", dmin)]
-        o_t = _slope([r["dt"] for r in tm], [abs(r["Q"] - q_ref) for r in tm])
-        dflt = [r for r in rr if r["h"] == DEFAULT_H and r["dt"] == "default"]
-        dflt = dflt[0] if dflt else None
-        best = min((r for r in rr if np.isfinite(r["error"])), key=lambda r: r["error"])
-        summary[name] = {
-            "spatial_order": o_h,
-            "spatial_order_step_rule": o_hd,
-            "time_order": o_t,
-            "default_error": dflt["error"] if dflt else math.nan,
-            "default_wall_s": dflt["wall_s"] if dflt else math.nan,
-            "default_cpu_s": dflt["cpu_s"] if dflt else math.nan,
-            "best_error": best["error"],
-            "best_wall_s": best["wall_s"],
-            "best_setting": {"h": best["h"], "dt": best["dt"]},
-            "default_errors_vs_h": {str(r["h"]): r["error"] for r in rr if r["dt"] == "default"},
-        }
-        print(f"{name}: spatial order {o_h:.2f} (dt = {dmin}; {o_hd:.2f} with the step rule), "
-              f"time order {o_t:.2f} "
-              f"(h = {hmin}); default (h = 1, step rule): error "
-              f"{summary[name]['default_error']:.2e} in {summary[name]['default_wall_s']:.2f} s",
-              flush=True)  # fmt: skip
-
-    fig, axes = plt.subplots(1, len(CASES), figsize=(4.2 * len(CASES), 4.0))
+    fig, axes = plt.subplots(2, 3, figsize=(13.5, 8.0))
+    axes = axes.ravel()
+    axes[-1].axis("off")
     for ax, (name, (*_, lab)) in zip(axes, CASES.items()):
         rr = [r for r in rows if r["case"] == name]
         cfs = sorted(
@@ -318,7 +281,10 @@ def bench(quick: bool, out_dir: Path) -> dict:
                             xytext=(3, -8), textcoords="offset points")  # fmt: skip
         rr = [r for r in rr if not str(r["dt"]).startswith("rule, ")]
         for j, dt in enumerate(
-            sorted({str(r["dt"]) for r in rr}, key=lambda s: (s != "default", s))
+            sorted(
+                {str(r["dt"]) for r in rr},
+                key=lambda s: (s != "default", -float(s) if s != "default" else 0.0),
+            )
         ):
             pts = sorted((r for r in rr if str(r["dt"]) == dt), key=lambda r: -r["h"])
             ax.loglog([r["wall_s"] for r in pts], [r["error"] for r in pts],
@@ -343,6 +309,64 @@ def bench(quick: bool, out_dir: Path) -> dict:
     fig.tight_layout()
     fig.savefig(figure_path(out_dir, "workprecision_tracker"), dpi=90)
     plt.close(fig)
+
+
+def bench(quick: bool, out_dir: Path) -> dict:
+    load0 = os.getloadavg()
+    rows, summary = [], {}
+    for name, (fn, hs, dts, hq, dq, _lab) in CASES.items():
+        hs, dts = (hq, dq) if quick else (hs, dts)
+        fn(hs[0], None)  # warm-up: numba cache load outside the timings
+        for h in hs:
+            for dt in [None] + dts:
+                r = _safe(fn, h, dt)
+                rows.append({"case": name, "h": h, "dt": "default" if dt is None else dt, **r})
+                print(f"{name:17s} h = {h:6.3f} dt = {str(dt):8s}: error {r['error']:.3e}, "
+                      f"{r['wall_s']:.3f} s wall, {r['cpu_s']:.3f} s CPU, {r['steps']} steps "
+                      f"({r['status']})", flush=True)  # fmt: skip
+        if name == "hole_escape":
+            # the escape is seen at a proximity check; checks come every check_fraction * d of
+            # marker displacement, which bounds the time resolution whatever h and dt are
+            for cf in [0.1, 0.04] if quick else [0.1, 0.04, 0.016]:
+                r = _safe(fn, hs[-1], None, check_fraction=cf)
+                rows.append({"case": name, "h": hs[-1], "dt": f"rule, check {cf:g}", **r})
+                print(f"{name:17s} h = {hs[-1]:6.3f} check_fraction {cf:g}: error "
+                      f"{r['error']:.3e}, {r['wall_s']:.3f} s wall", flush=True)  # fmt: skip
+        rr = [r for r in rows if r["case"] == name and not str(r["dt"]).startswith("rule, ")]
+        dmin = min(dts)
+        hmin = min(hs)
+        sp = [r for r in rr if r["dt"] == dmin]
+        o_h = _slope([r["h"] for r in sp], [r["error"] for r in sp])
+        sd = [r for r in rr if r["dt"] == "default"]
+        o_hd = _slope([r["h"] for r in sd], [r["error"] for r in sd])
+        q_ref = next(r["Q"] for r in rr if r["h"] == hmin and r["dt"] == dmin)
+        tm = [r for r in rr if r["h"] == hmin and r["dt"] not in ("default", dmin)]
+        o_t = _slope([r["dt"] for r in tm], [abs(r["Q"] - q_ref) for r in tm])
+        dflt = [r for r in rr if r["h"] == DEFAULT_H and r["dt"] == "default"]
+        dflt = dflt[0] if dflt else None
+        best = min((r for r in rr if np.isfinite(r["error"])), key=lambda r: r["error"])
+        failed = [f"h={r['h']:g} dt={r['dt']}: {r['status']}" for r in rows
+                  if r["case"] == name and r["status"] != "finished"]  # fmt: skip
+        summary[name] = {
+            "spatial_order": o_h,
+            "spatial_order_step_rule": o_hd,
+            "time_order": o_t,
+            "default_error": dflt["error"] if dflt else math.nan,
+            "default_wall_s": dflt["wall_s"] if dflt else math.nan,
+            "default_cpu_s": dflt["cpu_s"] if dflt else math.nan,
+            "best_error": best["error"],
+            "best_wall_s": best["wall_s"],
+            "best_setting": {"h": best["h"], "dt": best["dt"]},
+            "failed_runs": failed,
+            "default_errors_vs_h": {str(r["h"]): r["error"] for r in rr if r["dt"] == "default"},
+        }
+        print(f"{name}: spatial order {o_h:.2f} (dt = {dmin}; {o_hd:.2f} with the step rule), "
+              f"time order {o_t:.2f} "
+              f"(h = {hmin}); default (h = 1, step rule): error "
+              f"{summary[name]['default_error']:.2e} in {summary[name]['default_wall_s']:.2f} s",
+              flush=True)  # fmt: skip
+
+    figure(rows, summary, load0, out_dir)
     return {
         "rows": rows,
         "summary": summary,
