@@ -1013,8 +1013,9 @@ def write_report(
         seen = set()
         for c in r.claims:
             mark = "pass" if c.passed else "**FAIL**"
+            tol = "" if c.tolerance is None else f", tolerance {_fmt(c.tolerance)}"
             lines.append(f"- {mark} — **{_md_cell(c.name)}**: measured {_fmt(c.measured)}, "
-                         f"expected {_fmt(c.expected)}, tolerance {_fmt(c.tolerance)}.  ")  # fmt: skip
+                         f"expected {_fmt(c.expected)}{tol}.  ")  # fmt: skip
             if c.details:
                 lines.append(f"  {c.details}")
         for c in r.claims:
