@@ -126,6 +126,40 @@ def _check_circles(circles, L):
     }
 
 
+def _marker_index(offsets, curves):
+    """Marker indices of ``curves`` (k,) in order, concatenated: shape (sum of sizes,)."""
+    start = offsets[curves]
+    size = offsets[curves + 1] - start
+    first = np.cumsum(size) - size
+    return np.repeat(start - first, size) + np.arange(int(size.sum()))
+
+
+def _unchanged_curves(X, offsets, ids, winding, new_front) -> np.ndarray:
+    """For each curve of ``new_front``: the index of the old curve with the same id, winding
+    and markers (bit for bit), else -1. Vectorised over curves, shape (n_new,)."""
+    n = new_front.n_curves
+    keep = np.full(n, -1, np.int64)
+    if n == 0 or ids.size == 0:
+        return keep
+    order = np.argsort(ids, kind="stable")
+    pos = np.minimum(np.searchsorted(ids[order], new_front.ids), ids.size - 1)
+    oc = order[pos]
+    new_size = np.diff(new_front.offsets)
+    cand = (ids[oc] == new_front.ids) & (np.diff(offsets)[oc] == new_size)
+    cand &= np.all(winding[oc] == new_front.winding, axis=1)
+    c = np.flatnonzero(cand)
+    if c.size == 0:
+        return keep
+    same = np.all(
+        X[_marker_index(offsets, oc[c])] == new_front.points[_marker_index(new_front.offsets, c)],
+        axis=1,
+    )
+    first = np.cumsum(new_size[c]) - new_size[c]
+    ok = np.logical_and.reduceat(same, first)
+    keep[c[ok]] = oc[c[ok]]
+    return keep
+
+
 class Simulation:
     r"""Sharp-interface front tracking of all interfaces of a periodic box.
 
@@ -179,6 +213,15 @@ class Simulation:
         with ``switcher``. Default ``"polygons"`` (the behaviour without switching).
     switcher : sharpfront.hybrid.ModelSwitcher, optional
         The ``"auto"`` policy (default ``ModelSwitcher()``); runs as the first tracker.
+    vanish : {"exact", "step"}
+        How a signed circle that reaches :math:`R = 0` is handled. ``"exact"`` (default): the
+        whole state is advanced to the vanishing time, located by a secant search on trial
+        steps (each an O(M) step of every curve), and the step ramp restarts. ``"step"``: the
+        circle is dropped from the closure of the step in which it vanishes (its area at the
+        new time level is 0 either way), so one ordinary step (plus one trial step) passes
+        through any number of vanishings; the closure stays exact, the logged time is the
+        linear interpolation of :math:`R^2` within the step, and :math:`n_g` near the event is
+        first-order accurate in the step. For coarsening runs with many vanishings.
     """
 
     def __init__(
@@ -198,6 +241,7 @@ class Simulation:
         small_loops: str = "stop",
         model: str = "polygons",
         switcher=None,
+        vanish: str = "exact",
         _restore: dict | None = None,
     ):
         from .geometry import segment_intersections
@@ -211,6 +255,9 @@ class Simulation:
             raise ValueError(f"closure = {closure!r}; allowed values: 'area', 'reservoir'")
         if not math.isclose(front.L, params.L, rel_tol=1e-12):
             raise ValueError(f"front.L = {front.L!r} differs from params.L = {params.L!r}")
+        if vanish not in ("exact", "step"):
+            raise ValueError(f"vanish = {vanish!r}; allowed values: 'exact', 'step'")
+        self.vanish = vanish
         if small_loops not in ("stop", "demote"):
             raise ValueError(f"small_loops = {small_loops!r}; allowed values: 'stop', 'demote'")
         lo, hi = (float(b) for b in remesh_bounds)
@@ -302,12 +349,14 @@ class Simulation:
             st.dt_prev = old.dt_prev
             if keep_prev is not None:
                 # keep history of curves that did not change (mapping new curve -> old curve)
-                for c, oc in enumerate(keep_prev):
-                    if oc >= 0:
-                        a0, a1 = st.offsets[c], st.offsets[c + 1]
-                        b0, b1 = old.offsets[oc], old.offsets[oc + 1]
-                        st.Xp[a0:a1] = old.Xp[b0:b1]
-                        st.has_prev[c] = old.has_prev[oc]
+                keep_prev = np.asarray(keep_prev, np.int64)
+                c = np.flatnonzero(keep_prev >= 0)
+                if c.size:
+                    oc = keep_prev[c]
+                    dst = _marker_index(st.offsets, c)
+                    src = _marker_index(old.offsets, oc)
+                    st.Xp[dst] = old.Xp[src]
+                    st.has_prev[c] = old.has_prev[oc]
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
@@ -609,17 +658,9 @@ class Simulation:
         fr = self.front
         self.topology.needs_surgery(fr, self.spacing)  # also tells the hook the spacing
         new_front, new_circles = self.topology.apply(fr, self.t, self.event_log)
-        old_ids = {int(i): k for k, i in enumerate(self._ids)}
-        old_sizes = np.diff(self.state.offsets)
-        keep = np.full(new_front.n_curves, -1, np.int64)
-        for c in range(new_front.n_curves):
-            oc = old_ids.get(int(new_front.ids[c]), -1)
-            if oc >= 0 and old_sizes[oc] == new_front.offsets[c + 1] - new_front.offsets[c]:
-                o0 = self.state.offsets[oc]
-                if np.array_equal(
-                    self.state.X[o0 : o0 + old_sizes[oc]], new_front.curve(c)
-                ) and np.array_equal(self._winding[oc], new_front.winding[c]):
-                    keep[c] = oc
+        keep = _unchanged_curves(
+            self.state.X, self.state.offsets, self._ids, self._winding, new_front
+        )
         self._set_front(new_front, keep_prev=keep)
         self._next_id = max(self._next_id, new_front.next_id)
         if new_circles:
@@ -669,6 +710,56 @@ class Simulation:
             )
         self._remove_circles(gone)
         return True
+
+    def _vanish_in_step(self, dt: float, kw: dict, t_next: float):
+        """``vanish="step"``: one step of ``dt`` with every circle that vanishes in it dropped.
+
+        Trial steps (allowing negative :math:`R^2`) find the set of circles that vanish within
+        the step; the step is then redone without them, so the closure holds exactly at the new
+        level. Returns the stepper's ``(steps, flag, f, disp, curve)`` of the accepted step, or
+        None when no step could be committed (the caller shrinks the step).
+        """
+        st0 = self.state
+        k = st0.S.size
+        gone = np.zeros(k, bool)
+        s_end = np.full(k, np.nan)  # R^2 at the end of the first trial that saw it negative
+        for _ in range(k + 1):
+            st = st0.copy()
+            keep = ~gone
+            st.S, st.Sp = st.S[keep].copy(), st.Sp[keep].copy()
+            st.csign, st.chas_prev = st.csign[keep].copy(), st.chas_prev[keep].copy()
+            res = st.advance(dt, 1, allow_negative_circles=True, **kw)
+            if res[0] == 0:
+                return None
+            neg = st.S <= 0.0
+            if not np.any(neg):
+                break
+            idx = np.flatnonzero(keep)[neg]
+            s_end[idx] = st.S[neg]
+            gone[idx] = True
+        else:  # pragma: no cover - each pass drops at least one circle
+            return None
+        steps, flag, f, disp, curve = res
+        S0 = st0.S
+        for j in np.flatnonzero(gone):
+            frac = S0[j] / (S0[j] - s_end[j]) if S0[j] - s_end[j] > 0 else 1.0
+            kind = "vanish" if st0.csign[j] > 0 else "hole_vanish"
+            self.event_log.append(
+                self.t + min(max(frac, 0.0), 1.0) * dt,
+                kind,
+                (int(self._cids[j]),),
+                (),
+                self._centers[j, 0],
+                self._centers[j, 1],
+                "located within the step (vanish='step')",
+            )
+        self._centers, self._cids = self._centers[~gone].copy(), self._cids[~gone].copy()
+        self.state = st
+        self._f = f
+        t_new = self.t + dt
+        self.t = t_next if abs(t_new - t_next) <= 1e-12 * max(1.0, abs(t_next)) else t_new
+        self.step_count += 1
+        return steps, flag, f, disp, curve
 
     # ------------------------------------------------------------------ the run loop
     def run(self, t_end: float, trackers=(), snapshot_times=None) -> SimulationResult:
@@ -794,7 +885,20 @@ class Simulation:
                 else:
                     status, message = self._small_loop(curve)
             elif flag == Flag.CIRCLE_VANISH:
-                if not self._vanish_circles(dt_eff, kw):
+                if self.vanish == "step":
+                    r2 = self._vanish_in_step(dt_eff, kw, t_next)
+                    if r2 is None:
+                        self._dt_scale *= 0.5  # no step could be committed: retry smaller
+                    else:
+                        steps = max(steps, 1)
+                        if r2[1] == Flag.REMESH:
+                            self._remesh()
+                        elif r2[1] == Flag.SMALL_LOOP:
+                            if self.topology is not None:
+                                self._apply_topology()
+                            else:
+                                status, message = self._small_loop(r2[4])
+                elif not self._vanish_circles(dt_eff, kw):
                     self._dt_scale *= 0.5  # the trial step was rejected: retry smaller
             elif flag == Flag.TOO_FAR:
                 # shrink the step so one step stays within the hook's displacement budget

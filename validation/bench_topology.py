@@ -7,8 +7,10 @@ The run advances in slices of simulated time until at most ``N0 / 100`` clusters
 and circles counted together). Reported: wall time to the target, the time spent inside the
 topology hook (detection and surgery separately), steps, events per kind, markers over time.
 
-``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0. The run stops at 600 s wall (the target) and reports how far it
-got if the target count is not reached by then.
+``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0;
+``BENCH_TOPOLOGY_VANISH`` (``step``, the default, or ``exact``) picks the Simulation's circle
+vanishing mode. The run stops at 600 s wall (the target) and reports how far it got if the
+target count is not reached by then.
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000 if quick else 10_000))
     target = N0 // 100
+    vanish = os.environ.get("BENCH_TOPOLOGY_VANISH", "step")
     wall_cap = 600.0  # the target itself: report how far the run got if it is not reached
     h = 1.0
     rng = np.random.default_rng(44)
@@ -71,9 +74,10 @@ def bench(quick: bool, out_dir: Path) -> dict:
     t_scene = time.perf_counter() - t0
     top = _timed_topology()
     t0 = time.perf_counter()
-    sim = Simulation(front, p, closure="area", spacing=h, topology=top)
+    sim = Simulation(front, p, closure="area", spacing=h, topology=top, vanish=vanish)
     t_init = time.perf_counter() - t0
     rows = []
+    load0 = os.getloadavg()
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     t_sim = 0.0
@@ -130,6 +134,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
     plt.close(fg)
     out = {
         "N0": N0,
+        "vanish": vanish,
+        "loadavg_start": load0,
+        "loadavg_end": os.getloadavg(),
         "target": target,
         "L": L,
         "spacing": h,
@@ -149,7 +156,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "rows": rows,
     }
     print(
-        f"{N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
+        f"[vanish={vanish}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
         f"(target <= 600 s); "
         f"topology: detect {top.t_detect:.1f} s / {top.n_detect} calls, apply {top.t_apply:.1f} s"
         f" / {top.n_apply} calls; {steps} steps; events {kinds}"
