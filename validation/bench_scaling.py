@@ -156,7 +156,7 @@ _STARTUP = textwrap.dedent(
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=60.0)
     fr = scenes.two_circles(60.0, 10.0, 4.0, 6.0, spacing=0.5)
     sim = Simulation(fr, p, closure="area", spacing=0.5, topology=Topology())
-    res = sim.run(12.0)
+    res = sim.run(20.0)  # the small circle vanishes at t = 13.9 (ODE)
     kinds = sorted({r[1] for r in sim.event_log.rows()})
     print("RESULT", time.perf_counter() - t0, t_import, res.status, ",".join(kinds))
     """
@@ -301,6 +301,10 @@ def ensemble_study(quick: bool) -> dict:
     for meth, setting in (("ensemble", "eta=0.01"), ("numpy RK4 (fixed dt)", "dt=0.03"),
                           ("solve_ivp RK45 + events", "rtol=1e-06")):  # fmt: skip
         rr = [r for r in rows if r["method"] == meth and r["setting"] == setting]
+        if meth == "ensemble" and sum(r["N"] >= 100_000 for r in rr) >= 2:
+            # below n_event (2000) clusters the ensemble steps event by event (~1 ms per
+            # vanishing), which dominates runs that end there: fit the batch-mode sizes only
+            rr = [r for r in rr if r["N"] >= 100_000]
         if len(rr) >= 2:
             expo[f"{meth} {setting}"] = _fit([r["N"] for r in rr], [r["cpu_s"] for r in rr])
     print("ensemble study: CPU cost exponents in N:", expo, flush=True)
