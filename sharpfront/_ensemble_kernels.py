@@ -571,3 +571,90 @@ def _merge_pairs(S, xy, ids, L, pairs, next_id, ev_parents, ev_child, ev_xy):
         parent[b] = a
         k += 1
     return k
+
+
+@njit
+def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
+    """:func:`_t_step` for S sorted ascending (no coalescence: radii never cross).
+
+    The doomed clusters are then the prefix ``S[:nd]`` with ``S < theta h``, and the RK4
+    loops run branch-free over ``S[nd:]``. Returns ``(status, n_vanished, g_start, g_end, nd)``;
+    status 3 means a prefix cluster is not subcritical (use :func:`_t_step` instead).
+    """
+    n = S.size
+    g0 = _closure_g(closure, float(n), sum_r0, sum_s0, ga, gb)
+    nv = 0
+    nd = 0
+    vr_half = 0.0
+    vs_half = 0.0
+    vn_half = 0.0
+    vr_end = 0.0
+    vs_end = 0.0
+    vn_end = 0.0
+    lim = theta * h
+    while nd < n and S[nd] < lim:
+        t, rh, re = _doomed_path(math.sqrt(S[nd]), g0, gdot, n_sub, h)
+        if t == np.inf:
+            return 3, 0, g0, g0, nd
+        if t > h and re == 0.0:
+            t = h
+        tv[nd] = t
+        if t <= h:
+            nv += 1
+            acc[nd] = 0.0
+        else:
+            acc[nd] = re * re
+            vr_end += re
+            vs_end += re * re
+            vn_end += 1.0
+        if t > 0.5 * h:
+            vr_half += rh
+            vs_half += rh * rh
+            vn_half += 1.0
+        nd += 1
+    n_big = n - nd
+    g1 = g0
+    sr = 0.0
+    ss = 0.0
+    for i in range(nd, n):
+        s = S[i]
+        k = 2.0 * (g1 * math.sqrt(s) - 1.0)
+        acc[i] = s + h / 6.0 * k
+        y = s + 0.5 * h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(max(y, 0.0))
+    g2 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
+    sr = 0.0
+    ss = 0.0
+    for i in range(nd, n):
+        s = S[i]
+        y = s + 0.5 * h * K[i]
+        k = 2.0 * (g2 * math.sqrt(max(y, 0.0)) - 1.0)
+        acc[i] += h / 3.0 * k
+        y = s + 0.5 * h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(max(y, 0.0))
+    g3 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
+    sr = 0.0
+    ss = 0.0
+    for i in range(nd, n):
+        s = S[i]
+        y = s + 0.5 * h * K[i]
+        k = 2.0 * (g3 * math.sqrt(max(y, 0.0)) - 1.0)
+        acc[i] += h / 3.0 * k
+        y = s + h * k
+        K[i] = k
+        ss += y
+        sr += math.sqrt(max(y, 0.0))
+    g4 = _closure_g(closure, n_big + vn_end, sr + vr_end, ss + vs_end, ga, gb)
+    smin = np.inf
+    for i in range(nd, n):
+        y = S[i] + h * K[i]
+        k = 2.0 * (g4 * math.sqrt(max(y, 0.0)) - 1.0)
+        v = acc[i] + h / 6.0 * k
+        acc[i] = v
+        smin = min(smin, v)
+    status = 0 if smin > 0.0 else 1
+    return status, nv, g0, g4, nd

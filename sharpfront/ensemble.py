@@ -9,7 +9,7 @@ density through :math:`g = \mu (n_g - n_g^{eq})`:
 
 The method (derivation and measured accuracy/speed trade-off: docs/ensemble.md):
 
-* **Event mode** (``N <= settings.n_event``): every vanishing is its own step. The final
+* **Event mode** (``N <= settings.n_event``, default 50): every vanishing is its own step. The final
   approach to the next vanishing (smallest cluster v; radii never cross, so it is always the
   smallest) is integrated with :math:`s = R_v` as the independent variable,
   :math:`dt/ds = s / (g s - 1)`, which is regular through :math:`s \to 0`; integrating to
@@ -80,11 +80,11 @@ class EnsembleSettings:
         it, ``0 <= s_tol < 1e-6``.
     """
 
-    eta: float = 0.01
+    eta: float = 0.005
     n_sub: int = 2
     n_sub_vanish: int = 4
     theta: float = 3.0
-    n_event: int = 2000
+    n_event: int = 50
     approach: float = 1.0
     q_t: float = 4.0
     s_tol: float = 1e-12
@@ -429,6 +429,15 @@ class CircleEnsemble:
             self._xy = c.copy()
         if self.coalescence and self._xy is None:
             raise ValueError("coalescence=True needs centers (shape (N, 2))")
+        # Without coalescence radii never cross: keep S sorted ascending, so the clusters
+        # about to vanish are always a prefix (branch-free RK4 loops, compaction by slicing).
+        self._sorted = not self.coalescence
+        if self._sorted and n > 1:
+            order = np.argsort(self._S, kind="stable")
+            self._S = np.ascontiguousarray(self._S[order])
+            self._ids = np.ascontiguousarray(self._ids[order])
+            if self._xy is not None:
+                self._xy = np.ascontiguousarray(self._xy[order])
         self._n = n
         self.t = t0
         self._gdot = 0.0
@@ -558,6 +567,9 @@ class CircleEnsemble:
             initial_overlap="merge",
             **options,
         )
+        if obj._sorted and S.size > 1:
+            order = np.argsort(S, kind="stable")
+            S = S[order]
         obj._S[: S.size] = S  # bit-exact (sqrt then square is not)
         obj._cache = None
         obj._A0 = float(arrays["A0"])
@@ -640,8 +652,8 @@ class CircleEnsemble:
             self._max_cons_err = max(self._max_cons_err, err)
 
     def _batch_step(self, t_target, n_stop):
-        """One batch step (RK4 in t with in-step vanishing). Returns True if taken."""
-        from ._ensemble_kernels import _t_step
+        """One batch step (RK4 in t with in-step vanishing)."""
+        from ._ensemble_kernels import _t_step, _t_step_sorted
 
         st = self.settings
         n = self._n
@@ -651,25 +663,19 @@ class CircleEnsemble:
         tv = self._tv[:n]
         h = min(self._h_max(), t_target - self.t)
         ss0, sr0 = self._state_sums()
+        nd = -1
+        args = (self._code, self._ga, self._gb, self._gdot, st.theta, st.n_sub_vanish, tv, acc, K)
         for _ in range(60):
-            status, nv, g0, g1 = _t_step(
-                S,
-                ss0,
-                sr0,
-                h,
-                self._code,
-                self._ga,
-                self._gb,
-                self._gdot,
-                st.theta,
-                st.n_sub_vanish,
-                tv,
-                acc,
-                K,
-            )
+            status = 3
+            if self._sorted:
+                status, nv, g0, g1, nd = _t_step_sorted(S, ss0, sr0, h, *args)
+            if status == 3:
+                nd = -1
+                status, nv, g0, g1 = _t_step(S, ss0, sr0, h, *args)
             if status == 0 and n_stop is not None and n - nv < n_stop:
                 # stop exactly at the vanishing that brings N to n_stop
-                tvs = np.sort(tv[tv <= h])
+                m = nd if nd >= 0 else n
+                tvs = np.sort(tv[:m][tv[:m] <= h])
                 h_stop = float(tvs[n - n_stop - 1])
                 if h_stop > 0.0:
                     h = h_stop
@@ -680,14 +686,31 @@ class CircleEnsemble:
             h *= 0.5
         else:
             raise RuntimeError("batch step failed repeatedly")
-        gone = tv <= h
-        if nv:
-            self._events.add_vanish(self.t + tv[gone], self._ids[:n][gone])
         # the new values are in the work buffer: swap buffers instead of copying
         self._S, self._acc = self._acc, self._S
         t_new = self.t + h if h < t_target - self.t else t_target
-        self._finish_step(t_new, g0, g1, h, gone if nv else None)
-        return True
+        if nd < 0:
+            gone = tv <= h
+            if nv:
+                self._events.add_vanish(self.t + tv[gone], self._ids[:n][gone])
+            self._finish_step(t_new, g0, g1, h, gone if nv else None)
+            return
+        if nv:
+            gone = tv[:nd] <= h
+            ids = self._ids
+            self._events.add_vanish(self.t + tv[:nd][gone], ids[:nd][gone])
+            if not np.all(gone[:nv]):
+                # not a clean prefix (round-off ties): move the prefix survivors right
+                keep = ~gone
+                self._S[nv:nd] = self._S[:nd][keep]
+                ids[nv:nd] = ids[:nd][keep]
+            self._S = self._S[nv:]
+            self._ids = self._ids[nv:]
+            self._acc = self._acc[nv:]
+            self._K = self._K[nv:]
+            self._tv = self._tv[nv:]
+            self._n = n - nv
+        self._finish_step(t_new, g0, g1, h)
 
     def _event_step(self, t_target):
         """One event-mode step: a final approach to the next vanishing, or a plain t-step."""
