@@ -193,15 +193,22 @@ def _ens_radii(n: int) -> np.ndarray:
     return np.random.default_rng(2002).uniform(0.5, 1.5, n)
 
 
-def ensemble_t(n: int, **settings) -> tuple[float, float, float]:
-    """t(N/10) of :class:`sharpfront.ensemble.CircleEnsemble` (area closure): (t, wall, CPU)."""
+def ensemble_t(n: int, **settings) -> tuple[float, float, float, float]:
+    """t(N/10) of :class:`sharpfront.ensemble.CircleEnsemble` (area closure): (t, wall, CPU,
+    t_series). ``t`` is the (N - N/10)-th vanishing time of the event log (located inside the
+    step); ``t_series`` is ``EnsembleResult.time_of_count``, which reads the step-end series and
+    is therefore quantised to the macro step."""
     from sharpfront.ensemble import CircleEnsemble
 
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=1e4)
     R = _ens_radii(n)
     t0, c0 = time.perf_counter(), time.thread_time()
     res = CircleEnsemble(R, p, closure="area", **settings).run(n_stop=n // 10)
-    return res.time_of_count(n // 10), time.perf_counter() - t0, time.thread_time() - c0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    k = n - n // 10  # vanishings needed (no coalescence)
+    vt = np.sort(np.asarray(res.events.vanish_t))
+    t = float(vt[k - 1]) if vt.size >= k else math.nan
+    return t, wall, cpu, res.time_of_count(n // 10)
 
 
 def ivp_events_t(n: int, rtol: float, method: str = "RK45") -> tuple[float, float, float]:
@@ -260,6 +267,7 @@ def ensemble_study(quick: bool) -> dict:
     Ns = [1000, 10_000] if quick else [1000, 10_000, 100_000, 1_000_000]
     rows = []
     ensemble_t(200)  # warm-up (numba cache load)
+    # settings: eta as swept; the ensemble's own defaults are used for everything else
     exact = {}
     # independent reference at N = 1000: solve_ivp DOP853, rtol 1e-12, event by event
     t_ex, w, c = ivp_events_t(1000, 1e-12, "DOP853")
@@ -269,14 +277,16 @@ def ensemble_study(quick: bool) -> dict:
     for n in Ns:
         etas = [0.05, 0.02, 0.01, 0.005] if n <= 100_000 else [0.05, 0.02, 0.01]
         eta_ref = 0.001 if n <= 100_000 else 0.002
-        t_ref, w, c = ensemble_t(n, eta=eta_ref, n_sub=4, n_sub_vanish=16)
+        t_ref, w, c, ts = ensemble_t(n, eta=eta_ref, n_sub=4, n_sub_vanish=16)
         ref = exact.get(n, t_ref)
         rows.append({"method": "ensemble (tight reference)", "N": n, "setting": f"eta={eta_ref}",
-                     "t": t_ref, "wall_s": w, "cpu_s": c, "error": abs(t_ref / ref - 1)})  # fmt: skip
+                     "t": t_ref, "wall_s": w, "cpu_s": c, "error": abs(t_ref / ref - 1),
+                     "t_series": ts, "error_series": abs(ts / ref - 1)})  # fmt: skip
         for eta in etas:
-            t, w, c = ensemble_t(n, eta=eta)
+            t, w, c, ts = ensemble_t(n, eta=eta)
             rows.append({"method": "ensemble", "N": n, "setting": f"eta={eta}", "t": t,
-                         "wall_s": w, "cpu_s": c, "error": abs(t / ref - 1)})  # fmt: skip
+                         "wall_s": w, "cpu_s": c, "error": abs(t / ref - 1), "t_series": ts,
+                         "error_series": abs(ts / ref - 1)})  # fmt: skip
         if n <= (1000 if quick else 3000):
             for rtol in (1e-3, 1e-6, 1e-9):
                 t, w, c = ivp_events_t(n, rtol)
@@ -291,7 +301,8 @@ def ensemble_study(quick: bool) -> dict:
         for r in rows:
             if r["N"] == n:
                 print(f"ensemble study N = {n:8d} {r['method']:28s} {r['setting']:11s}: "
-                      f"t(N/10) = {r['t']:.10g}, error {r.get('error', 0.0):.2e}, "
+                      f"t(N/10) = {r['t']:.10g}, error {r.get('error', 0.0):.2e} "
+                      f"(step-end series: {r.get('error_series', math.nan):.1e}), "
                       f"{r['cpu_s']:.3f} s CPU", flush=True)  # fmt: skip
     if not quick:  # one more solve_ivp size for its cost exponent
         t, w, c = ivp_events_t(3000, 1e-6)
@@ -312,7 +323,8 @@ def ensemble_study(quick: bool) -> dict:
             "notes": "t(N/10): time at which N/10 clusters are left, area closure, R0 uniform "
             "in [0.5, 1.5]; error against solve_ivp DOP853 rtol 1e-12 (event by event) at "
             "N = 1000, against the ensemble's tight setting (eta 1e-3 or 2e-3, n_sub 4, "
-            "n_sub_vanish 16) above"}  # fmt: skip
+            "n_sub_vanish 16) above; the ensemble's t is its (N - N/10)-th logged vanishing "
+            "time; error_series is that of EnsembleResult.time_of_count (step ends)"}  # fmt: skip
 
 
 def _ensemble_figure(ens: dict, out_dir: Path) -> None:
