@@ -264,6 +264,17 @@ def _close_pairs_kernel(
                         rr = hl[i] + hl[j] + dist
                         if ex * ex + ey * ey >= rr * rr:
                             continue
+                        # the cheap conjunctive tests first (same results, fewer exact distances)
+                        if antiparallel_only:
+                            dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
+                                b[i, 1] - a[i, 1]
+                            ) * (b[j, 1] - a[j, 1])
+                            if dot > 0.0:
+                                continue
+                        if seg_curve[i] == seg_curve[j]:
+                            g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                            if g < arc_min:
+                                continue
                         d2 = _seg_seg_dist2(
                             a[i, 0],
                             a[i, 1],
@@ -276,16 +287,6 @@ def _close_pairs_kernel(
                         )
                         if d2 >= d2max:
                             continue
-                        if seg_curve[i] == seg_curve[j]:
-                            g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
-                            if g < arc_min:
-                                continue
-                        if antiparallel_only:
-                            dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
-                                b[i, 1] - a[i, 1]
-                            ) * (b[j, 1] - a[j, 1])
-                            if dot > 0.0:
-                                continue
                         if fill:
                             out_i[cnt] = i
                             out_j[cnt] = j

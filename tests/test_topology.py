@@ -269,8 +269,12 @@ def test_random_scenes_surgery(seed, overlap):
 
 @pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**32 - 1), closure=st.sampled_from(["area", "reservoir"]))
-def test_random_scenes_through_simulation(seed, closure):
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    closure=st.sampled_from(["area", "reservoir"]),
+    vanish=st.sampled_from(["exact", "step"]),
+)
+def test_random_scenes_through_simulation(seed, closure, vanish):
     from sharpfront import Params
     from sharpfront.simulation import Simulation
 
@@ -282,7 +286,7 @@ def test_random_scenes_through_simulation(seed, closure):
     A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
     eps = min(0.9, A / Lb**2 + 0.05 + rng.uniform(0.0, 0.15))
     p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
-    sim = Simulation(f, p, closure=closure, spacing=H, topology=top, circles=circ)
+    sim = Simulation(f, p, closure=closure, spacing=H, topology=top, circles=circ, vanish=vanish)
     r = sim.run(300.0)
     assert r.status == "finished", r.message
     cons = r.area + (r.ng * Lb**2 if closure == "reservoir" else 0.0)
@@ -326,3 +330,140 @@ def test_check_fraction_validated():
     with pytest.raises(ValueError, match="check_fraction"):
         Topology(check_fraction=0.0)
     assert Topology(check_fraction=0.05).max_step_displacement(1.0) == pytest.approx(0.05)
+
+
+# ---------------------------------------------------------------------- run-loop performance paths
+def _component_event(q):
+    def e(_, y):
+        return y[q]
+
+    e.terminal, e.direction = True, -1
+    return e
+
+
+def _circle_ode_vanish_times(R0, t_end):
+    """Reference: clusters dR/dt = f - 1/R under the area closure (f = n / sum R over the n
+    living circles), integrated by solve_ivp event by event; {index: vanishing time}."""
+    from scipy.integrate import solve_ivp
+
+    alive = np.ones(R0.size, bool)
+    S = np.asarray(R0, float) ** 2
+    t, out = 0.0, {}
+    while alive.sum() > 1 and t < t_end:
+        idx = np.flatnonzero(alive)
+
+        def rhs(_, y):
+            R = np.sqrt(np.maximum(y, 0.0))
+            return 2.0 * (R * (y.size / R.sum()) - 1.0)
+
+        evs = [_component_event(q) for q in range(idx.size)]
+        sol = solve_ivp(rhs, (t, t_end), S[idx], rtol=1e-12, atol=1e-13, events=evs)
+        S[idx] = sol.y[:, -1]
+        hit = [q for q in range(idx.size) if sol.t_events[q].size]
+        if not hit:
+            break
+        t = sol.t[-1]
+        for q in hit:
+            out[int(idx[q])] = t
+            alive[idx[q]] = False
+            S[idx[q]] = 0.0
+    return out
+
+
+@pytest.mark.parametrize("vanish, tol", [("exact", 1.5e-3), ("step", 2e-3)])
+def test_circle_vanishing_modes_against_ode(vanish, tol):
+    """40 competing circles (area closure): every vanishing time agrees with the N-circle ODE
+    (measured 4.7e-4 exact, 6.7e-4 step at the default step h^2/2 = 0.125); the closure holds to
+    round-off; both modes find the same circles gone."""
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    rng = np.random.default_rng(3)
+    k = 40
+    R0 = rng.uniform(2.0, 6.0, k)
+    circ = {"centers": rng.uniform(0, L, (k, 2)), "radii": R0, "ids": np.arange(k),
+            "sign": np.ones(k, np.int64)}  # fmt: skip
+    ref = _circle_ode_vanish_times(R0, 80.0)
+    sim = Simulation(FrontState.empty(L), p, closure="area", spacing=0.5, circles=circ,
+                     vanish=vanish)  # fmt: skip
+    res = sim.run(80.0)
+    assert res.success
+    ev = sim.event_log
+    tv = {int(pa[0]): t for t, pa, kd in zip(ev.time, ev.parents, ev.kind) if kd == "vanish"}
+    assert set(tv) == {i for i, t in ref.items() if t < 80.0} and len(tv) >= 20
+    err = max(abs(tv[i] / ref[i] - 1.0) for i in tv)
+    assert err <= tol, err
+    assert np.max(np.abs(res.area / res.area[0] - 1.0)) <= 1e-13
+
+
+def test_vanish_step_mode_with_polygons_and_topology():
+    """vanish='step' with polygons and the hook: small loops are handed off and vanish, the
+    closure holds to round-off (both closures), and the vanishings match vanish='exact' in
+    number, order and time (to 1e-2 relative)."""
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation
+
+    rng = np.random.default_rng(7)
+    loops = []
+    for cx in range(4):
+        for cy in range(4):
+            loops.append(circle((12.5 + 25 * cx, 12.5 + 25 * cy), rng.uniform(3.0, 7.0)))
+    f = FrontState.from_curves(loops, L)
+    for closure in ("area", "reservoir"):
+        p = Params(n_star=0.2, C=0.3125, eps=f.precipitate_area() / L**2 + 0.04, L=L)
+        out = {}
+        for vanish in ("exact", "step"):
+            sim = Simulation(f, p, closure=closure, spacing=H, topology=Topology(), vanish=vanish)
+            r = sim.run(150.0)
+            assert r.success, r.message
+            cons = r.area + (r.ng * L**2 if closure == "reservoir" else 0.0)
+            assert np.max(np.abs(cons - cons[0])) <= 1e-11 * cons[0]
+            ev = sim.event_log
+            out[vanish] = [(pa[0], t) for t, pa, kd in zip(ev.time, ev.parents, ev.kind)
+                           if kd == "vanish"]  # fmt: skip
+            assert check_front(sim.front) == []
+        assert len(out["exact"]) >= 3
+        assert [i for i, _ in out["exact"]] == [i for i, _ in out["step"]]
+        te = np.array([t for _, t in out["exact"]])
+        ts = np.array([t for _, t in out["step"]])
+        assert np.max(np.abs(ts / te - 1.0)) <= 1e-2
+
+
+def test_unchanged_curve_mapping_matches_loop(rng):
+    """The vectorised old-curve mapping of the run loop equals the per-curve comparison."""
+    from sharpfront.simulation import _unchanged_curves
+
+    for _ in range(20):
+        f, _ = naive.random_scene(rng, L=60.0, h=H)
+        if f.n_curves == 0:
+            continue
+        order = rng.permutation(f.n_curves)
+        curves = [f.curve(c).copy() for c in order]
+        ids = f.ids[order].copy()
+        for q in range(len(curves)):
+            u = rng.uniform()
+            if u < 0.2:
+                curves[q][rng.integers(curves[q].shape[0])] += 1e-9  # moved marker
+            elif u < 0.3:
+                ids[q] = f.next_id + q  # new id
+            elif u < 0.4:
+                curves[q] = curves[q][:-1]  # fewer markers
+        g = FrontState.from_curves(curves, f.L, f.winding[order], ids, f.background)
+        got = _unchanged_curves(f.points, f.offsets, f.ids, f.winding, g)
+        want = np.full(g.n_curves, -1)
+        for c in range(g.n_curves):
+            for oc in range(f.n_curves):
+                if (f.ids[oc] == g.ids[c] and np.array_equal(f.curve(oc), g.curve(c))
+                        and np.array_equal(f.winding[oc], g.winding[c])):  # fmt: skip
+                    want[c] = oc
+        np.testing.assert_array_equal(got, want)
+
+
+def test_vanish_mode_validated():
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    with pytest.raises(ValueError, match="vanish"):
+        Simulation(FrontState.from_curves([circle((50, 50), 10)], L), p, vanish="later")
