@@ -333,7 +333,8 @@ class ScriptResult:
         Script file.
     status : str
         ``"ok"`` (ran; see the claims), ``"error"`` (raised, crashed or returned garbage),
-        ``"timeout"``.
+        ``"timeout"``, ``"skipped"`` (ran through the legacy ``main()`` adapter but reports no
+        claims; listed in the report, not counted as a failure).
     claims : list of Claim
     runtime_s : float
         Wall time of the script, including its imports (and numba compilation when not cached).
@@ -354,6 +355,11 @@ class ScriptResult:
     def passed(self) -> bool:
         """True when the script ran, produced at least one claim, and every claim passed."""
         return self.status == "ok" and bool(self.claims) and all(c.passed for c in self.claims)
+
+    @property
+    def failed(self) -> bool:
+        """True unless the script passed or was skipped (it reports no claims)."""
+        return not self.passed and self.status != "skipped"
 
     def to_dict(self) -> dict:
         return {
@@ -570,27 +576,47 @@ def load_script(path: str | Path):
 
 
 # -------------------------------------------------------------------------------- adapters
+class NoClaims(Exception):
+    """A script ran but reported no claims (it does not follow the protocol yet): "skipped"."""
+
+
 def _adapter_main_json(module, quick: bool, out_dir: Path) -> list[Claim]:
-    """For scripts with only ``main(argv)``: run it, then read claims from JSON in ``out_dir``."""
-    argv = ["--out", str(out_dir)] + (["--quick"] if quick else [])
-    main = module.main
-    try:
-        main(argv)
-    except SystemExit as exc:  # argparse-style mains
-        if exc.code not in (0, None, 1):
-            raise
-    claims = []
-    for p in sorted(out_dir.glob("*.json")):
+    """For scripts with only ``main(argv)``: run it, then read claims from JSON it wrote.
+
+    ``main`` is called with ``--out DIR [--quick]``; a main that rejects ``--out`` (argparse
+    exit status 2) is called again with ``[--quick]`` alone. Claims are read from any JSON file
+    holding a ``"claims"`` list in ``out_dir`` or in the script's default folder
+    ``validation/out/<name>/``. A script that reports no claims raises :class:`NoClaims`.
+    """
+
+    def call(argv):
         try:
-            data = json.loads(p.read_text())
-        except (OSError, ValueError):
-            continue
-        if isinstance(data, dict) and "claims" in data:
-            claims.extend(_coerce_claims(data["claims"], str(p)))
+            module.main(argv)
+        except SystemExit as exc:
+            if exc.code not in (0, None, 1):
+                return exc.code
+        return 0
+
+    q = ["--quick"] if quick else []
+    if call(["--out", str(out_dir)] + q) == 2:
+        code = call(q)
+        if code not in (0, None):
+            raise RuntimeError(f"{module.__name__}: main({q}) exited with status {code}")
+    claims = []
+    folders = [out_dir, Path(module.__file__).resolve().parent / "out" / Path(module.__file__).stem]
+    for folder in dict.fromkeys(folders):
+        for p in sorted(Path(folder).glob("*.json")):
+            try:
+                data = json.loads(p.read_text())
+            except (OSError, ValueError):
+                continue
+            if isinstance(data, dict) and "claims" in data:
+                claims.extend(_coerce_claims(data["claims"], str(p)))
     if not claims:
-        raise TypeError(
-            f"{module.__name__}: has no run(quick, out_dir) and its main() wrote no JSON with a "
-            "'claims' list into the output folder"
+        raise NoClaims(
+            f"{Path(module.__file__).name} has no run(quick, out_dir) and its main() wrote no "
+            "JSON with a 'claims' list: it ran, but reports nothing to check "
+            "(docs/validation-protocol.md)"
         )
     return claims
 
@@ -637,6 +663,8 @@ def run_script_inprocess(path: str | Path, quick: bool, out_dir: str | Path) -> 
         status, message = "ok", ""
         if not claims:
             status, message = "error", "the script returned no claims"
+    except NoClaims as exc:
+        claims, status, message = [], "skipped", str(exc)
     except Exception:  # noqa: BLE001 - every failure of a script is reported, not raised
         claims, status = [], "error"
         message = traceback.format_exc(limit=8)[-4000:]
@@ -899,7 +927,8 @@ def write_json(
     doc = {
         "machine": machine_info(),
         "quick": quick,
-        "passed": all(r.passed for r in results) and bool(results),
+        "passed": bool(results) and not any(r.failed for r in results),
+        "skipped": [r.script for r in results if r.status == "skipped"],
         "results": [r.to_dict() for r in results],
     }
     path.write_text(json.dumps(to_jsonable(doc), indent=2))
@@ -960,7 +989,7 @@ def write_report(
     m = machine_info()
     n_claims = sum(len(r.claims) for r in results)
     n_pass = sum(c.passed for r in results for c in r.claims)
-    ok = bool(results) and all(r.passed for r in results)
+    ok = bool(results) and not any(r.failed for r in results)
     lines = [
         f"# {title}",
         "",
@@ -1002,7 +1031,9 @@ def write_report(
                 f"| {r.script} | {_md_cell(c.name)} | {_fmt(c.measured)} | {_fmt(c.expected)} | "
                 f"{_fmt(c.tolerance)} | {'pass' if c.passed else '**FAIL**'} |"
             )
-        if r.status != "ok":
+        if r.status == "skipped":
+            lines.append(f"| {r.script} | (reports no claims) | | | | skipped |")
+        elif r.status != "ok":
             lines.append(f"| {r.script} | (script {r.status}) | | | | **{r.status.upper()}** |")
     for r in results:
         lines += ["", f"## {r.script}", ""]

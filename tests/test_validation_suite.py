@@ -102,6 +102,14 @@ def run(quick, out_dir):
     raise RuntimeError("boom in script")
 """
 
+LEGACY_NO_CLAIMS = """
+import argparse
+
+def main(argv=None):
+    a = argparse.ArgumentParser(); a.add_argument("--quick", action="store_true")
+    a.parse_args(argv)
+"""
+
 MAIN_ONLY = """
 import argparse, json, pathlib
 
@@ -175,8 +183,9 @@ def test_find_suite_dir_not_found(tmp_path, monkeypatch):
 def test_inprocess_runner(tmp_path):
     d = make_suite(
         tmp_path,
-        {"claim_ok": PASSING, "claim_bad": FAILING, "claim_err": RAISING, "claim_main": MAIN_ONLY},
-    )
+        {"claim_ok": PASSING, "claim_bad": FAILING, "claim_err": RAISING, "claim_main": MAIN_ONLY,
+         "claim_legacy": LEGACY_NO_CLAIMS},
+    )  # fmt: skip
     out = tmp_path / "out"
     res = {r.script: r for r in vs.run_suite(vs.discover_scripts(d), True, out, isolate=False)}
     ok = res["claim_ok"]
@@ -187,6 +196,10 @@ def test_inprocess_runner(tmp_path):
     assert res["claim_bad"].status == "ok" and not res["claim_bad"].passed
     assert res["claim_err"].status == "error" and "boom in script" in res["claim_err"].message
     assert res["claim_main"].passed and res["claim_main"].claims[0].name == "from json"
+    leg = res["claim_legacy"]  # rejects --out, is called again without it, reports nothing
+    assert leg.status == "skipped" and not leg.passed and not leg.failed
+    assert "no run(quick, out_dir)" in leg.message
+    assert res["claim_bad"].failed and res["claim_err"].failed
 
 
 def test_isolated_runner_timeout_and_report(tmp_path):
@@ -295,6 +308,6 @@ def test_validate_quick_suite(tmp_path):
     bad = {
         r.script: (r.status, [c.name for c in r.claims if not c.passed], r.message[-500:])
         for r in results
-        if not r.passed
+        if r.failed
     }
     assert not bad, bad

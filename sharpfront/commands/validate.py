@@ -80,6 +80,8 @@ def main(args) -> int:
         print(f"json: {args.json}")
     n = sum(len(r.claims) for r in results)
     n_ok = sum(c.passed for r in results for c in r.claims)
-    bad = [r.script for r in results if not r.passed]
-    print(f"{n_ok}/{n} claims passed" + (f"; failing scripts: {', '.join(bad)}" if bad else ""))
+    bad = [r.script for r in results if r.failed]
+    skipped = [r.script for r in results if r.status == "skipped"]
+    print(f"{n_ok}/{n} claims passed" + (f"; failing scripts: {', '.join(bad)}" if bad else "")
+          + (f"; skipped (no claims): {', '.join(skipped)}" if skipped else ""))  # fmt: skip
     return 0 if not bad else 1
