@@ -143,6 +143,16 @@ class Topology:
     check_fraction : float
         :meth:`max_step_displacement` is ``check_fraction * d`` (default 0.25, ``0 < . <= 0.5``):
         smaller values check more often and locate contact times more precisely.
+    approach_fraction : float, optional
+        Near-contact refinement, ``0 < approach_fraction <= check_fraction`` (default None:
+        off). When set, :meth:`needs_surgery` also finds the smallest gap :math:`g` in
+        :math:`[d, (1 + 2\,\mathrm{check\_fraction})\,d)` between facing fronts, and the next
+        :meth:`max_step_displacement` is :math:`\max(\mathrm{approach\_fraction}\,d,\
+        (g - d)/2)` when that is smaller than ``check_fraction * d``: a contact is then found
+        while the gap is at least :math:`(1 - 2\,\mathrm{approach\_fraction})\,d` (instead of
+        :math:`(1 - 2\,\mathrm{check\_fraction})\,d`), so contact times are located more
+        tightly, at the price of more checks near every close approach. The state is kept on
+        the hook: use one hook per Simulation.
     validate : bool
         Run :func:`sharpfront.validity.check_front` after every apply and raise
         ``RuntimeError`` on a problem (tests and stress runs).
@@ -159,6 +169,7 @@ class Topology:
         arc_factor: float = 2.0,
         spread: float = 3.0,
         check_fraction: float = 0.25,
+        approach_fraction=None,
         validate: bool = False,
         max_events: int = 100_000,
     ):
@@ -179,6 +190,22 @@ class Topology:
                 f"check_fraction = {check_fraction!r}; allowed range: 0 < check_fraction <= 0.5"
             )
         self.check_fraction = float(check_fraction)
+        if approach_fraction is not None:
+            if isinstance(approach_fraction, bool) or not isinstance(
+                approach_fraction, (int, float, np.integer, np.floating)
+            ):
+                raise TypeError(
+                    "approach_fraction must be a real number or None, got "
+                    f"{type(approach_fraction).__name__}"
+                )
+            if not 0.0 < float(approach_fraction) <= self.check_fraction:
+                raise ValueError(
+                    f"approach_fraction = {approach_fraction!r}; allowed range: "
+                    f"0 < approach_fraction <= check_fraction = {self.check_fraction!r}"
+                )
+            approach_fraction = float(approach_fraction)
+        self.approach_fraction = approach_fraction
+        self._budget = None  # near-contact displacement budget from the last check
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
         if max_events < 1:
@@ -217,7 +244,10 @@ class Topology:
         checks, so no crossing goes unseen and a contact is found while the gap is still
         ``>= d / 2``.
         """
-        return self.check_fraction * self.distances(spacing)[0]
+        b = self.check_fraction * self.distances(spacing)[0]
+        if self._budget is not None:
+            b = min(b, self._budget)
+        return b
 
     def _resolve_spacing(self, front, spacing):
         if spacing is not None:
@@ -263,16 +293,31 @@ class Topology:
             raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
         d, r_round, r_forced = self.distances(spacing)
         self._spacing = float(spacing)
+        self._budget = None
         if front.n_curves == 0:
             return False
         table = _spatial.segment_table(front)
         areas = _curve_areas(front, table)
         if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
             return True
-        i, _, _, _ = _spatial.close_segment_pairs(
-            front, d, self.arc_factor * d, antiparallel_only=True, table=table
+        if self.approach_fraction is None:
+            i, _, _, _ = _spatial.close_segment_pairs(
+                front, d, self.arc_factor * d, antiparallel_only=True, table=table
+            )
+            return bool(i.size)
+        d_far = (1.0 + 2.0 * self.check_fraction) * d
+        _, _, _, dist = _spatial.close_segment_pairs(
+            front, d_far, self.arc_factor * d, antiparallel_only=True, table=table
         )
-        return bool(i.size)
+        if dist.size == 0:
+            return False
+        g = float(dist.min())
+        if g < d:
+            return True
+        b = max(self.approach_fraction * d, 0.5 * (g - d))
+        if b < self.check_fraction * d:
+            self._budget = b
+        return False
 
     # ------------------------------------------------------------------ surgery
     def apply(self, front: FrontState, t: float, log: EventLog, spacing=None):

@@ -467,3 +467,52 @@ def test_vanish_mode_validated():
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
     with pytest.raises(ValueError, match="vanish"):
         Simulation(FrontState.from_curves([circle((50, 50), 10)], L), p, vanish="later")
+
+
+def test_approach_fraction_locates_hole_escape():
+    """Near-contact refinement: the escape fires with the gap in [(1 - 2 a) d, d) and within
+    0.2 time units of the two-circle ODE time at which the gap equals d (48.203); without it
+    the gap at detection may be as small as d/2 (measured 0.454 d, 0.64 late)."""
+    from scipy.optimize import brentq
+
+    from sharpfront import Params, reference, scenes
+    from sharpfront.simulation import Simulation
+
+    h, af = 0.5, 0.02
+    p = Params(n_star=0.2, C=0.3125, eps=0.1, L=L)
+    R0, r0, off = 30.0, 15.0, 8.0
+    sol = reference.hole_in_cluster(p, R0, r0, 400.0, offset=off, closure="reservoir")
+    f = scenes.cluster_with_hole(p.L, R0, r0, offset=(off, 0.0), spacing=h)
+
+    def gap(t):
+        rr = sol.radii(t)
+        return rr[0] - rr[1] - off
+
+    t_d = brentq(lambda t: gap(t) - h, 0.0, sol.t_event, xtol=1e-12)
+    top = Topology(approach_fraction=af)
+    sim = Simulation(f, p, closure="reservoir", spacing=h, topology=top)
+    r = sim.run(55.0)
+    assert r.success
+    k = sim.event_log.kind.index("hole_escape")
+    g = float(sim.event_log.info[k].split("gap=")[1].split()[0])
+    assert (1 - 2 * af) * h <= g < h
+    assert 0.0 <= sim.event_log.time[k] - t_d <= 0.2
+
+
+def test_approach_fraction_budget():
+    """Two facing clusters at gap 1.2 d: no surgery, and the next displacement budget is
+    (g - d)/2 (floored at approach_fraction * d); far apart: the ordinary check_fraction * d."""
+    top = Topology(approach_fraction=0.05)
+    with pytest.raises(ValueError, match="approach_fraction"):
+        Topology(approach_fraction=0.3)
+    with pytest.raises(TypeError, match="approach_fraction"):
+        Topology(approach_fraction="0.1")
+    r = 10.0
+    for gap_d, want in ((1.2, None), (1.05, 0.05), (3.0, 0.25)):
+        a = circle((30.0, 50.0), r, n=400)
+        b = circle((30.0 + 2 * r + gap_d * H, 50.0), r, n=400)
+        f = FrontState.from_curves([a, b], L)
+        assert not top.needs_surgery(f, H)
+        g = np.min(np.hypot(*(b[:, None, :] - a[None, :, :]).reshape(-1, 2).T))
+        exp = 0.5 * (g - H) if want is None else want
+        assert top.max_step_displacement(H) == pytest.approx(exp, rel=1e-3)
