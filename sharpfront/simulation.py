@@ -653,11 +653,19 @@ class Simulation:
         )
         return cid
 
-    def _apply_topology(self) -> None:
+    def _apply_topology(self, contacts: bool = True) -> None:
+        from .topology import Topology
+
         A = self.area
         fr = self.front
-        self.topology.needs_surgery(fr, self.spacing)  # also tells the hook the spacing
-        new_front, new_circles = self.topology.apply(fr, self.t, self.event_log)
+        if isinstance(self.topology, Topology):
+            # contacts=False after a small-loop stop: the check that follows finds contacts
+            new_front, new_circles = self.topology.apply(
+                fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts
+            )
+        else:
+            self.topology.needs_surgery(fr, self.spacing)  # also tells the hook the spacing
+            new_front, new_circles = self.topology.apply(fr, self.t, self.event_log)
         keep = _unchanged_curves(
             self.state.X, self.state.offsets, self._ids, self._winding, new_front
         )
@@ -881,7 +889,7 @@ class Simulation:
                 self._remesh()
             elif flag == Flag.SMALL_LOOP:
                 if self.topology is not None:
-                    self._apply_topology()
+                    self._apply_topology(contacts=False)
                 else:
                     status, message = self._small_loop(curve)
             elif flag == Flag.CIRCLE_VANISH:
@@ -895,7 +903,7 @@ class Simulation:
                             self._remesh()
                         elif r2[1] == Flag.SMALL_LOOP:
                             if self.topology is not None:
-                                self._apply_topology()
+                                self._apply_topology(contacts=False)
                             else:
                                 status, message = self._small_loop(r2[4])
                 elif not self._vanish_circles(dt_eff, kw):

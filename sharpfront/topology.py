@@ -206,6 +206,7 @@ class Topology:
             approach_fraction = float(approach_fraction)
         self.approach_fraction = approach_fraction
         self._budget = None  # near-contact displacement budget from the last check
+        self._last = None  # the last detection, reused by apply on the same front
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
         if max_events < 1:
@@ -301,14 +302,18 @@ class Topology:
         if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
             return True
         if self.approach_fraction is None:
-            i, _, _, _ = _spatial.close_segment_pairs(
+            pairs = _spatial.close_segment_pairs(
                 front, d, self.arc_factor * d, antiparallel_only=True, table=table
             )
-            return bool(i.size)
+            self._remember(front, d, table, pairs)
+            return bool(pairs[0].size)
         d_far = (1.0 + 2.0 * self.check_fraction) * d
-        _, _, _, dist = _spatial.close_segment_pairs(
+        pairs = _spatial.close_segment_pairs(
             front, d_far, self.arc_factor * d, antiparallel_only=True, table=table
         )
+        near = pairs[3] < d
+        self._remember(front, d, table, tuple(x[near] for x in pairs))
+        dist = pairs[3]
         if dist.size == 0:
             return False
         g = float(dist.min())
@@ -319,8 +324,35 @@ class Topology:
             self._budget = b
         return False
 
+    def _remember(self, front, d, table, pairs):
+        """Keep the last detection (with a copy of the markers) for the next :meth:`apply`."""
+        self._last = (
+            front.points.copy(),
+            front.offsets.copy(),
+            front.winding.copy(),
+            d,
+            table,
+            pairs,
+        )
+
+    def _recall(self, front, d):
+        """The detection of :meth:`needs_surgery` if ``front`` is the front it saw, else None."""
+        last = self._last
+        if last is None:
+            return None
+        pts, off, w, d0, table, pairs = last
+        if (
+            d0 == d
+            and pts.shape == front.points.shape
+            and np.array_equal(off, front.offsets)
+            and np.array_equal(w, front.winding)
+            and np.array_equal(pts, front.points)
+        ):
+            return table, pairs
+        return None
+
     # ------------------------------------------------------------------ surgery
-    def apply(self, front: FrontState, t: float, log: EventLog, spacing=None):
+    def apply(self, front: FrontState, t: float, log: EventLog, spacing=None, contacts=True):
         """Perform every due surgery; log each event.
 
         Parameters
@@ -333,6 +365,9 @@ class Topology:
         spacing : float, optional
             Marker spacing; default the one last passed to :meth:`needs_surgery`, else the
             median segment length.
+        contacts : bool
+            ``False``: only the vanishing loops are handled (the caller checks contacts
+            itself right after, e.g. the Simulation after a small-loop stop).
 
         Returns
         -------
@@ -351,21 +386,26 @@ class Topology:
         h = self._resolve_spacing(front, spacing)
         d, r_round, r_forced = self.distances(h)
         L = front.L
-        A0 = _precipitate_area(front)
+        wraps0 = front.wraps
+        A0 = _precipitate_area(front) if wraps0 else None  # only needed if wrapping ends
         circ = {"centers": [], "radii": [], "ids": [], "sign": []}
         next_id = [int(front.next_id)]
-        wraps0 = front.wraps
         background = front.background
         n_events = 0
         failed: set = set()
-        while True:
+        known = self._recall(front, d) if contacts else None
+        while contacts:
             # ---- contacts: one pass handles every disjoint contact, then re-detect
             if front.n_curves == 0:
                 break
-            table = _spatial.segment_table(front)
-            ci, cj, cs, cd = _spatial.close_segment_pairs(
-                front, d, self.arc_factor * d, antiparallel_only=True, table=table
-            )
+            if known is not None:  # the detection needs_surgery just did on this front
+                table, (ci, cj, cs, cd) = known
+                known = None
+            else:
+                table = _spatial.segment_table(front)
+                ci, cj, cs, cd = _spatial.close_segment_pairs(
+                    front, d, self.arc_factor * d, antiparallel_only=True, table=table
+                )
             if ci.size == 0:
                 break
             order = np.argsort(cd, kind="stable")
@@ -442,11 +482,7 @@ class Topology:
                     )
                 keepmask = np.ones(front.n_curves, bool)
                 keepmask[due] = False
-                kept = [
-                    _Curve(front.curve(c), front.winding[c], front.ids[c])
-                    for c in np.flatnonzero(keepmask)
-                ]
-                front = self._assemble(kept, L, background, next_id[0])
+                front = self._drop(front, keepmask, next_id[0])
         # ---- background after a change of wrapping state
         if wraps0 and not front.wraps:
             raw = float(np.sum(_curve_areas(front, _spatial.segment_table(front))))
@@ -489,6 +525,22 @@ class Topology:
             np.array([c.w for c in curves], np.int64).reshape(-1, 2),
             np.array([c.id for c in curves], np.int64),
             background,
+            next_id,
+        )
+
+    @staticmethod
+    def _drop(front, keepmask, next_id) -> FrontState:
+        """The front without the curves where ``keepmask`` (n,) is False (vectorised)."""
+        sizes = front.curve_sizes()
+        mk = np.repeat(keepmask, sizes)
+        offsets = np.concatenate([[0], np.cumsum(sizes[keepmask])]).astype(np.int64)
+        return FrontState(
+            front.points[mk],
+            offsets,
+            front.L,
+            front.winding[keepmask].reshape(-1, 2),
+            front.ids[keepmask],
+            front.background,
             next_id,
         )
 
