@@ -191,13 +191,6 @@ def test_default_scene_is_the_paper_upquench():
     assert (p["n_star"], p["C"], p["L"]) == (0.2, 0.3125, 500.0)  # ng_eq = 0.05, Fig. 2 box
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="Simulation+Topology at commit b29f73e stop this scene with status 'unstable' "
-    "('the step needed to resolve contacts fell below 1e-6 h^2', t = 14.05, after two hole "
-    "merges); it ran to t = 6000 with the 05:35 UTC versions. Reported to the topology/stepper "
-    "owners; remove this mark once it passes.",
-)
 def test_dissolving_scene_start(tmp_path):
     """Holes open and merge in a dissolving precipitate, n_g rises (short run)."""
     scene = load_scene("dissolving")
