@@ -277,9 +277,20 @@ class EnsembleResult:
         return self.status in ("finished", "n_stop", "empty")
 
     def time_of_count(self, n_target: int) -> float:
-        """Time at which the number of clusters first dropped to ``<= n_target`` (NaN if never)."""
-        k = np.flatnonzero(self.n <= n_target)
-        return float(self.t[k[0]]) if k.size else math.nan
+        """Time at which the number of clusters first dropped to ``<= n_target`` (NaN if never).
+
+        From the event log (each vanishing or pairwise merger during the run lowers N by one),
+        so it is the located event time, not the end of the step that contained it.
+        """
+        n0 = int(self.n[0])
+        if n_target >= n0:
+            return float(self.t[0])
+        ev = self.events
+        mt = ev.merge_t[~ev.merge_initial]
+        times = np.sort(np.concatenate([ev.vanish_t, mt]))
+        times = times[times >= self.t[0]]
+        k = n0 - n_target - 1
+        return float(times[k]) if k < times.size else math.nan
 
 
 def _initial_record(R):
