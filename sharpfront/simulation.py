@@ -972,8 +972,34 @@ class Simulation:
             "topology handler is set",
         )
 
+    def _promote_touching_circles(self) -> None:
+        """With a topology hook and ``model="polygons"``: while any signed circle grows, every
+        circle whose boundary gap to another interface is below the contact distance becomes a
+        polygon again (:func:`sharpfront.hybrid.promote_circles`, area exact, logged
+        ``"promote"``), so the hook merges it. Shrinking circles (the usual hand-off) cost
+        O(k) here. The circles move at most the hook's displacement budget per chunk too."""
+        st = self.state
+        r = np.sqrt(np.maximum(st.S, 0.0))
+        # dR/dt = f - 1/R (cluster), dr/dt = -f - 1/r (hole): growing where csign f r > 1
+        if not np.any(st.csign * self._f * r > 1.0):
+            return
+        from .hybrid import boundary_gaps, promote_circles
+
+        d = (
+            float(self.topology.distances(self.spacing)[0])
+            if hasattr(self.topology, "distances")
+            else self.spacing
+        )
+        gaps = boundary_gaps(self.front, self.circles, cut=d)["gap"]
+        idx = np.flatnonzero(gaps < d)
+        if idx.size:
+            promote_circles(self, idx, gaps=gaps[idx])
+            self._kA = self._compute_kA(self.area)
+
     def _check_topology(self):
         """Between chunks: surgery via the hook, or a cheap crossing check without one."""
+        if self.topology is not None and self.model == "polygons" and self.state.S.size:
+            self._promote_touching_circles()
         if self.state.X.shape[0] == 0:
             return None
         if self.topology is not None:

@@ -516,3 +516,27 @@ def test_approach_fraction_budget():
         g = np.min(np.hypot(*(b[:, None, :] - a[None, :, :]).reshape(-1, 2).T))
         exp = 0.5 * (g - H) if want is None else want
         assert top.max_step_displacement(H) == pytest.approx(exp, rel=1e-3)
+
+
+def test_growing_handed_off_circle_is_promoted_and_merges():
+    """A small loop handed to the circle law in a supersaturated reservoir grows; when its gap
+    to a neighbouring polygon falls below d it is promoted back (area exact) and merges."""
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation
+
+    f = FrontState.from_curves([circle((40.0, 50.0), 10.0), circle((53.2, 50.0), 1.9, n=12)], L)
+    p = Params(n_star=0.2, C=0.3125, eps=0.9, L=L)  # f = mu (n_g - ng_eq) ~ 0.66 at t = 0
+    top = Topology()
+    sim = Simulation(f, p, closure="reservoir", spacing=H, topology=top)
+    assert sim.event_log.kind == [] and sim.circles["radii"].size == 0
+    r = sim.run(40.0)
+    assert r.success, r.message
+    kinds = sim.event_log.kind
+    assert kinds[:3] == ["demote", "promote", "merge"], kinds
+    i = kinds.index("promote")
+    gap = float(sim.event_log.info[i].split("gap=")[1])
+    assert 0.0 < gap < H
+    assert sim.front.n_curves == 1 and sim.circles["radii"].size == 0
+    cons = r.area + r.ng * L**2
+    assert np.max(np.abs(cons - cons[0])) <= 1e-11 * cons[0]
+    assert check_front(sim.front) == []

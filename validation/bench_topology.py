@@ -9,8 +9,8 @@ topology hook (detection and surgery separately), steps, events per kind, marker
 
 ``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0;
 ``BENCH_TOPOLOGY_VANISH`` (``step``, the default, or ``exact``) picks the Simulation's circle
-vanishing mode. The run stops at 600 s wall (the target) and reports how far it got if the
-target count is not reached by then.
+vanishing mode. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
+and reports how far it got if the target count is not reached by then.
 """
 
 from __future__ import annotations
@@ -62,7 +62,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
     N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000 if quick else 10_000))
     target = N0 // 100
     vanish = os.environ.get("BENCH_TOPOLOGY_VANISH", "step")
-    wall_cap = 600.0  # the target itself: report how far the run got if it is not reached
+    # the target itself: report how far the run got if it is not reached (on a loaded machine
+    # BENCH_TOPOLOGY_WALL_CAP lets the run go on, so that its CPU time to the target is known)
+    wall_cap = float(os.environ.get("BENCH_TOPOLOGY_WALL_CAP", 600.0))
     h = 1.0
     rng = np.random.default_rng(44)
     radii = rng.uniform(2.5, 4.5, N0)
@@ -142,6 +144,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "spacing": h,
         "reached": rows[-1]["clusters"] <= target,
         "status": status,
+        "wall_cap_s": wall_cap,
         "wall_s": wall,
         "cpu_s": cpu,
         "scene_s": t_scene,
