@@ -229,7 +229,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
     load0 = os.getloadavg()
     hs = [2.0, 1.0, 0.5] if quick else [2.0, 1.0, 0.5, 0.25, 0.125]
     es = [1.0, 0.5] if quick else [1.0, 0.7, 0.5, 0.35]
-    es_pde = [1.0] if quick else [1.0, 0.7]  # explicit: cost ~ e^-6 (e = 0.5: ~3 CPU min)
+    # py-pde's CPU cost grew as ~e^-3.5 (e = 1 -> 0.7); e = 0.5 is left out to keep the full
+    # run within a few wall minutes on a loaded machine
+    es_pde = [1.0] if quick else [1.0, 0.7]
     have_pde = pypde_available()
     if not have_pde:
         print("py-pde is not installed (pip install py-pde, or the [bench] extra): its runs are "
