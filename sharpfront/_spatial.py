@@ -219,8 +219,8 @@ def _close_pairs_kernel(
     """Find segment pairs closer than ``dist`` (see :func:`close_segment_pairs`).
 
     Cell pairs are visited once each with the half stencil (0,0), (1,0), (-1,1), (0,1), (1,1)
-    (needs ``n >= 3``). With ``fill`` False only counts; otherwise writes ``out_*`` (sized by a
-    counting pass).
+    (needs ``n >= 3``). With ``fill`` False only counts; otherwise also writes the first
+    ``len(out_i)`` pairs into ``out_*``. Returns the number of pairs.
     """
     m = a.shape[0]
     d2max = dist * dist
@@ -287,7 +287,7 @@ def _close_pairs_kernel(
                         )
                         if d2 >= d2max:
                             continue
-                        if fill:
+                        if fill and cnt < out_i.shape[0]:
                             out_i[cnt] = i
                             out_j[cnt] = j
                             out_s[cnt, 0] = sx
@@ -506,15 +506,20 @@ def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, 
         am,
         bool(antiparallel_only),
     )
-    k = _close_pairs_kernel(*args, False, *_dummy_outputs())
+    # one pass into buffers of a guessed size; a second pass only when they overflow
+    cap = max(256, m // 16)
+    bufs = _pair_buffers(cap)
+    k = _close_pairs_kernel(*args, True, *bufs)
     if k == 0:
         return empty
-    out_i = np.empty(k, np.int64)
-    out_j = np.empty(k, np.int64)
-    out_s = np.empty((k, 2), np.int64)
-    out_d = np.empty(k)
-    _close_pairs_kernel(*args, True, out_i, out_j, out_s, out_d)
-    return out_i, out_j, out_s, out_d
+    if k > cap:
+        bufs = _pair_buffers(k)
+        _close_pairs_kernel(*args, True, *bufs)
+    return tuple(x[:k].copy() for x in bufs)
+
+
+def _pair_buffers(k):
+    return (np.empty(k, np.int64), np.empty(k, np.int64), np.empty((k, 2), np.int64), np.empty(k))
 
 
 def _dummy_outputs():

@@ -139,3 +139,20 @@ def test_hash_rejects_bad_input():
         _spatial.close_segment_pairs(f, 0.5, arc_min=np.nan)
     with pytest.raises(ValueError, match="too small"):
         _spatial.close_segment_pairs(f, 4.0)
+
+
+def test_close_pairs_buffer_overflow_path():
+    """More pairs than the first-pass buffer (max(256, M/16)): the second pass returns them
+    all, equal to the brute force."""
+    L = 40.0
+    t = np.linspace(0.0, L, 300, endpoint=False)
+    lo = np.c_[t, np.full_like(t, 10.0)]
+    hi = np.c_[t[::-1], np.full_like(t, 10.6)]
+    f = FrontState.from_curves([lo, hi], L, winding=[[1, 0], [-1, 0]])
+    i, j, s, d = _spatial.close_segment_pairs(f, 1.0)
+    assert i.size > 256
+    got = {(int(i[k]), int(j[k]), int(s[k, 0]), int(s[k, 1])): d[k] for k in range(i.size)}
+    ref = naive.close_pairs(f, 1.0, antiparallel_only=False)
+    assert set(got) == set(ref)
+    for key, val in ref.items():
+        assert got[key] == pytest.approx(val, rel=1e-10, abs=1e-12)
