@@ -390,7 +390,6 @@ class Topology:
         A0 = _precipitate_area(front) if wraps0 else None  # only needed if wrapping ends
         circ = {"centers": [], "radii": [], "ids": [], "sign": []}
         next_id = [int(front.next_id)]
-        background = front.background
         n_events = 0
         failed: set = set()
         known = self._recall(front, d) if contacts else None
@@ -409,10 +408,6 @@ class Topology:
             if ci.size == 0:
                 break
             order = np.argsort(cd, kind="stable")
-            curves = [
-                _Curve(front.curve(c), front.winding[c], front.ids[c])
-                for c in range(front.n_curves)
-            ]
             touched = np.zeros(front.n_curves, bool)
             new_curves: list[_Curve] = []
             did = 0
@@ -451,8 +446,7 @@ class Topology:
                     break
             if did == 0:
                 break
-            keep = [curves[c] for c in range(len(curves)) if not touched[c]]
-            front = self._assemble(keep + new_curves, L, background, next_id[0])
+            front = self._drop(front, ~touched, next_id[0], new_curves)
             if n_events >= self.max_events:
                 break
         # ---- vanishing loops -> circles
@@ -529,17 +523,21 @@ class Topology:
         )
 
     @staticmethod
-    def _drop(front, keepmask, next_id) -> FrontState:
-        """The front without the curves where ``keepmask`` (n,) is False (vectorised)."""
+    def _drop(front, keepmask, next_id, extra=()) -> FrontState:
+        """The front without the curves where ``keepmask`` (n,) is False, followed by the
+        curves ``extra`` (list of :class:`_Curve`); vectorised over the kept curves."""
         sizes = front.curve_sizes()
         mk = np.repeat(keepmask, sizes)
-        offsets = np.concatenate([[0], np.cumsum(sizes[keepmask])]).astype(np.int64)
+        all_sizes = np.concatenate([sizes[keepmask], [c.p.shape[0] for c in extra]])
+        offsets = np.concatenate([[0], np.cumsum(all_sizes)]).astype(np.int64)
         return FrontState(
-            front.points[mk],
+            np.concatenate([front.points[mk], *(c.p for c in extra)]).reshape(-1, 2),
             offsets,
             front.L,
-            front.winding[keepmask].reshape(-1, 2),
-            front.ids[keepmask],
+            np.concatenate(
+                [front.winding[keepmask].reshape(-1, 2), *(c.w.reshape(1, 2) for c in extra)]
+            ),
+            np.concatenate([front.ids[keepmask], [c.id for c in extra]]).astype(np.int64),
             front.background,
             next_id,
         )
