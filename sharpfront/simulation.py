@@ -842,6 +842,10 @@ class Simulation:
         area_min = math.pi * self.vanish_radius**2
         ok_chunks = 0
         n_events_seen = len(self.event_log)
+        # displacement since the last contact check: with a hook, the check runs once the
+        # markers have moved up to its budget (not after every chunk), which keeps the
+        # guarantee of max_step_displacement; `force` when the displacement is unknown
+        carried, force = 0.0, True
         while self.t < t_end * (1 - 1e-15) - 1e-300 and status == "finished":
             t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
             if t_next <= self.t:
@@ -875,12 +879,16 @@ class Simulation:
                 h_lo=lo * self.spacing,
                 h_hi=hi * self.spacing,
                 area_min=area_min,
-                budget=budget,
+                budget=budget - carried if self.topology is not None else budget,
                 bdf2=self.bdf2,
                 ratio_max=self.ratio_max,
                 step_max=budget if self.topology is not None else math.inf,
             )
             steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
+            if flag in (Flag.TOO_FAR,):
+                force = True  # disp is the rejected step's; the committed ones are unknown
+            elif steps:
+                carried += disp
             if steps:
                 self._f = f
                 self.step_count += steps
@@ -899,6 +907,7 @@ class Simulation:
                         self._dt_scale *= 0.5  # no step could be committed: retry smaller
                     else:
                         steps = max(steps, 1)
+                        carried += r2[3]
                         if r2[1] == Flag.REMESH:
                             self._remesh()
                         elif r2[1] == Flag.SMALL_LOOP:
@@ -906,8 +915,10 @@ class Simulation:
                                 self._apply_topology(contacts=False)
                             else:
                                 status, message = self._small_loop(r2[4])
-                elif not self._vanish_circles(dt_eff, kw):
-                    self._dt_scale *= 0.5  # the trial step was rejected: retry smaller
+                else:
+                    force = True
+                    if not self._vanish_circles(dt_eff, kw):
+                        self._dt_scale *= 0.5  # the trial step was rejected: retry smaller
             elif flag == Flag.TOO_FAR:
                 # shrink the step so one step stays within the hook's displacement budget
                 self._dt_scale *= max(0.1, min(0.9, 0.8 * budget / max(disp, 1e-300)))
@@ -931,8 +942,11 @@ class Simulation:
                 if self._dt_scale < 1.0 and ok_chunks >= 4:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)
                     ok_chunks = 0
-            if status == "finished":
+            if status == "finished" and (
+                self.topology is None or force or carried >= budget * (1.0 - 1e-9)
+            ):
                 st2 = self._check_topology()
+                carried, force = 0.0, False
                 if st2 is not None:
                     status, message = st2
             if len(self.event_log) > n_events_seen:
@@ -942,6 +956,7 @@ class Simulation:
                 record()
             if status == "finished" and due_now():
                 record()
+                force = True  # trackers (e.g. the model switcher) may change the state
         if rec["t"][-1] != self.t:
             record()
         for tr in trackers:
