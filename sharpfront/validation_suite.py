@@ -543,9 +543,14 @@ def discover_scripts(suite_dir: str | Path, only: Iterable[str] | None = None) -
     return found
 
 
+#: File patterns of the benchmark scripts that ``sharpfront bench`` runs.
+BENCH_PATTERNS = ("bench_*.py", "workprecision_*.py")
+
+
 def discover_benchmarks(suite_dir: str | Path, only: Iterable[str] | None = None) -> list[Path]:
-    """The ``bench_*.py`` scripts of the suite (sorted by name), optionally filtered by stem."""
-    found = sorted(p for p in Path(suite_dir).glob("bench_*.py"))
+    """The ``bench_*.py`` and ``workprecision_*.py`` scripts of the suite (sorted by name),
+    optionally filtered by stem."""
+    found = sorted(p for pattern in BENCH_PATTERNS for p in Path(suite_dir).glob(pattern))
     if only is not None:
         wanted = [w[:-3] if w.endswith(".py") else w for w in only]
         stems = {p.stem for p in found}
