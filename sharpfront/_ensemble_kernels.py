@@ -93,9 +93,9 @@ def _vanish_time(R0, g0, gdot, n_sub):
 
 
 @njit
-def _dtau_dR(R, tau, g0, gdot):
-    """``dtau/dR = R / (g(tau) R - 1)``; returns +1 (invalid flag) if not subcritical."""
-    den = (g0 + gdot * tau) * R - 1.0
+def _dtau_dR(R, tau, g0, gdot, gdd=0.0):
+    """``dtau/dR = R / (g(tau) R - 1)``, ``g = g0 + gdot tau + gdd tau^2``; +1 if not subcritical."""
+    den = (g0 + (gdot + gdd * tau) * tau) * R - 1.0
     if den >= 0.0:
         return 1.0
     return R / den
@@ -139,36 +139,39 @@ def _hermite_inverse(Ra, Rb, ta, tb, fa, fb, target):
 
 
 @njit
-def _doomed_path(R0, g0, gdot, n_sub, h):
-    """Path of a small shrinking cluster over a step of length h, with ``g = g0 + gdot tau``.
+def _doomed_path(R0, g0, gdot, n_sub, h, gdd=0.0):
+    """Path of a small shrinking cluster over a step of length h, ``g = g0 + gdot tau + gdd tau^2``.
 
-    Integrates ``dtau/dR = R/(g(tau) R - 1)`` (regular through R = 0) with ``n_sub`` RK4 steps
-    uniform in R from ``R0`` to 0, and reads off, by inverse cubic Hermite interpolation on the
-    substep that crosses them, the radii at ``tau = h/2`` and ``tau = h``.
+    Integrates ``dtau/dR = R/(g(tau) R - 1)`` (regular through R = 0) with RK4 steps in R
+    from ``R0`` to 0 on a grid uniform in ``S = R^2`` (each substep covers about the same
+    time), ``max(n_sub, ceil(n_sub R0^2 / (2 h)))`` substeps (so ``n_sub`` of them per ``2 h``
+    of S: a substep spans at most about ``h / n_sub`` in time, however large ``R0^2 / h``), and
+    reads off, by inverse cubic Hermite interpolation on the substep that crosses them, the
+    radii at ``tau = h/2`` and ``tau = h`` (survivors stop there).
 
     Returns ``(tv, R_half, R_end)``: ``tv`` the vanishing time (``> h`` if it survives the step;
     ``inf`` if the cluster is or becomes supercritical, in which case the radii are undefined).
     """
     if g0 * R0 >= 1.0:
         return np.inf, 0.0, 0.0
-    dR = -R0 / n_sub
+    m = max(n_sub, int(math.ceil(n_sub * R0 * R0 / (2.0 * h))))
     tau = 0.0
     R = R0
-    f = _dtau_dR(R, tau, g0, gdot)
+    f = _dtau_dR(R, tau, g0, gdot, gdd)
     r_half = -1.0
     r_end = -1.0
-    for sub in range(n_sub):
+    for sub in range(m):
         k1 = f
-        Re = R0 * (1.0 - (sub + 1.0) / n_sub) if sub < n_sub - 1 else 0.0
+        Re = R0 * math.sqrt(1.0 - (sub + 1.0) / m) if sub < m - 1 else 0.0
         dR = Re - R
         Rm = 0.5 * (R + Re)
-        k2 = _dtau_dR(Rm, tau + 0.5 * dR * k1, g0, gdot)
-        k3 = _dtau_dR(Rm, tau + 0.5 * dR * k2, g0, gdot)
-        k4 = _dtau_dR(Re, tau + dR * k3, g0, gdot)
+        k2 = _dtau_dR(Rm, tau + 0.5 * dR * k1, g0, gdot, gdd)
+        k3 = _dtau_dR(Rm, tau + 0.5 * dR * k2, g0, gdot, gdd)
+        k4 = _dtau_dR(Re, tau + dR * k3, g0, gdot, gdd)
         if k2 > 0.0 or k3 > 0.0 or k4 > 0.0:
             return np.inf, 0.0, 0.0
         tn = tau + dR * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
-        fn = _dtau_dR(Re, tn, g0, gdot)
+        fn = _dtau_dR(Re, tn, g0, gdot, gdd)
         if fn > 0.0:
             return np.inf, 0.0, 0.0
         if r_half < 0.0 and tn >= 0.5 * h:
@@ -185,7 +188,65 @@ def _doomed_path(R0, g0, gdot, n_sub, h):
 
 
 @njit
-def _t_step(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
+def _g_area(tau, n0, tvs, d0, d1, d2):
+    """Area closure inside a step: ``g = N(tau) / D(tau)``, N a staircase, D quadratic.
+
+    ``N(tau) = n0 - #{tvs <= tau}`` (``tvs`` sorted vanishing times inside the step) and
+    ``D(tau) = d0 + d1 tau + d2 tau^2`` approximates ``sum R`` (continuous in time).
+    """
+    k = np.searchsorted(tvs, tau, side="right")
+    return (n0 - k) / (d0 + (d1 + d2 * tau) * tau)
+
+
+@njit
+def _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2):
+    """:func:`_dtau_dR` with g from :func:`_g_area`."""
+    den = _g_area(tau, n0, tvs, d0, d1, d2) * R - 1.0
+    if den >= 0.0:
+        return 1.0
+    return R / den
+
+
+@njit
+def _doomed_path_area(R0, n0, tvs, d0, d1, d2, n_sub, h):
+    """:func:`_doomed_path` with the area-closure g of :func:`_g_area` (jumps at vanishings)."""
+    if _g_area(0.0, n0, tvs, d0, d1, d2) * R0 >= 1.0:
+        return np.inf, 0.0, 0.0
+    m = max(n_sub, int(math.ceil(n_sub * R0 * R0 / (2.0 * h))))
+    tau = 0.0
+    R = R0
+    f = _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2)
+    r_half = -1.0
+    r_end = -1.0
+    for sub in range(m):
+        k1 = f
+        Re = R0 * math.sqrt(1.0 - (sub + 1.0) / m) if sub < m - 1 else 0.0
+        dR = Re - R
+        Rm = 0.5 * (R + Re)
+        k2 = _dtau_dR_area(Rm, tau + 0.5 * dR * k1, n0, tvs, d0, d1, d2)
+        k3 = _dtau_dR_area(Rm, tau + 0.5 * dR * k2, n0, tvs, d0, d1, d2)
+        k4 = _dtau_dR_area(Re, tau + dR * k3, n0, tvs, d0, d1, d2)
+        if k2 > 0.0 or k3 > 0.0 or k4 > 0.0:
+            return np.inf, 0.0, 0.0
+        tn = tau + dR * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        fn = _dtau_dR_area(Re, tn, n0, tvs, d0, d1, d2)
+        if fn > 0.0:
+            return np.inf, 0.0, 0.0
+        if r_half < 0.0 and tn >= 0.5 * h:
+            r_half = _hermite_inverse(R, Re, tau, tn, f, fn, 0.5 * h)
+        if r_end < 0.0 and tn >= h:
+            r_end = _hermite_inverse(R, Re, tau, tn, f, fn, h)
+            return max(tn, h * (1.0 + 1e-15)), r_half, r_end
+        tau = tn
+        f = fn
+        R = Re
+    if r_half < 0.0:
+        r_half = 0.0
+    return tau, r_half, 0.0
+
+
+@njit
+def _t_step(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K, gdd=0.0):
     """One classical RK4 step of size ``h`` in time, with in-step vanishing located.
 
     Clusters with ``S_i < theta * h`` that are subcritical ("doomed") do not take part in the
@@ -215,7 +276,7 @@ def _t_step(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, 
     for i in range(n):
         tv[i] = np.inf
         if S[i] < theta * h:
-            t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h)
+            t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
             if t < np.inf:
                 if t > h and re == 0.0:
                     t = h  # survives to within round-off of the step end: vanishes there
@@ -284,7 +345,7 @@ def _t_step(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, 
         if not snew > 0.0:
             status = 1
         acc[i] = snew
-    return status, nv, g0, g4
+    return status, nv, g0, g4, g3
 
 
 @njit
@@ -574,7 +635,7 @@ def _merge_pairs(S, xy, ids, L, pairs, next_id, ev_parents, ev_child, ev_xy):
 
 
 @njit
-def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K):
+def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K, gdd=0.0):
     """:func:`_t_step` for S sorted ascending (no coalescence: radii never cross).
 
     The doomed clusters are then the prefix ``S[:nd]`` with ``S < theta h``, and the RK4
@@ -593,9 +654,9 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
     vn_end = 0.0
     lim = theta * h
     while nd < n and S[nd] < lim:
-        t, rh, re = _doomed_path(math.sqrt(S[nd]), g0, gdot, n_sub, h)
+        t, rh, re = _doomed_path(math.sqrt(S[nd]), g0, gdot, n_sub, h, gdd)
         if t == np.inf:
-            return 3, 0, g0, g0, nd
+            return 3, 0, g0, g0, nd, g0
         if t > h and re == 0.0:
             t = h
         tv[nd] = t
@@ -657,4 +718,48 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
         acc[i] = v
         smin = min(smin, v)
     status = 0 if smin > 0.0 else 1
-    return status, nv, g0, g4, nd
+    return status, nv, g0, g4, nd, g3
+
+
+@njit
+def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
+    """Re-integrate the doomed clusters of a batch step (``tv[:m] < inf``) with a corrected g.
+
+    After the RK4 stages the multiplier is known at both ends of the step, so the paths of the
+    clusters that vanish inside it are recomputed with ``g = g0 + gdot tau + gdd tau^2`` (the
+    quadratic through the previous step start, this step start and the stage-4 end value)
+    instead of the extrapolation used for the stages. Updates ``tv`` and ``acc`` (0 for
+    vanished); a path that turns supercritical keeps its predicted values. Returns the number
+    of clusters that vanish within the step.
+    """
+    nv = 0
+    for i in range(m):
+        if tv[i] == np.inf:
+            continue
+        t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
+        if t < np.inf:
+            if t > h and re == 0.0:
+                t = h
+            tv[i] = t
+            acc[i] = 0.0 if t <= h else re * re
+        if tv[i] <= h:
+            nv += 1
+    return nv
+
+
+@njit
+def _correct_doomed_area(tv, acc, m, h, n0, tvs, d0, d1, d2, n_sub, S):
+    """:func:`_correct_doomed` for the area closure, with g from :func:`_g_area`."""
+    nv = 0
+    for i in range(m):
+        if tv[i] == np.inf:
+            continue
+        t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h)
+        if t < np.inf:
+            if t > h and re == 0.0:
+                t = h
+            tv[i] = t
+            acc[i] = 0.0 if t <= h else re * re
+        if tv[i] <= h:
+            nv += 1
+    return nv

@@ -80,7 +80,7 @@ class EnsembleSettings:
         it, ``0 <= s_tol < 1e-6``.
     """
 
-    eta: float = 0.005
+    eta: float = 0.01
     n_sub: int = 2
     n_sub_vanish: int = 4
     theta: float = 3.0
@@ -452,6 +452,12 @@ class CircleEnsemble:
         self._n = n
         self.t = t0
         self._gdot = 0.0
+        # batch predictor/corrector of g(tau) on the doomed paths: quadratic coefficient, and
+        # g at the start of the previous batch step with its length (0: no usable history)
+        self._gdd = 0.0
+        self._gprev = 0.0
+        self._hprev = 0.0
+        self._merged = False
         self._steps = 0
         self._rejected = 0
         self._events = EnsembleEvents()
@@ -555,6 +561,7 @@ class CircleEnsemble:
             "ids": self._ids[: self._n].copy(),
             "t": np.array(self.t),
             "gdot": np.array(self._gdot),
+            "gq": np.array([self._gdd, self._gprev, self._hprev]),
             "A0": np.array(self._A0),
             "next_id": np.array(self._next_id, np.int64),
             "steps": np.array([self._steps, self._rejected], np.int64),
@@ -585,6 +592,8 @@ class CircleEnsemble:
         obj._cache = None
         obj._A0 = float(arrays["A0"])
         obj._gdot = float(arrays["gdot"])
+        if "gq" in arrays:
+            obj._gdd, obj._gprev, obj._hprev = (float(x) for x in np.asarray(arrays["gq"]))
         obj._next_id = int(arrays["next_id"])
         obj._steps, obj._rejected = (int(x) for x in arrays["steps"])
         return obj
@@ -651,10 +660,13 @@ class CircleEnsemble:
         self.t = t_new
         if h > 0:
             self._gdot = (g_end - g_start) / h
+        self._gdd = 0.0
+        self._hprev = 0.0
         self._steps += 1
         self._cache = None
+        self._merged = False
         if self.coalescence and self._n > 1:
-            self._coalesce()
+            self._merged = self._coalesce() > 0
             self._cache = None
         if self._code == 0 and self._n:
             ss, sr = _project_and_sums(self._S[: self._n], self._A0)
@@ -664,7 +676,12 @@ class CircleEnsemble:
 
     def _batch_step(self, t_target, n_stop):
         """One batch step (RK4 in t with in-step vanishing)."""
-        from ._ensemble_kernels import _t_step, _t_step_sorted
+        from ._ensemble_kernels import (
+            _correct_doomed,
+            _correct_doomed_area,
+            _t_step,
+            _t_step_sorted,
+        )
 
         st = self.settings
         n = self._n
@@ -675,14 +692,49 @@ class CircleEnsemble:
         h = min(self._h_max(), t_target - self.t)
         ss0, sr0 = self._state_sums()
         nd = -1
-        args = (self._code, self._ga, self._gb, self._gdot, st.theta, st.n_sub_vanish, tv, acc, K)
+        args = (
+            self._code,
+            self._ga,
+            self._gb,
+            self._gdot,
+            st.theta,
+            st.n_sub_vanish,
+            tv,
+            acc,
+            K,
+            self._gdd,
+        )
+        hp = self._hprev
         for _ in range(60):
             status = 3
             if self._sorted:
-                status, nv, g0, g1, nd = _t_step_sorted(S, ss0, sr0, h, *args)
+                status, nv, g0, g1, nd, g3 = _t_step_sorted(S, ss0, sr0, h, *args)
             if status == 3:
                 nd = -1
-                status, nv, g0, g1 = _t_step(S, ss0, sr0, h, *args)
+                status, nv, g0, g1, g3 = _t_step(S, ss0, sr0, h, *args)
+            if status == 0:
+                # corrector: g(tau) on the doomed paths from the quadratic through the previous
+                # step start, this start and the stage-4 end value (linear without history)
+                d2 = (g1 - g0) / h
+                if hp > 0.0:
+                    gdd = (d2 - (g0 - self._gprev) / hp) / (h + hp)
+                else:
+                    gdd = 0.0
+                gdot = d2 - gdd * h
+                m = nd if nd >= 0 else n
+                if self._code == 0 and g0 > 0 and g1 > 0 and g3 > 0:
+                    # area closure: g = N(tau)/D(tau), N drops at each vanishing (a jump of
+                    # g/N), D = sum R continuous: quadratic through the stage values
+                    tvs = np.sort(tv[:m][tv[:m] <= h])
+                    n_half = n - np.searchsorted(tvs, 0.5 * h, side="right")
+                    D0, D1, D2 = sr0, n_half / g3, (n - tvs.size) / g1
+                    c1 = (4.0 * D1 - 3.0 * D0 - D2) / h
+                    c2 = 2.0 * (D2 - 2.0 * D1 + D0) / (h * h)
+                    nv = _correct_doomed_area(
+                        tv, acc, m, h, float(n), tvs, D0, c1, c2, st.n_sub_vanish, S
+                    )
+                else:
+                    nv = _correct_doomed(tv, acc, m, h, g0, gdot, gdd, st.n_sub_vanish, S)
             if status == 0 and n_stop is not None and n - nv < n_stop:
                 # stop exactly at the vanishing that brings N to n_stop
                 m = nd if nd >= 0 else n
@@ -700,11 +752,13 @@ class CircleEnsemble:
         # the new values are in the work buffer: swap buffers instead of copying
         self._S, self._acc = self._acc, self._S
         t_new = self.t + h if h < t_target - self.t else t_target
+        t_old = self.t
         if nd < 0:
             gone = tv <= h
             if nv:
                 self._events.add_vanish(self.t + tv[gone], self._ids[:n][gone])
             self._finish_step(t_new, g0, g1, h, gone if nv else None)
+            self._set_g_history(g0, gdot, gdd, h, t_old)
             return
         if nv:
             gone = tv[:nd] <= h
@@ -722,6 +776,17 @@ class CircleEnsemble:
             self._tv = self._tv[nv:]
             self._n = n - nv
         self._finish_step(t_new, g0, g1, h)
+        self._set_g_history(g0, gdot, gdd, h, t_old)
+
+    def _set_g_history(self, g0, gdot, gdd, h, t_old):
+        """After a batch step: predictor for the next one (the quadratic, re-centred)."""
+        if self._merged:
+            return  # g jumped at the mergers: no smooth history
+        h = self.t - t_old
+        self._gdot = gdot + 2.0 * gdd * h
+        self._gdd = gdd
+        self._gprev = g0
+        self._hprev = h
 
     def _event_step(self, t_target):
         """One event-mode step: a final approach to the next vanishing, or a plain t-step."""
@@ -783,7 +848,7 @@ class CircleEnsemble:
         h = min(h_max, dt_left, tau / st.q_t)
         ss0, sr0 = self._state_sums()
         for _ in range(60):
-            status, nv, g0, g1 = _t_step(
+            status, nv, g0, g1, _ = _t_step(
                 S,
                 ss0,
                 sr0,
