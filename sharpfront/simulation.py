@@ -844,8 +844,10 @@ class Simulation:
         n_events_seen = len(self.event_log)
         # displacement since the last contact check: with a hook, the check runs once the
         # markers have moved up to its budget (not after every chunk), which keeps the
-        # guarantee of max_step_displacement; `force` when the displacement is unknown
-        carried, force = 0.0, True
+        # guarantee of max_step_displacement; `force` when the displacement is unknown. It also
+        # runs whenever a chunk reaches t_next (interrupts, snapshots, t_end), so every run()
+        # and every stored state ends checked (carried = 0): restarts stay bit-identical.
+        carried, force = 0.0, False
         while self.t < t_end * (1 - 1e-15) - 1e-300 and status == "finished":
             t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
             if t_next <= self.t:
@@ -943,7 +945,10 @@ class Simulation:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)
                     ok_chunks = 0
             if status == "finished" and (
-                self.topology is None or force or carried >= budget * (1.0 - 1e-9)
+                self.topology is None
+                or force
+                or carried >= budget * (1.0 - 1e-9)
+                or self.t >= t_next
             ):
                 st2 = self._check_topology()
                 carried, force = 0.0, False
@@ -956,7 +961,6 @@ class Simulation:
                 record()
             if status == "finished" and due_now():
                 record()
-                force = True  # trackers (e.g. the model switcher) may change the state
         if rec["t"][-1] != self.t:
             record()
         for tr in trackers:
@@ -989,10 +993,12 @@ class Simulation:
 
     def _promote_touching_circles(self) -> None:
         """With a topology hook and ``model="polygons"``: while any signed circle grows, every
-        circle whose boundary gap to another interface is below the contact distance becomes a
-        polygon again (:func:`sharpfront.hybrid.promote_circles`, area exact, logged
-        ``"promote"``), so the hook merges it. Shrinking circles (the usual hand-off) cost
-        O(k) here. The circles move at most the hook's displacement budget per chunk too."""
+        circle whose boundary gap to another interface is below half the contact distance
+        becomes a polygon again (:func:`sharpfront.hybrid.promote_circles`, area exact, logged
+        ``"promote"``), so the hook merges it at once (at ``d/2`` the polygon, within
+        O(h^2/r) of its circle, is in contact; at ``d`` the hook could hand the small round
+        polygon straight back). Shrinking circles (the usual hand-off) cost O(k) here. A
+        circle's growth is not part of the stepper's displacement budget."""
         st = self.state
         r = np.sqrt(np.maximum(st.S, 0.0))
         # dR/dt = f - 1/R (cluster), dr/dt = -f - 1/r (hole): growing where csign f r > 1
@@ -1006,7 +1012,7 @@ class Simulation:
             else self.spacing
         )
         gaps = boundary_gaps(self.front, self.circles, cut=d)["gap"]
-        idx = np.flatnonzero(gaps < d)
+        idx = np.flatnonzero(gaps < 0.5 * d)
         if idx.size:
             promote_circles(self, idx, gaps=gaps[idx])
             self._kA = self._compute_kA(self.area)

@@ -518,24 +518,24 @@ def test_approach_fraction_budget():
         assert top.max_step_displacement(H) == pytest.approx(exp, rel=1e-3)
 
 
-def test_growing_handed_off_circle_is_promoted_and_merges():
-    """A small loop handed to the circle law in a supersaturated reservoir grows; when its gap
-    to a neighbouring polygon falls below d it is promoted back (area exact) and merges."""
+def test_growing_circle_is_promoted_and_merges():
+    """A signed circle (as the hook's hand-off leaves it) grows in a supersaturated reservoir;
+    when its gap to a neighbouring polygon falls below d/2 it is promoted back to a polygon (area
+    exact) and merges with it at once. (Without the promotion it grows through the polygon.)"""
     from sharpfront import Params
     from sharpfront.simulation import Simulation
 
-    f = FrontState.from_curves([circle((40.0, 50.0), 10.0), circle((53.2, 50.0), 1.9, n=12)], L)
-    p = Params(n_star=0.2, C=0.3125, eps=0.9, L=L)  # f = mu (n_g - ng_eq) ~ 0.66 at t = 0
-    top = Topology()
-    sim = Simulation(f, p, closure="reservoir", spacing=H, topology=top)
-    assert sim.event_log.kind == [] and sim.circles["radii"].size == 0
+    f = FrontState.from_curves([circle((40.0, 50.0), 10.0)], L)
+    circ = {"centers": [[53.2, 50.0]], "radii": [1.9], "ids": [7], "sign": [1]}
+    p = Params(n_star=0.2, C=0.3125, eps=0.9, L=L)  # f = mu (n_g - ng_eq) ~ 0.66: f R > 1
+    sim = Simulation(f, p, closure="reservoir", spacing=H, topology=Topology(), circles=circ)
     r = sim.run(40.0)
     assert r.success, r.message
     kinds = sim.event_log.kind
-    assert kinds[:3] == ["demote", "promote", "merge"], kinds
-    i = kinds.index("promote")
-    gap = float(sim.event_log.info[i].split("gap=")[1])
-    assert 0.0 < gap < H
+    assert kinds[:2] == ["promote", "merge"], kinds
+    gap = float(sim.event_log.info[0].split("gap=")[1])
+    assert 0.0 < gap < 0.5 * H
+    assert sim.event_log.parents[0] == (7,) and sim.event_log.time[1] == sim.event_log.time[0]
     assert sim.front.n_curves == 1 and sim.circles["radii"].size == 0
     cons = r.area + r.ng * L**2
     assert np.max(np.abs(cons - cons[0])) <= 1e-11 * cons[0]
