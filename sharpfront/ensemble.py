@@ -46,6 +46,9 @@ from .params import Params
 __all__ = ["CircleEnsemble", "EnsembleEvents", "EnsembleResult", "EnsembleSettings"]
 
 _CLOSURES = ("area", "reservoir")
+# area closure: above this N the jumps of g at single vanishings (relative size 1/N) are
+# below the other errors and the smooth quadratic g is used on the in-step paths (cheaper)
+_STAIRS_MAX_N = 20000
 
 
 # ====================================================================== settings
@@ -722,7 +725,7 @@ class CircleEnsemble:
                     gdd = 0.0
                 gdot = d2 - gdd * h
                 m = nd if nd >= 0 else n
-                if self._code == 0 and g0 > 0 and g1 > 0 and g3 > 0:
+                if self._code == 0 and n <= _STAIRS_MAX_N and g0 > 0 and g1 > 0 and g3 > 0:
                     # area closure: g = N(tau)/D(tau), N drops at each vanishing (a jump of
                     # g/N), D = sum R continuous: quadratic through the stage values
                     tvs = np.sort(tv[:m][tv[:m] <= h])
