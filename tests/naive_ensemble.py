@@ -131,3 +131,60 @@ def naive_merge(centers, radii, L, contact):
             if changed:
                 break
     return np.asarray(c).reshape(-1, 2), np.sqrt(np.asarray(a))
+
+
+def naive_doomed_path(R0, g_of_t, h, jumps=()):
+    """Reference for the in-step path of one shrinking cluster under a given g(t).
+
+    Vanishing time: ``dt/dR = R/(g(t) R - 1)`` (regular through R = 0) integrated from R0 to 0
+    with scipy DOP853 (rtol 1e-12), restarted at each time in ``jumps`` (where g may jump).
+    Radii at h/2 and h: ``dR/dt = g(t) - 1/R`` forward in t, piecewise between the jumps.
+    Returns ``(t_vanish, R(h/2), R(h))``; a radius is NaN when its time is at or after the
+    vanishing (the compiled kernel reports 0 there).
+    """
+    from scipy.integrate import solve_ivp
+
+    brk = sorted(float(x) for x in jumps if x > 0)
+    R, t = float(R0), 0.0
+    while True:
+        nxt = [b for b in brk if b > t]
+        ev = None
+        if nxt:
+            tb = nxt[0]
+
+            def ev(_R, y, tb=tb):
+                return y[0] - tb
+
+            ev.terminal = True
+        sol = solve_ivp(
+            lambda r, y: [r / (g_of_t(y[0]) * r - 1.0)],
+            (R, 0.0),
+            [t],
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-14,
+            events=ev,
+        )
+        if ev is not None and sol.t_events[0].size:
+            R, t = float(sol.t_events[0][0]), tb
+            continue
+        tv = float(sol.y[0, -1])
+        break
+    out = []
+    for tt in (0.5 * h, h):
+        if tt >= tv:
+            out.append(math.nan)
+            continue
+        r, t = float(R0), 0.0
+        for b in [x for x in brk if x < tt] + [tt]:
+            sol = solve_ivp(
+                lambda _t, y: [g_of_t(_t) - 1.0 / y[0]],
+                (t, b),
+                [r],
+                method="DOP853",
+                rtol=1e-12,
+                atol=1e-14,
+            )
+            r, t = float(sol.y[0, -1]), b
+        out.append(r)
+    return tv, out[0], out[1]

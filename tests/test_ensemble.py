@@ -246,3 +246,58 @@ def test_bad_run_arguments():
     with pytest.raises(TypeError, match="settings"):
         CircleEnsemble([1.0], P, settings={"eta": 0.1})
     assert EnsembleSettings().n_sub >= 1
+
+
+# ---------------------------------------------------------------------- in-step path kernels
+@pytest.mark.parametrize("R0", [0.9, 1.7, 2.6])
+def test_doomed_path_quadratic_g_matches_reference(R0):
+    from naive_ensemble import naive_doomed_path
+
+    from sharpfront._ensemble_kernels import _doomed_path
+
+    g0, g1, g2, h = 0.11, -0.004, 3e-4, 1.5
+    tv, rh, re = _doomed_path(R0, g0, g1, 32, h, g2)
+    tv_ref, rh_ref, re_ref = naive_doomed_path(R0, lambda t: g0 + g1 * t + g2 * t * t, h)
+    if tv_ref <= h:
+        assert abs(tv - tv_ref) <= 1e-7 * tv_ref
+    else:
+        assert tv > h  # survivors report a time past the step end
+    for mine, ref in ((rh, rh_ref), (re, re_ref)):
+        if math.isnan(ref):
+            assert mine == 0.0
+        else:
+            assert abs(mine - ref) <= 1e-7 * R0
+
+
+@pytest.mark.parametrize("R0", [1.0, 2.2])
+def test_doomed_path_area_staircase_matches_reference(R0):
+    from naive_ensemble import naive_doomed_path
+
+    from sharpfront._ensemble_kernels import _doomed_path_area
+
+    # area closure inside a step: g = N(tau) / D(tau), N drops at the given vanishing times
+    # (jumps of 2.5 % of g, as at N = 40). RK4 steps across a jump are only first order in
+    # the substep, so this checks convergence and a fine-resolution bound.
+    n0, d0, d1, d2, h = 40.0, 380.0, -0.6, 0.01, 2.0
+    tvs = np.array([0.3, 0.7, 1.1, 1.6])
+
+    def g(t):
+        return (n0 - np.searchsorted(tvs, t, side="right")) / (d0 + d1 * t + d2 * t * t)
+
+    tv_ref, rh_ref, re_ref = naive_doomed_path(R0, g, h, jumps=tvs)
+    errs = {}
+    for m in (64, 256):
+        tv, rh, re = _doomed_path_area(R0, n0, tvs, d0, d1, d2, m, h)
+        e = []
+        if tv_ref <= h:
+            e.append(abs(tv - tv_ref) / tv_ref)
+        else:
+            assert tv > h
+        for mine, ref in ((rh, rh_ref), (re, re_ref)):
+            if math.isnan(ref):
+                assert mine == 0.0
+            else:
+                e.append(abs(mine - ref) / R0)
+        errs[m] = max(e)
+    assert errs[256] <= 1e-5
+    assert errs[256] <= 0.5 * errs[64]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 import tracemalloc
@@ -62,8 +63,10 @@ def bench_speed(results, sizes=((10**6, 10**4), (10**7, 10**5))):
     for n0, n1 in sizes:
         R = np.random.default_rng(1).uniform(5, 15, n0)
         p = box_params(R)
+        load = os.getloadavg()[0]
         _, res, wall, peak = timed_run(lambda R=R, p=p: CircleEnsemble(R, p), n_stop=n1)
         row = {
+            "loadavg_1min_before": load,
             "n0": n0,
             "n_stop": n1,
             "wall_s": wall,
@@ -153,6 +156,10 @@ def bench_precision(results, quick=False):
         times = np.sort(np.asarray(times))
         return float(max(abs(times[i] - ref[i]) / ref[i] for i in idx))
 
+    def err_all(times):
+        times = np.sort(np.asarray(times))
+        return float(np.max(np.abs(times - ref) / ref))
+
     rows = []
     etas = (0.04, 0.02, 0.01, 0.005) if quick else (0.04, 0.02, 0.01, 0.005, 0.0025)
     for mode, n_event in (("event", 2000), ("batch", 0)):
@@ -166,6 +173,7 @@ def bench_precision(results, quick=False):
                     "eta": eta,
                     "wall_s": w,
                     "err": err_of(res.events.vanish_t),
+                    "err_all_events": err_all(res.events.vanish_t),
                 }
             )
     for rtol in (1e-6, 1e-8) if quick else (1e-6, 1e-8, 1e-10):
@@ -224,8 +232,6 @@ def main(argv=None):
         bench_ratio(results, args.quick)
     if args.only in (None, "precision"):
         bench_precision(results, args.quick)
-    import os
-
     results["machine"] = {"cpus": os.cpu_count(), "loadavg": os.getloadavg()}
     path.write_text(json.dumps(results, indent=2))
     print(f"wrote {path}")
