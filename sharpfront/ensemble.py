@@ -19,7 +19,9 @@ The method (derivation and measured accuracy/speed trade-off: docs/ensemble.md):
   (self-similar: grows with the coarsening time); the clusters that vanish inside the step are
   found by integrating the regular ODE :math:`d\tau/dR = R/(gR-1)` per cluster (no restart
   per event), they follow a cubic Hermite curve that reaches S = 0 at the located time, and
-  enter the closure only while alive.
+  enter the closure only while alive. Predictor-corrector: the stages use g extrapolated from the
+  previous step; afterwards only these paths are re-integrated with g known at both step ends
+  (quadratic in time; area closure with N <= 20000: staircase N(tau) / quadratic sum R).
 * **Conservation.** Area closure: after every step the S_i are shifted by
   :math:`2\,\delta\bar g\,h\,R_i` with the scalar :math:`\delta \bar g` solved so that
   :math:`\sum S_i` equals its initial value to round-off (compensated sums). Reservoir:
