@@ -517,7 +517,7 @@ def test_ellipse_property(a, ratio, angle, cx, cy, m):
 
 @settings(max_examples=40, deadline=None)
 @given(
-    R0=st.floats(2.0, 30.0),
+    R0=st.floats(2.0, 25.0),  # 2 R0 (1 + amp) < L: the flower fits in the box
     amp=st.floats(0.0, 0.95),
     k=st.integers(1, 12),
     spacing=st.floats(0.05, 2.0),
