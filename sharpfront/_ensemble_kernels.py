@@ -36,9 +36,12 @@ def _closure_g(closure, n, sum_r, sum_s, ga, gb):
     return ga - gb * sum_s
 
 
-@njit
+# No fastmath here: ``reassoc`` would let LLVM cancel the compensation term and vectorise the loop
+# differently per array layout, so the same S could give sums that differ in the last bit
+# depending on which specialisation was compiled first (it broke bit-identical resumes).
+@njit(fastmath=False)
 def _sums(S):
-    """Neumaier-compensated ``sum S`` and plain ``sum sqrt(S)``."""
+    """Neumaier-compensated ``sum S`` and plain ``sum sqrt(S)``, in index order."""
     s = 0.0
     c = 0.0
     r = 0.0
