@@ -85,12 +85,9 @@ def _check_pos(name, value, allow_none=False):
 
 
 def _empty_circles():
-    return {
-        "centers": np.zeros((0, 2)),
-        "radii": np.zeros(0),
-        "ids": np.zeros(0, np.int64),
-        "sign": np.zeros(0, np.int64),
-    }
+    from .topology import empty_circles
+
+    return empty_circles()
 
 
 def _check_circles(circles, L):

@@ -530,17 +530,21 @@ def discover_scripts(suite_dir: str | Path, only: Iterable[str] | None = None) -
         and (p.stem.startswith(("claim", "validate")) or p.stem in reg)
     ]
     found.sort(key=lambda p: _order_key(p.stem))
-    if only is not None:
-        wanted = [w[:-3] if w.endswith(".py") else w for w in only]
-        stems = {p.stem for p in found}
-        unknown = [w for w in wanted if w not in stems]
-        if unknown:
-            raise ValueError(
-                f"only = {unknown!r}: no such validation script in {d}; available: "
-                + ", ".join(sorted(stems))
-            )
-        found = [p for p in found if p.stem in wanted]
-    return found
+    return _keep_only(found, only, f"validation script in {d}")
+
+
+def _keep_only(found: list[Path], only: Iterable[str] | None, what: str) -> list[Path]:
+    """Filter ``found`` to the stems named in ``only`` (``.py`` optional); unknown names raise."""
+    if only is None:
+        return found
+    wanted = [w[:-3] if w.endswith(".py") else w for w in only]
+    stems = {p.stem for p in found}
+    unknown = [w for w in wanted if w not in stems]
+    if unknown:
+        raise ValueError(
+            f"only = {unknown!r}: no such {what}; available: " + ", ".join(sorted(stems))
+        )
+    return [p for p in found if p.stem in wanted]
 
 
 #: File patterns of the benchmark scripts that ``sharpfront bench`` runs.
@@ -551,17 +555,7 @@ def discover_benchmarks(suite_dir: str | Path, only: Iterable[str] | None = None
     """The ``bench_*.py`` and ``workprecision_*.py`` scripts of the suite (sorted by name),
     optionally filtered by stem."""
     found = sorted(p for pattern in BENCH_PATTERNS for p in Path(suite_dir).glob(pattern))
-    if only is not None:
-        wanted = [w[:-3] if w.endswith(".py") else w for w in only]
-        stems = {p.stem for p in found}
-        unknown = [w for w in wanted if w not in stems]
-        if unknown:
-            raise ValueError(
-                f"only = {unknown!r}: no such benchmark in {suite_dir}; available: "
-                + ", ".join(sorted(stems))
-            )
-        found = [p for p in found if p.stem in wanted]
-    return found
+    return _keep_only(found, only, f"benchmark in {suite_dir}")
 
 
 def load_script(path: str | Path):
