@@ -66,10 +66,32 @@ __all__ = [
     "machine_info",
     "to_jsonable",
     "print_claims",
+    "front_display",
 ]
 
 #: This folder (``validation/``).
 SUITE_DIR = Path(__file__).resolve().parent
+
+
+def front_display(front, circles=None) -> dict:
+    """Snapshot dict of a FrontState plus its signed circles, as
+    :func:`sharpfront.plotting.plot_front` reads it (``front_*`` and ``circle_*`` arrays)."""
+    import numpy as np
+
+    d = {
+        "front_points": front.points,
+        "front_offsets": front.offsets,
+        "front_winding": front.winding,
+        "front_background": np.int64(front.background),
+        "L": np.float64(front.L),
+    }
+    if circles is not None and len(circles["radii"]):
+        d.update(
+            circle_centers=circles["centers"],
+            circle_radii=circles["radii"],
+            circle_sign=circles["sign"],
+        )
+    return d
 
 
 def default_out_dir(script_file: str | Path) -> Path:

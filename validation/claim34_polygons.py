@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import Claim, figure_path, script_main, write_json
+from _common import Claim, figure_path, front_display, script_main, write_json
 
 N_STAR, C, EPS = 0.2, 0.3125, 0.3
 
@@ -42,21 +42,6 @@ def _scene(L, area_fraction, seed, min_gap):
         as_polygons=False,
     )
     return np.asarray(centers) % L, np.asarray(radii)
-
-
-def _display(front, circ):
-    """Snapshot dict of a front plus its signed circles for :func:`sharpfront.plotting.plot_front`."""
-    d = {
-        "front_points": front.points,
-        "front_offsets": front.offsets,
-        "front_winding": front.winding,
-        "front_background": np.int64(front.background),
-        "L": np.float64(front.L),
-    }
-    if circ is not None and len(circ["radii"]):
-        d.update(circle_centers=circ["centers"], circle_radii=circ["radii"],
-                 circle_sign=circ["sign"])  # fmt: skip
-    return d
 
 
 def _vanish_times(log, n):
@@ -205,7 +190,9 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     for ax, ts in ((axes[1, 1], 0.0), (axes[1, 2], t_end)):
         if ts not in pr.snapshots:
             ts = max(pr.snapshots)
-        plotting.plot_front(_display(pr.snapshots[ts], pr.circle_snapshots.get(ts)), ax=ax, L=L)
+        plotting.plot_front(
+            front_display(pr.snapshots[ts], pr.circle_snapshots.get(ts)), ax=ax, L=L
+        )
         ax.set_title(f"polygon tracker, t = {ts:g}")
         ax.set_aspect("equal")
     fig.tight_layout()

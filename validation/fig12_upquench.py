@@ -34,23 +34,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import Claim, figure_path, script_main, write_json
+from _common import Claim, figure_path, front_display, script_main, write_json
 
 N_STAR, C, EPS = 0.2, 0.3125, 0.3
-
-
-def _display(front, circ):
-    d = {
-        "front_points": front.points,
-        "front_offsets": front.offsets,
-        "front_winding": front.winding,
-        "front_background": np.int64(front.background),
-        "L": np.float64(front.L),
-    }
-    if circ is not None and len(circ["radii"]):
-        d.update(circle_centers=circ["centers"], circle_radii=circ["radii"],
-                 circle_sign=circ["sign"])  # fmt: skip
-    return d
 
 
 def run(quick: bool, out_dir: Path) -> list[Claim]:
@@ -167,7 +153,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         ax = axes[1, j]
         if t >= t_h:
             k = t - t_h
-            plotting.plot_front(_display(res_s.snapshots[k], res_s.circle_snapshots.get(k)),
+            plotting.plot_front(front_display(res_s.snapshots[k], res_s.circle_snapshots.get(k)),
                                 ax=ax, L=L)  # fmt: skip
             ax.set_title(f"tracker t = {t:g}", fontsize=9)
         else:
