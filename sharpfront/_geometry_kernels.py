@@ -110,6 +110,15 @@ def _vertex_geometry(points, offsets, shift, normals, curvature, weights):
 @njit
 def _seg_cross(ax, ay, bx, by, cx, cy, dx, dy):
     """Whether closed segments AB and CD intersect (collinear overlaps count)."""
+    # exact bounding-box rejection first: the orientation signs of (nearly) collinear
+    # disjoint segments are round-off and can mimic a proper crossing
+    if (
+        max(ax, bx) < min(cx, dx)
+        or max(cx, dx) < min(ax, bx)
+        or max(ay, by) < min(cy, dy)
+        or max(cy, dy) < min(ay, by)
+    ):
+        return False
     d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
     d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
     d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)

@@ -75,6 +75,15 @@ def _on_segment(ax, ay, bx, by, cx, cy):
 @njit
 def _segments_intersect(ax, ay, bx, by, cx, cy, dx, dy):
     """Whether closed segments a-b and c-d share a point (touching counts)."""
+    # exact bounding-box rejection first: the orientation signs of (nearly) collinear
+    # disjoint segments are round-off and can mimic a proper crossing
+    if (
+        max(ax, bx) < min(cx, dx)
+        or max(cx, dx) < min(ax, bx)
+        or max(ay, by) < min(cy, dy)
+        or max(cy, dy) < min(ay, by)
+    ):
+        return False
     o1 = _orient(ax, ay, bx, by, cx, cy)
     o2 = _orient(ax, ay, bx, by, dx, dy)
     o3 = _orient(cx, cy, dx, dy, ax, ay)

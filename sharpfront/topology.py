@@ -701,6 +701,14 @@ class Topology:
         P_end = coords(pa, ma, wa, [la + fA + 1], base_a)[0]
         Q_start = coords(pp, mm, ww, [lbb - bB], baseB)[0]
         Q_end = coords(pp, mm, ww, [lbb + fB + 1], baseB)[0]
+        # the two new junction edges join strand ends that lay within ~d of the other strand:
+        # a much longer edge means the zone was mis-grown (e.g. across a fold); refuse it
+        seg_max = float(
+            max(table["length"][fa : fa + ma].max(), table["length"][fb : fb + mb].max())
+        )
+        j_max = 2.0 * (d + seg_max)
+        if max(np.hypot(*(Q_end - P_start)), np.hypot(*(P_end - Q_start))) > j_max:
+            return None
         # removed strips (window coordinates), for the exact area defect
         stripA = coords(pa, ma, wa, np.arange(la - bA, la + fA + 2), base_a)
         stripB = coords(pp, mm, ww, np.arange(lbb - bB, lbb + fB + 2), baseB)
@@ -777,16 +785,13 @@ def _trim_pair(x, y, limit):
     return x, y
 
 
-def _compensate(pieces, target, radius, L):
-    """Change the total signed area of ``pieces`` by ``target`` via exact single-marker moves.
+def _compensate_candidates(pieces, radius, L):
+    r"""Markers that restore a surgery's area defect: ``[(piece, marker, weight), ...]``.
 
     Markers within arc distance ``radius`` of each junction (the junction markers themselves
-    excluded when possible) are moved one at a time along the normal of their chord
-    :math:`c = p_{k+1} - p_{k-1}`; moving one marker by :math:`\\delta` changes the area by
-    exactly :math:`\\tfrac12 \\delta \\times c`, so every move realises its share.
+    excluded when possible), weighted by a tent :math:`\max(1 - s / r, 0.05)` in the arc
+    distance ``s`` from the nearest junction; every marker of a piece of at most 6 markers.
     """
-    if target == 0.0:
-        return
     cand = []  # (piece index, marker index, weight)
     for q, (p, w, junction) in enumerate(pieces):
         m = p.shape[0]
@@ -812,8 +817,98 @@ def _compensate(pieces, target, radius, L):
         if not sel.size:
             for k in range(m):
                 cand.append((q, k, 1.0))
+    return cand
+
+
+def _smooth_normal_move(pieces, cand, target, L):
+    r"""Move all candidate markers at once by :math:`\alpha\,w_k\,\hat n_k` (unit normal of
+    the chord :math:`p_{k+1} - p_{k-1}`, pointing out of the precipitate), with :math:`\alpha`
+    the root of the exact quadratic :math:`A(\alpha) - A(0) = B\alpha + C\alpha^2 =`
+    ``target``. Returns the realised area change (from the rounded new positions), or None when
+    no suitable root exists (nothing is moved then).
+
+    A simultaneous, smooth displacement field keeps the strands smooth however many markers
+    share the defect; moving them one at a time along their current chord normals (each
+    exact) zigzags once the per-marker move is comparable to the spacing, which happens when
+    the spacing is much smaller than the contact distance (long zones, large defects).
+    """
+    D = [np.zeros_like(p) for p, _, _ in pieces]
+    for q, k, wt in cand:
+        p, w, _ = pieces[q]
+        m = p.shape[0]
+        prev = p[k - 1] if k > 0 else p[m - 1] - L * w
+        nxt = p[k + 1] if k + 1 < m else p[0] + L * w
+        c = nxt - prev
+        cn = math.hypot(float(c[0]), float(c[1]))
+        if cn > 0.0:
+            D[q][k, 0] = wt * c[1] / cn
+            D[q][k, 1] = -wt * c[0] / cn
+    B = 0.0
+    C = 0.0
+    for (p, w, _), Dq in zip(pieces, D):
+        pn = np.vstack([p[1:], p[:1] + L * w])  # p_{k+1} (lifted)
+        Dn = np.roll(Dq, -1, axis=0)  # D_{k+1}
+        lw = L * w
+        B += 0.5 * float(
+            np.sum(
+                p[:, 0] * Dn[:, 1] - p[:, 1] * Dn[:, 0] + Dq[:, 0] * pn[:, 1] - Dq[:, 1] * pn[:, 0]
+            )
+        )
+        B += 0.5 * float(Dq[0, 0] * lw[1] - Dq[0, 1] * lw[0])
+        C += 0.5 * float(np.sum(Dq[:, 0] * Dn[:, 1] - Dq[:, 1] * Dn[:, 0]))
+    if not (B > 0.0 and math.isfinite(B) and math.isfinite(C)):
+        return None
+    disc = B * B + 4.0 * C * target
+    if disc < 0.0:
+        return None
+    alpha = 2.0 * target / (B + math.sqrt(disc))
+    realised = 0.0
+    for (p, w, _), Dq in zip(pieces, D):
+        old = p.copy()
+        p += alpha * Dq
+        dl = p - old  # the rounded displacement actually made
+        pn = np.vstack([old[1:], old[:1] + L * w])
+        dn = np.roll(dl, -1, axis=0)
+        lw = L * w
+        realised += 0.5 * float(
+            np.sum(
+                dl[:, 0] * pn[:, 1]
+                - dl[:, 1] * pn[:, 0]
+                + old[:, 0] * dn[:, 1]
+                - old[:, 1] * dn[:, 0]
+                + dl[:, 0] * dn[:, 1]
+                - dl[:, 1] * dn[:, 0]
+            )
+        )
+        realised += 0.5 * float(dl[0, 0] * lw[1] - dl[0, 1] * lw[0])
+    return realised
+
+
+def _compensate(pieces, target, radius, L):
+    r"""Change the total signed area of ``pieces`` by ``target``, exactly.
+
+    First one smooth simultaneous normal displacement of the markers near the junctions
+    (:func:`_smooth_normal_move`, weights of :func:`_compensate_candidates`); the round-off
+    residual (or, should no root exist, the whole target) then goes through exact
+    single-marker moves: moving marker ``k`` along the normal of its chord
+    :math:`c = p_{k+1} - p_{k-1}` by :math:`\delta` changes the area by exactly
+    :math:`\tfrac12 \delta \times c`, so every move realises its share.
+    """
+    if target == 0.0:
+        return
+    cand = _compensate_candidates(pieces, radius, L)
     if not cand:
         return
+    realised = _smooth_normal_move(pieces, cand, target, L)
+    if realised is not None:
+        target = target - realised
+        if target == 0.0:
+            return
+    _sequential_moves(pieces, cand, target, L)
+
+
+def _sequential_moves(pieces, cand, target, L):
+    """Exact single-marker normal moves realising ``target`` (see :func:`_compensate`)."""
     wsum = sum(c[2] for c in cand)
     remaining = target
     for n_pass in range(3):

@@ -1,0 +1,116 @@
+"""Topology surgery when the marker spacing is much smaller than the contact distance (h << d).
+
+Regression for the hole-escape cascade of ``validation/workprecision_tracker.py``
+(``case_hole_escape(0.25, 4.0)``: h = 0.25, d = 1): the area defect of a long contact zone was
+restored by sequential single-marker moves along the current chord normals, which zigzag once
+the per-marker move is comparable to the spacing; the zigzags were new self-contacts, the
+re-detection cut them into a cascade of splits, and a mis-grown zone left a 67-long segment
+that made the spatial hash raise. The defect is now restored by one smooth simultaneous normal
+displacement (exact quadratic), and a junction edge longer than 2 (d + longest segment) is
+refused.
+"""
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sharpfront.events import EventLog
+from sharpfront.front import FrontState
+from sharpfront.topology import Topology
+from sharpfront.validity import check_front
+
+
+def circle(c, r, n, cw=False):
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    if cw:
+        t = -t
+    return np.c_[c[0] + r * np.cos(t), c[1] + r * np.sin(t)]
+
+
+def total_area(front, circles):
+    return front.precipitate_area() + float(np.sum(circles["sign"] * np.pi * circles["radii"] ** 2))
+
+
+def one_surgery(front, h, d):
+    """One apply; returns (new front, circles, log rows) after the common checks."""
+    top = Topology(contact_distance=d)
+    assert top.needs_surgery(front, h)
+    A0 = total_area(front, {"sign": np.zeros(0), "radii": np.zeros(0)})
+    log = EventLog()
+    g, circ = top.apply(front, 0.0, log, spacing=h)
+    assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+    assert check_front(g) == []
+    assert not top.needs_surgery(g, h)
+    return g, circ, list(log.rows())
+
+
+def max_move(before, after):
+    """Largest distance from a marker of ``after`` to the polygon ``before`` (its vertices,
+    densely resampled), i.e. how far the surgery moved kept markers."""
+    q = np.vstack([before, before[:1]])
+    t = np.linspace(0, 1, 20, endpoint=False)
+    dense = (q[:-1, None, :] * (1 - t)[None, :, None] + q[1:, None, :] * t[None, :, None]).reshape(
+        -1, 2
+    )
+    from scipy.spatial import cKDTree
+
+    return float(cKDTree(dense).query(after)[0].max())
+
+
+def test_hole_escape_fine_spacing_regression():
+    """The state of the failing run at detection (t = 207.2): cluster R = 41.66 with 1760
+    markers, hole r = 20.91 with 450, gap 0.751 < d = 1, spacing 0.25 (markers 0.15 / 0.29)."""
+    L = 200.0
+    R, nR = 1760 * 0.14873132610326478 / (2 * math.pi), 1760
+    r, nr = 450 * 0.291963198143124 / (2 * math.pi), 450
+    gap = 0.7510605916595453
+    c = np.array([100.0, 100.0])
+    hole_c = c + np.array([R - r - gap, 0.0])
+    f = FrontState.from_curves([circle(c, R, nR), circle(hole_c, r, nr, cw=True)], L)
+    g, circ, rows = one_surgery(f, 0.25, 1.0)
+    assert [row[1] for row in rows] == ["hole_escape"]
+    assert g.n_curves == 1 and circ["radii"].size == 0
+    seg = np.hypot(*np.diff(np.vstack([g.points, g.points[:1]]), axis=0).T)
+    assert seg.max() <= 2.0 * (1.0 + 0.3)  # the two junction edges span the gap (~ d)
+    # the area defect (~7.9) is spread smoothly: no kept marker moves by more than the gap
+    # closes in a few steps (the old sequential moves reached 1.05, i.e. 7 spacings)
+    assert max_move(np.vstack([f.curve(0), f.curve(1)]), g.points) < 0.2
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    h_over_d=st.sampled_from([1 / 8, 1 / 4, 1 / 2]),
+    R=st.floats(6.0, 30.0),
+    r_frac=st.floats(0.15, 0.8),
+    gap=st.floats(0.02, 0.9),
+    kind=st.sampled_from(["hole", "cluster"]),
+    phase=st.floats(0.0, 2 * math.pi),
+    jitter=st.floats(0.7, 1.3),
+)
+def test_fine_spacing_contact_is_one_clean_event(h_over_d, R, r_frac, gap, kind, phase, jitter):
+    """Spacing much smaller than the contact distance (h = d/8 ... d/2): a hole at gap < d
+    from its cluster's rim, or two clusters at gap < d, give exactly one event (hole_escape /
+    merge), a valid front with no contact left, and the area conserved to 1e-12."""
+    d = 1.0
+    h = h_over_d * d
+    L = 4.0 * R + 20.0
+    r = max(r_frac * R, 2.0)
+    c = np.array([L / 2, L / 2])
+    u = np.array([math.cos(phase), math.sin(phase)])
+    nR = max(8, int(2 * math.pi * R / (h * jitter)))
+    nr = max(8, int(2 * math.pi * r / (h / jitter)))
+    if kind == "hole":
+        if R - r - gap < 0.5:
+            r = R - gap - 0.5
+            nr = max(8, int(2 * math.pi * r / (h / jitter)))
+        curves = [circle(c, R, nR), circle(c + (R - r - gap) * u, r, nr, cw=True)]
+        expect = "hole_escape"
+    else:
+        curves = [circle(c, R, nR), circle(c + (R + r + gap) * u, r, nr)]
+        expect = "merge"
+    f = FrontState.from_curves(curves, L)
+    g, circ, rows = one_surgery(f, h, d)
+    assert [row[1] for row in rows] == [expect]
+    assert g.n_curves == 1 and circ["radii"].size == 0
