@@ -263,7 +263,11 @@ def test_cli_validate_inprocess(tmp_path, capsys):
                    "--json", str(js), "--in-process"])  # fmt: skip
     assert rc == 0
     assert json.loads(js.read_text())["passed"] is True
-    assert (out / "report.md").exists()
+    text = (out / "report.md").read_text()
+    assert "load average (1/5/15 min)" in text and "logical CPUs" in text
+    rc = cli_main(["validate", "--quick", "--suite-dir", str(d), "--out", str(out),
+                   "--in-process", "--note", "a note"])  # fmt: skip
+    assert rc == 0 and "- Note: a note; run " in (out / "report.md").read_text()
     (d / "claim_bad.py").write_text(textwrap.dedent(FAILING))
     rc = cli_main(["validate", "--suite-dir", str(d), "--out", str(out), "--in-process"])
     assert rc == 1

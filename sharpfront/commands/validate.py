@@ -38,6 +38,19 @@ def configure(parser):
     parser.add_argument(
         "--in-process", action="store_true", help="run scripts in this process (debugging)"
     )
+    parser.add_argument(
+        "--note", metavar="TEXT", default="", help="free text for the report header"
+    )
+
+
+def _load() -> str:
+    """The 1/5/15-minute load averages as text ("n/a" where the platform has none)."""
+    import os
+
+    try:
+        return "/".join(f"{x:.1f}" for x in os.getloadavg())
+    except (AttributeError, OSError):  # pragma: no cover - Windows
+        return "n/a"
 
 
 def main(args) -> int:
@@ -57,6 +70,11 @@ def main(args) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise ValueError(f"--timeout = {args.timeout!r}; allowed range: > 0 seconds")
     out_root = Path(args.out) if args.out else suite / "out"
+    import datetime as dt
+    import os
+
+    t_start = dt.datetime.now(dt.UTC).strftime("%H:%M")
+    load_start = _load()
     results = vs.run_suite(
         scripts,
         quick=args.quick,
@@ -73,7 +91,15 @@ def main(args) -> int:
         except ValueError:  # the report lives outside the (git-ignored) output folder
             figdir = report.parent / f"{report.stem}_figures"
     command = "sharpfront " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["validate"] else ""
-    vs.write_report(results, report, quick=args.quick, figures_dir=figdir, command=command)
+    t_end = dt.datetime.now(dt.UTC).strftime("%H:%M")
+    load = (
+        f"run {t_start}-{t_end} UTC; load average (1/5/15 min) {load_start} at the start, "
+        f"{_load()} at the end, on {os.cpu_count()} logical CPUs"
+    )
+    notes = f"{args.note.strip()}; {load}" if args.note.strip() else load
+    vs.write_report(
+        results, report, quick=args.quick, figures_dir=figdir, command=command, notes=notes
+    )
     print(f"report: {report}")
     if args.json:
         vs.write_json(results, args.json, quick=args.quick)
