@@ -5,7 +5,9 @@ Private module; the public entry points are :class:`sharpfront.stepper.Stepper` 
 
 Layout of the float64 configuration vector ``cfg`` (indices below):
 dt, dt_prev, n_steps, bdf2, target, lin, h_lo, h_hi, area_min, disp_budget, alpha_t,
-allow_negative_circles, n_min, x_safe, q_safe, turn, r_max, step_max.
+allow_negative_circles, n_min, x_safe, q_safe, turn, r_max, step_max, circle_scheme
+(0: circles in the stepper's own linearised BE/BDF2 step; 1: integrated on their own with the
+closure's instantaneous g, in-step vanishing, see ``_circles_coupled``).
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ C_QSAFE = 14
 C_TURN = 15
 C_RMAX = 16
 C_STEP_MAX = 17
-N_CFG = 18
+C_CSCHEME = 18
+N_CFG = 19
 
 # out indices
 O_STEPS = 0
@@ -330,7 +333,7 @@ def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
 
 
 @njit
-def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, out):
+def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, out, cvan):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
     Arrays are updated in place: ``X`` (M, 2) current markers, ``Xp`` (M, 2) markers one step
@@ -338,6 +341,8 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     earlier, ``csign`` (k,) +1 cluster / -1 hole, ``chas_prev`` (k,). ``shift`` (n, 2) is
     ``L * winding``. ``out`` (N_OUT,) receives steps done, stop flag, the last ``f = mu (n_g -
     ng_eq)``, the displacement used, the curve that raised the flag and the last step size.
+    ``cvan`` (k,) (circle scheme 1): -1 for a living circle; a circle that vanishes gets
+    ``S = 0`` and ``cvan`` = its vanishing time since the chunk's start, and is skipped after.
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -365,6 +370,9 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     r_max = cfg[C_RMAX]
     step_max = cfg[C_STEP_MAX]
     check_far = np.isfinite(step_max)
+    scheme = int(cfg[C_CSCHEME])
+    Snew = np.empty(k_circ)
+    tvv = np.empty(k_circ)
 
     Xs = np.empty((M, 2))
     U = np.empty((M, 2))
@@ -392,6 +400,17 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     out[O_DT_PREV] = dt_prev
     disp_used = 0.0
     for step in range(n_steps):
+        if scheme == 1 and n == 0:
+            # circles alone: exact closure at every RK4 stage, vanishing in the r-form
+            f = _circles_coupled(S, csign, cvan, dt, step * dt, target, lin, 0.0, 0.0, 0.0, 0.0)
+            if not np.isfinite(f):
+                out[O_FLAG] = F_UNSTABLE
+                break
+            dt_prev = dt
+            out[O_STEPS] = step + 1.0
+            out[O_F] = f
+            out[O_DT_PREV] = dt_prev
+            continue
         omega = dt / dt_prev if dt_prev > 0.0 else 0.0
         use2 = bdf2 and omega > 0.0 and omega <= 2.0
         a_c = 1.0
@@ -432,7 +451,15 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             q0 += ca0[c]
             q1 += ca1[c]
             q2 += ca2[c]
+        q0p = q0
+        q1p = q1
+        n_alive = 0
         for j in range(k_circ):
+            if scheme == 1 and cvan[j] >= 0.0:
+                cs0[j] = 0.0
+                cs1[j] = 0.0
+                continue
+            n_alive += 1
             second = use2 and chas_prev[j] != 0
             if second:
                 aa = a_c
@@ -462,11 +489,36 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         if not np.isfinite(f):
             out[O_FLAG] = F_UNSTABLE
             break
+        if scheme == 1 and n_alive > 0:
+            # the circles on their own over the step (closure's instantaneous g, polygons by
+            # their length and turning), then the exact closure for the polygons' f
+            for j in range(k_circ):
+                Snew[j] = S[j]
+                tvv[j] = cvan[j]
+            P0, Pm, Kp, Ap0 = _polygon_len_turn_area(X, Xp, offsets, shift, has_prev)
+            P1 = (P0 - Pm) / dt_prev if dt_prev > 0.0 else 0.0
+            _circles_coupled(Snew, csign, tvv, dt, step * dt, target, lin, P0, P1, Kp, Ap0)
+            q0 = q0p
+            q1 = q1p
+            for j in range(k_circ):
+                q0 += csign[j] * np.pi * Snew[j]
+            disc = q1 * q1 - 4.0 * q2 * q0
+            if not (disc >= 0.0) or q1 == 0.0 or not np.isfinite(disc):
+                out[O_FLAG] = F_UNSTABLE
+                break
+            sq = np.sqrt(disc)
+            if q1 > 0.0:
+                f = -2.0 * q0 / (q1 + sq)
+            else:
+                f = -2.0 * q0 / (q1 - sq)
+            if not np.isfinite(f):
+                out[O_FLAG] = F_UNSTABLE
+                break
         # ------------------------------------------------------------ new state, checks
         bad = False
         neg = False
         for j in range(k_circ):
-            if S[j] + cs0[j] + cs1[j] * f < 0.0:
+            if scheme == 0 and S[j] + cs0[j] + cs1[j] * f < 0.0:
                 neg = True
         if neg and not allow_neg:
             out[O_FLAG] = F_CIRCLE_VANISH
@@ -546,7 +598,13 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         for c in range(n):
             has_prev[c] = 1
         for j in range(k_circ):
-            snew = S[j] + cs0[j] + cs1[j] * f
+            if scheme == 1:
+                if cvan[j] >= 0.0:
+                    continue
+                snew = Snew[j]
+                cvan[j] = tvv[j]
+            else:
+                snew = S[j] + cs0[j] + cs1[j] * f
             Sp[j] = S[j]
             S[j] = snew
             chas_prev[j] = 1
@@ -578,3 +636,219 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         if disp_used >= budget:
             out[O_FLAG] = F_BUDGET
             break
+
+
+# ---------------------------------------------------------------------------------------------
+# High-order circle integration (circle scheme 1, used by Simulation(vanish="ode")).
+#
+# A signed circle obeys dS/ds = 2 (sg sqrt(S) g - 1), S = r^2, g = mu (n_g - ng_eq). Within a
+# step the circles are integrated on their own with the closure's *instantaneous* g (an index-1
+# DAE: interpolating g in time from the step levels is unstable once circles dominate the
+# closure, the root of the end-level closure then oscillates with ratio ~ -1.7):
+#   area:      g = (Kp + 2 pi sum sign) / (P(s) + 2 pi sum r),
+#   reservoir: g = (target - Ap - pi sum sign S) / lin,   dAp/ds = g P(s) - Kp,
+# where the polygons enter through their total length P(s) (linear through the previous and
+# current level) and their total turning Kp = 2 pi (#CCW - #CW closed loops; the turning-angle
+# curvature makes the discrete total turning exact). RK4 substeps in S (substep <= CSUB * S /
+# |dS/ds|); a circle about to vanish is taken to r = 0 in the r-form dt/dr = r / (sg r g - 1),
+# smooth where S(t) is not (S has a (tv - t)^{3/2} term). The polygons' f then solves the exact
+# end-level closure with the circles' end areas, so the closure is exact at every step end.
+# ---------------------------------------------------------------------------------------------
+CSUB = 0.1  # RK4 substep in units of the time scale S / |dS/ds|
+NR = 16  # RK4 steps in r for the final approach to a vanishing
+S_TINY = 1e-15  # relative: a circle below this fraction of the largest is gone
+
+
+@njit
+def _dS(S, sg, g):
+    r = np.sqrt(S) if S > 0.0 else 0.0
+    return 2.0 * (sg * r * g - 1.0)
+
+
+@njit
+def _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp):
+    """The closure's instantaneous g (see the block comment above)."""
+    if lin > 0.0:
+        a = 0.0
+        for j in range(S.shape[0]):
+            if alive[j]:
+                a += csign[j] * S[j]
+        return (target - Ap - np.pi * a) / lin
+    num = Kp
+    den = P0 + P1 * s
+    for j in range(S.shape[0]):
+        if alive[j]:
+            num += 2.0 * np.pi * csign[j]
+            den += 2.0 * np.pi * (np.sqrt(S[j]) if S[j] > 0.0 else 0.0)
+    return num / den if den > 0.0 else 0.0
+
+
+@njit
+def _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, out):
+    """Fills ``out`` (k,) with dS/ds; returns (g, dAp/ds)."""
+    g = _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp)
+    for j in range(S.shape[0]):
+        out[j] = _dS(S[j], csign[j], g) if alive[j] else 0.0
+    return g, g * (P0 + P1 * s) - Kp
+
+
+@njit
+def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk, Y):
+    """Final approach of circle ``v`` to r = 0: RK4 in r_v on (t, S_i, Ap). ``Sw`` (k,)
+    receives the state at r_v = 0 (``Sw[v] = 0``); returns (elapsed time, Ap), elapsed -1 when
+    circle ``v`` is not clearly shrinking on the way."""
+    k = S.shape[0]
+    r0 = np.sqrt(S[v])
+    hr = -r0 / NR
+    for j in range(k):
+        Sw[j] = S[j]
+    t = s0
+    Ap = Ap0
+    wts = (1.0, 2.0, 2.0, 1.0)
+    for i in range(NR):
+        r = r0 + i * hr
+        acc_t = 0.0
+        acc_a = 0.0
+        kt = 0.0
+        ka = 0.0
+        for st in range(4):
+            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+            rr = r + c * hr
+            for j in range(k):
+                Y[j] = Sw[j] + c * hr * kk[st - 1, j] if st > 0 else Sw[j]
+            Y[v] = rr * rr
+            ts = t + c * hr * kt
+            As = Ap + c * hr * ka
+            g, dA = _coupled_rates(Y, csign, alive, As, ts, target, lin, P0, P1, Kp, kk[st])
+            den = csign[v] * rr * g - 1.0
+            if den > -0.05:
+                return -1.0, Ap0
+            T = rr / den
+            for j in range(k):
+                kk[st, j] *= T
+            kt = T
+            ka = dA * T
+            acc_t += wts[st] * kt
+            acc_a += wts[st] * ka
+        t += hr * acc_t / 6.0
+        Ap += hr * acc_a / 6.0
+        for j in range(k):
+            if alive[j]:
+                Sw[j] += hr * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
+        Sw[v] = (r + hr) * (r + hr)
+    Sw[v] = 0.0
+    return t - s0, Ap
+
+
+@njit
+def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
+    """Advance the living circles (``cvan < 0``) over ``dt`` in place, coupled through the
+    closure's instantaneous g; a circle that vanishes gets ``S = 0`` and ``cvan = t0 + tv``.
+    Returns g at the end."""
+    k = S.shape[0]
+    alive = cvan < 0.0
+    tried = np.zeros(k, np.bool_)
+    d = np.empty(k)
+    kk = np.empty((4, k))
+    Y = np.empty(k)
+    Sw = np.empty(k)
+    s = 0.0
+    Ap = Ap0
+    smax = 0.0
+    for j in range(k):
+        if alive[j]:
+            smax = max(smax, S[j])
+    tiny = S_TINY * smax
+    for _ in range(1000000):
+        rem = dt - s
+        if rem <= 0.0:
+            break
+        _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, d)
+        v = -1
+        tau_v = np.inf
+        hmax = rem
+        gone = False
+        for j in range(k):
+            if not alive[j] or d[j] == 0.0:
+                continue
+            if d[j] < 0.0 and S[j] <= tiny:
+                # below round-off (1e-15 of the largest area): gone now
+                alive[j] = False
+                cvan[j] = t0 + s + S[j] / (-d[j])
+                S[j] = 0.0
+                gone = True
+                continue
+            tau = S[j] / abs(d[j])
+            if d[j] < 0.0 and not tried[j] and tau < 2.0 * rem and tau < tau_v:
+                v = j
+                tau_v = tau
+            hmax = min(hmax, CSUB * tau)
+        if gone:
+            continue
+        if v >= 0:
+            tv, Apv = _coupled_rform(S, csign, alive, Ap, s, v, target, lin, P0, P1, Kp, Sw, kk, Y)
+            if tv >= 0.0 and tv <= rem:
+                for j in range(k):
+                    S[j] = Sw[j]
+                alive[v] = False
+                cvan[v] = t0 + s + tv
+                Ap = Apv
+                s = s + tv
+                continue
+            tried[v] = True
+            continue
+        h = hmax
+        ka = np.zeros(4)
+        for st in range(4):
+            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+            for j in range(k):
+                Y[j] = S[j] + c * h * kk[st - 1, j] if st > 0 else S[j]
+            As = Ap + c * h * ka[st - 1] if st > 0 else Ap
+            _, ka[st] = _coupled_rates(Y, csign, alive, As, s + c * h, target, lin, P0, P1, Kp,
+                                       kk[st])  # fmt: skip
+        for j in range(k):
+            if alive[j]:
+                S[j] += h * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
+        Ap += h * (ka[0] + 2.0 * ka[1] + 2.0 * ka[2] + ka[3]) / 6.0
+        s = dt if h >= rem else s + h
+    return _closure_g(S, csign, alive, Ap, dt, target, lin, P0, P1, Kp)
+
+
+@njit
+def _polygon_len_turn_area(X, Xp, offsets, shift, has_prev):
+    """Total length now and one step earlier (``Xp`` where ``has_prev``, else now), total turning
+    2 pi (#CCW - #CW closed loops) and total raw signed area of the curves."""
+    P = 0.0
+    Pm = 0.0
+    Kp = 0.0
+    A = 0.0
+    for c in range(offsets.size - 1):
+        o0 = offsets[c]
+        o1 = offsets[c + 1]
+        wx = shift[c, 0]
+        wy = shift[c, 1]
+        a = 0.0
+        for i in range(o0, o1):
+            if i == o1 - 1:
+                j = o0
+                ex = wx
+                ey = wy
+            else:
+                j = i + 1
+                ex = 0.0
+                ey = 0.0
+            x0 = X[i, 0]
+            y0 = X[i, 1]
+            x1 = X[j, 0] + ex
+            y1 = X[j, 1] + ey
+            ln = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
+            P += ln
+            a += 0.5 * (x0 * y1 - x1 * y0)
+            if has_prev[c] != 0:
+                Pm += np.sqrt((Xp[j, 0] + ex - Xp[i, 0]) ** 2 + (Xp[j, 1] + ey - Xp[i, 1]) ** 2)
+            else:
+                Pm += ln
+        A += a
+        if wx == 0.0 and wy == 0.0:
+            Kp += 2.0 * np.pi if a > 0.0 else -2.0 * np.pi
+    return P, Pm, Kp, A

@@ -130,6 +130,7 @@ class StepperState:
         turning: bool = True,
         ratio_max: float = math.inf,
         step_max: float = math.inf,
+        circle_scheme: int = 0,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -179,6 +180,21 @@ class StepperState:
         step_max : float
             A step that would move a marker farther than this along the normal (of the old
             chord) is not committed (flag ``TOO_FAR``, that displacement is returned).
+        circle_scheme : {0, 1}
+            0: the circles take the stepper's own linearised BE/BDF2 step in :math:`S` (a
+            circle reaching :math:`S < 0` stops the chunk, flag ``CIRCLE_VANISH``, unless
+            ``allow_negative_circles``). 1: each step first integrates the circles on their own
+            over the step, coupled through the closure's instantaneous :math:`g` (area:
+            :math:`g = (K_p + 2\pi\sum s_k)/(P(t) + 2\pi\sum r_k)`; reservoir:
+            :math:`g = (\mathrm{target} - A_p - \pi\sum s_k S_k)/\mathrm{lin}` with
+            :math:`\dot A_p = g P(t) - K_p`; the curves enter by their total length :math:`P`,
+            linear in time through the previous and current level, and total turning
+            :math:`K_p`), by RK4 substeps :math:`\le 0.1\,S/|\dot S|` in :math:`S` and the
+            final approach to :math:`r = 0` in the smooth r-form
+            :math:`dt/dr = r/(s_k r g - 1)`; the curves' :math:`f` then solves the exact closure
+            with the circles' end areas. A circle that vanishes gets :math:`S = 0` and its time
+            since the chunk's start in :attr:`vanished_at` (k,) (-1 for the others); it leaves
+            the closure from then on.
 
         Returns
         -------
@@ -211,7 +227,11 @@ class StepperState:
         cfg[K.C_TURN] = 1.0 if turning else 0.0
         cfg[K.C_RMAX] = ratio_max
         cfg[K.C_STEP_MAX] = step_max
+        if circle_scheme not in (0, 1):
+            raise ValueError(f"circle_scheme = {circle_scheme!r}; allowed values: 0, 1")
+        cfg[K.C_CSCHEME] = circle_scheme
         out = np.zeros(K.N_OUT)
+        self.vanished_at = np.full(self.S.size, -1.0)
         K._run_chunk(
             self.X,
             self.Xp,
@@ -224,6 +244,7 @@ class StepperState:
             self.chas_prev,
             cfg,
             out,
+            self.vanished_at,
         )
         self.dt_prev = float(out[K.O_DT_PREV])
         return (
