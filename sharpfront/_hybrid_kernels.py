@@ -5,7 +5,8 @@
   edges of the signed area of triangle (centre, p_i, p_{i+1}) intersected with the disc).
 * :func:`_boundary_gaps` — for query circles, the smallest distance between the query circle's
   boundary and any other interface (circles and polygon segments, minimum image on the torus),
-  found with a uniform cell list.
+  found with a uniform cell list; also the smallest *effective* gap, the distance less the
+  worst-case approach of the pair over a time horizon (per-pair closing speeds).
 """
 
 from __future__ import annotations
@@ -154,17 +155,26 @@ def _seg_gap(ax, ay, bx, by, r):
 
 @njit
 def _boundary_gaps(
-    qx, qy, qr, qown, tx, ty, te, tkind, tdx, tdy, town, L, cut, m, gap, inside, partner
-):
-    r"""Smallest boundary distance from each query circle to the targets.
+    qx, qy, qr, qown, qu, qph, tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, L, cut, w, m,
+    gap, inside, partner, egap, epartner,
+):  # fmt: skip
+    r"""Smallest boundary distance from each query circle to the targets, raw and after the
+    worst-case approach over a horizon.
 
-    Queries: centres ``(qx, qy)`` in ``[0, L)``, radii ``qr``, owner codes ``qown``. Targets:
-    centres ``(tx, ty)`` in ``[0, L)`` (segment midpoints for segments), extents ``te`` (radius
-    or half-length), kind 0 circle / 1 segment, half-vectors ``(tdx, tdy)`` for segments, owner
-    codes ``town`` (a target with the query's owner code is skipped). Only targets whose gap
-    can be ``<= cut`` are examined; ``gap`` is ``inf`` when none is. ``inside`` counts targets
-    lying inside the query disc; ``partner`` is the index of the nearest target (-1 if none).
-    ``m`` x ``m`` cells.
+    Queries: centres ``(qx, qy)`` in ``[0, L)``, radii ``qr``, owner codes ``qown``, closing
+    speeds ``qu`` and the phase outside the query disc ``qph`` (0 gas, 1 precipitate).
+    Targets: centres ``(tx, ty)`` in ``[0, L)`` (segment midpoints for segments), extents
+    ``te`` (radius or half-length), kind 0 circle / 1 segment, half-vectors ``(tdx, tdy)`` for
+    segments, owner codes ``town`` (a target with the query's owner code is skipped), and the
+    speeds at which the target closes a gap filled with gas (``tgas``) or precipitate
+    (``tprec``). Per pair the *effective gap* is
+
+    .. math:: g_e = g - w\,(u_q + u_t),
+
+    ``u_t`` the target speed of the query's phase. Only targets whose effective gap can be
+    ``<= cut`` are examined (``gap``/``egap`` are ``inf`` when none is). ``inside`` counts
+    targets lying inside the query disc; ``partner`` / ``epartner`` are the indices of the
+    targets with the smallest raw / effective gap (-1 if none). ``m`` x ``m`` cells.
     """
     nt = tx.size
     nq = qx.size
@@ -172,6 +182,7 @@ def _boundary_gaps(
     cell = np.empty(nt, np.int64)
     count = np.zeros(m * m + 1, np.int64)
     emax = 0.0
+    umax = 0.0
     for k in range(nt):
         ix = min(int(tx[k] / s), m - 1)
         iy = min(int(ty[k] / s), m - 1)
@@ -179,6 +190,10 @@ def _boundary_gaps(
         count[cell[k] + 1] += 1
         if te[k] > emax:
             emax = te[k]
+        if tgas[k] > umax:
+            umax = tgas[k]
+        if tprec[k] > umax:
+            umax = tprec[k]
     for k in range(m * m):
         count[k + 1] += count[k]
     fill = count[:-1].copy()
@@ -187,19 +202,22 @@ def _boundary_gaps(
         order[fill[cell[k]]] = k
         fill[cell[k]] += 1
     for q in range(nq):
-        reach = qr[q] + cut + emax
-        w = int(math.ceil(reach / s))
+        lim = cut + w * (qu[q] + umax)
+        reach = qr[q] + lim + emax
+        ww = int(math.ceil(reach / s))
         ix0 = min(int(qx[q] / s), m - 1)
         iy0 = min(int(qy[q] / s), m - 1)
-        full = 2 * w + 1 >= m
-        nx = m if full else 2 * w + 1
+        full = 2 * ww + 1 >= m
+        nx = m if full else 2 * ww + 1
         best = np.inf
         bi = -1
+        ebest = np.inf
+        ebi = -1
         nin = 0
         for a in range(nx):
-            ix = a if full else (ix0 - w + a) % m
+            ix = a if full else (ix0 - ww + a) % m
             for b in range(nx):
-                iy = b if full else (iy0 - w + b) % m
+                iy = b if full else (iy0 - ww + b) % m
                 cc = ix * m + iy
                 for p in range(count[cc], count[cc + 1]):
                     k = order[p]
@@ -210,7 +228,7 @@ def _boundary_gaps(
                     ddx -= L * math.floor(ddx / L + 0.5)
                     ddy -= L * math.floor(ddy / L + 0.5)
                     d = math.sqrt(ddx * ddx + ddy * ddy)
-                    if d - te[k] - qr[q] > cut:
+                    if d - te[k] - qr[q] > lim:
                         continue
                     if tkind[k] == 0:
                         g = max(d - qr[q] - te[k], abs(qr[q] - te[k]) - d)
@@ -224,6 +242,13 @@ def _boundary_gaps(
                     if g < best:
                         best = g
                         bi = k
+                    ut = tgas[k] if qph[q] == 0 else tprec[k]
+                    ge = g - w * (qu[q] + ut)
+                    if ge < ebest:
+                        ebest = ge
+                        ebi = k
         gap[q] = best
         inside[q] = nin
         partner[q] = bi
+        egap[q] = ebest
+        epartner[q] = ebi

@@ -48,6 +48,7 @@ __all__ = [
     "ModelSwitcher",
     "boundary_gaps",
     "circle_polygon",
+    "closing_speeds",
     "demote_curves",
     "promote_circles",
     "shape_errors",
@@ -155,7 +156,9 @@ def circle_polygon(center, radius, spacing, sign=1, n_min=8) -> np.ndarray:
     return pts
 
 
-def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) -> dict:
+def boundary_gaps(
+    front: FrontState, circles: dict, queries=None, cut=math.inf, *, horizon=0.0, speeds=None
+) -> dict:
     r"""Smallest boundary-to-boundary distance from query circles to every *other* interface.
 
     Parameters
@@ -163,14 +166,22 @@ def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) 
     front : FrontState
         Polygon curves (their segments are targets).
     circles : dict
-        Signed circles ``centers`` (k, 2), ``radii`` (k,) (targets; and the default queries).
+        Signed circles ``centers`` (k, 2), ``radii`` (k,), optional ``ids`` (k,) and ``sign``
+        (k,) (targets; and the default queries).
     queries : dict, optional
-        ``{"centers": (q, 2), "radii": (q,), "curve": (q,)}``: query circles standing for curve
-        ``curve[i]`` (its own segments are skipped); default: the circles themselves (each
-        skips only itself).
+        ``{"centers": (q, 2), "radii": (q,), "curve": (q,)}``, optional ``"sign"`` (q,):
+        query circles standing for curve ``curve[i]`` (its own segments are skipped); default:
+        the circles themselves (each skips only itself).
     cut : float
-        Only gaps ``<= cut`` need be exact; larger ones may be reported as ``inf``
+        Only (effective) gaps ``<= cut`` need be exact; larger ones may be reported as ``inf``
         (``cut >= 0``; ``inf`` examines every pair).
+    horizon : float
+        Time horizon ``w >= 0`` of the effective gaps.
+    speeds : dict, optional
+        Closing speeds (``>= 0``) for the effective gaps: ``"circles"`` (k, 2) and ``"curves"``
+        (n, 2), columns (gas, precipitate) — how fast the interface advances into a gap filled
+        with gas / recedes from one filled with precipitate — and ``"queries"`` (q,), the query
+        circle's own closing speed (default: its circle's, column by its sign). Default: all 0.
 
     Returns
     -------
@@ -179,7 +190,11 @@ def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) 
     :math:`\max(d - r_1 - r_2,\ |r_1 - r_2| - d)`; circle/segment:
     :math:`\max(d_{min} - r,\ r - d_{max})`); ``inside`` (q,) — how many other interfaces
     (circles, segments) lie inside the query disc; ``partner`` (q,) — id of the nearest
-    interface (curve id or circle id; -1 if none within ``cut``).
+    interface (curve id or circle id; -1 if none within ``cut``); ``effective_gap`` (q,) —
+    :math:`\min_t\,[g_t - w\,(u_q + u_t)]` over the other interfaces ``t``, with ``u_t`` the
+    target's speed for the phase outside the query disc (gas for a cluster, sign +1;
+    precipitate for a hole, sign -1): the smallest gap the pair can have after ``w`` if no
+    interface moves faster than its speed; ``effective_partner`` (q,) — its id.
     """
     from ._hybrid_kernels import _boundary_gaps
 
@@ -188,11 +203,17 @@ def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) 
     L = front.L
     cc = np.asarray(circles["centers"], dtype=np.float64).reshape(-1, 2)
     cr = np.asarray(circles["radii"], dtype=np.float64).reshape(-1)
-    cids = np.asarray(circles.get("ids", np.arange(cr.size)), dtype=np.int64).reshape(-1)
     k = cr.size
+    cids = np.asarray(circles.get("ids", np.arange(k)), dtype=np.int64).reshape(-1)
+    csign = np.asarray(circles.get("sign", np.ones(k)), dtype=np.int64).reshape(-1)
+    if isinstance(cut, bool) or not isinstance(cut, (int, float, np.integer, np.floating)):
+        raise TypeError(f"cut must be a real number >= 0, got {type(cut).__name__}")
     cutv = float(cut)
     if not cutv >= 0:
         raise ValueError(f"cut = {cut!r}; allowed range: cut >= 0")
+    w = _real("horizon", horizon, "horizon >= 0")
+    if not w >= 0:
+        raise ValueError(f"horizon = {horizon!r}; allowed range: horizon >= 0")
     # segment targets
     P = front.points
     off = front.offsets
@@ -212,37 +233,53 @@ def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) 
         cur = np.zeros(0, np.int64)
         mid = np.zeros((0, 2))
         half = np.zeros((0, 2))
+    sp = {} if speeds is None else speeds
+    cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
+    pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
     tx = np.concatenate([cc[:, 0], mid[:, 0]]) % L
     ty = np.concatenate([cc[:, 1], mid[:, 1]]) % L
     te = np.concatenate([cr, np.hypot(half[:, 0], half[:, 1])])
     tkind = np.concatenate([np.zeros(k, np.int64), np.ones(M, np.int64)])
     tdx = np.concatenate([np.zeros(k), half[:, 0]])
     tdy = np.concatenate([np.zeros(k), half[:, 1]])
+    tgas = np.concatenate([cu[:, 0], pu[cur, 0]])
+    tprec = np.concatenate([cu[:, 1], pu[cur, 1]])
     # owner codes: curve c -> c, circle j -> -1 - j
     town = np.concatenate([-1 - np.arange(k, dtype=np.int64), cur.astype(np.int64)])
     tid = np.concatenate([cids, front.ids[cur] if M else np.zeros(0, np.int64)])
     if queries is None:
-        qc, qr, qown = cc, cr, -1 - np.arange(k, dtype=np.int64)
+        qc, qr, qown, qsign = cc, cr, -1 - np.arange(k, dtype=np.int64), csign
+        qdef = cu[np.arange(k), (qsign < 0).astype(np.int64)] if k else np.zeros(0)
     else:
         qr = np.asarray(queries["radii"], dtype=np.float64).reshape(-1)
         qc = np.asarray(queries["centers"], dtype=np.float64).reshape(qr.size, 2)
         qown = np.asarray(queries["curve"], dtype=np.int64).reshape(qr.size)
+        qsign = np.asarray(queries.get("sign", np.ones(qr.size)), np.int64).reshape(qr.size)
+        qdef = np.zeros(qr.size)
     nq = qr.size
+    qu = _speed_array(sp.get("queries"), (nq,), "speeds['queries']", qdef)
+    qph = (qsign < 0).astype(np.int64)
     gap = np.full(nq, np.inf)
+    egap = np.full(nq, np.inf)
     inside = np.zeros(nq, np.int64)
     partner = np.full(nq, -1, np.int64)
+    epartner = np.full(nq, -1, np.int64)
     if nq and tx.size:
         emax = float(te.max())
-        span = 2.0 * emax + (cutv if math.isfinite(cutv) else L)
+        umax = float(max(tgas.max(), tprec.max())) + float(qu.max())
+        span = 2.0 * emax + (cutv + w * umax if math.isfinite(cutv) else L)
         m = int(L / span) if span > 0 else 1
         m = max(1, min(m, int(math.sqrt(tx.size)) + 1, 2048))
         cut_k = cutv if math.isfinite(cutv) else 2.0 * L
         pidx = np.full(nq, -1, np.int64)
+        epidx = np.full(nq, -1, np.int64)
         _boundary_gaps(
             np.ascontiguousarray(qc[:, 0] % L),
             np.ascontiguousarray(qc[:, 1] % L),
             np.ascontiguousarray(qr),
             np.ascontiguousarray(qown),
+            np.ascontiguousarray(qu),
+            qph,
             np.ascontiguousarray(tx),
             np.ascontiguousarray(ty),
             np.ascontiguousarray(te),
@@ -250,16 +287,85 @@ def boundary_gaps(front: FrontState, circles: dict, queries=None, cut=math.inf) 
             np.ascontiguousarray(tdx),
             np.ascontiguousarray(tdy),
             town,
+            np.ascontiguousarray(tgas),
+            np.ascontiguousarray(tprec),
             float(L),
             float(cut_k),
+            float(w),
             int(m),
             gap,
             inside,
             pidx,
+            egap,
+            epidx,
         )
         ok = pidx >= 0
         partner[ok] = tid[pidx[ok]]
-    return {"gap": gap, "inside": inside, "partner": partner}
+        eok = epidx >= 0
+        epartner[eok] = tid[epidx[eok]]
+    return {
+        "gap": gap,
+        "inside": inside,
+        "partner": partner,
+        "effective_gap": egap,
+        "effective_partner": epartner,
+    }
+
+
+def _speed_array(value, shape, name, default=None):
+    if value is None:
+        return np.zeros(shape) if default is None else np.asarray(default, np.float64)
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(a >= 0):  # also rejects NaN
+        raise ValueError(f"{name} must be finite speeds >= 0")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite speeds >= 0")
+    return np.ascontiguousarray(a)
+
+
+def closing_speeds(sim, f_slack: float = 0.5) -> dict:
+    r"""Per-interface speed bounds at which each interface of ``sim`` can close a gap.
+
+    With :math:`f = \mu (n_g - n_g^{eq})` allowed to drift to
+    :math:`f_\pm = f \pm f_{slack}\,|f|` before the next check, an interface with curvature
+    :math:`K` (seen from the precipitate) moves along the precipitate's outward normal at
+    :math:`v_n = f - K`; it closes a gap filled with gas at most at :math:`(f_+ - K)_+` and one
+    filled with precipitate at most at :math:`(K - f_-)_+`. For a polygon the maximum over its
+    markers (discrete curvature :math:`K_j`); for a signed circle :math:`K = s/r`.
+
+    Parameters
+    ----------
+    sim : Simulation
+    f_slack : float
+        Relative drift of ``f`` allowed for, ``>= 0``.
+
+    Returns
+    -------
+    dict with ``circles`` (k, 2) and ``curves`` (n, 2) (columns gas, precipitate), ``f_lo``,
+    ``f_hi``.
+    """
+    from .geometry import vertex_geometry
+
+    fs = _real("f_slack", f_slack, "f_slack >= 0")
+    if not fs >= 0:
+        raise ValueError(f"f_slack = {f_slack!r}; allowed range: f_slack >= 0")
+    f = sim._f if math.isfinite(sim._f) else 0.0
+    f_hi, f_lo = f + fs * abs(f), f - fs * abs(f)
+    c = sim.circles
+    r = np.maximum(c["radii"], 1e-300)
+    Kc = c["sign"] / r
+    circ = np.column_stack([np.maximum(f_hi - Kc, 0.0), np.maximum(Kc - f_lo, 0.0)])
+    fr = sim.front
+    n = fr.n_curves
+    curv = np.zeros((n, 2))
+    if fr.n_markers:
+        _, K, _ = vertex_geometry(fr)
+        st = fr.offsets[:-1]
+        curv[:, 0] = np.maximum(np.maximum.reduceat(f_hi - K, st), 0.0)
+        curv[:, 1] = np.maximum(np.maximum.reduceat(K - f_lo, st), 0.0)
+    return {"circles": circ.reshape(-1, 2), "curves": curv, "f_lo": f_lo, "f_hi": f_hi}
 
 
 # ---------------------------------------------------------------------------- switches
@@ -361,6 +467,18 @@ class _Adaptive(Interrupts):
 class ModelSwitcher(Tracker):
     r"""Per-cluster model switching policy (a tracker the Simulation runs first).
 
+    At each check, with :math:`\Delta t` the time to the next check and closing speeds
+    :math:`u` from :func:`closing_speeds` (the largest speed at which an interface can advance
+    into gas, or recede from precipitate, if :math:`f` stays within ``f_slack`` of its value),
+    the *effective gap* of a pair is :math:`g - w\,(u_1 + u_2)`: the smallest gap the pair can
+    reach within the horizon :math:`w`. A circle is promoted when its effective gap
+    (:math:`w = \Delta t`) to any other interface is below ``margin``; a round loop is demoted
+    when its effective gap at :math:`w = \mathrm{hysteresis}\,\Delta t` is at least
+    ``hysteresis * margin``. Two shrinking clusters never approach, so they stay circles at
+    any gap above the margin; only growing ones need room. The next check comes after
+    :math:`\Delta t = \mathrm{safety}\cdot\mathrm{margin}/v` (capped by ``check_every``),
+    :math:`v` from :meth:`speed_bound` (the fastest round interface).
+
     Parameters
     ----------
     tolerance : float
@@ -371,20 +489,24 @@ class ModelSwitcher(Tracker):
         spacing, :math:`e_{floor} = 4\pi^2/(9\sqrt3\,m^2)` for an equal-area regular m-gon
         (0.0025 at m = 32), else nothing is ever demoted.
     margin : float, optional
-        Gap (boundary to boundary) below which a circle is promoted, ``> 0``. Default
+        Smallest effective gap a circle may keep to any other interface, ``> 0``; it must
+        exceed the topology's contact distance (checked at the first check). Default
         ``margin_factor * spacing``.
-    margin_factor : float
-        Default margin in marker spacings (3.0). The topology contact distance (default one
-        spacing) must stay below :math:`(1 - 2\,\mathrm{safety})\,margin`.
     check_every : float, optional
         Longest time between two checks (``> 0``); default: no cap beyond the speed rule.
+    margin_factor : float
+        Default margin in marker spacings (1.1; the default contact distance is one spacing).
     hysteresis : float
-        A loop is demoted only if its gap to every other interface is at least
-        ``hysteresis * margin`` (``>= 1``, default 1.5), so a freshly promoted polygon is not
-        demoted again at once.
+        Demotion needs an effective gap of ``hysteresis * margin`` over ``hysteresis`` times
+        the horizon (``>= 1``, default 1.25), so a freshly demoted circle is not promoted at
+        the next check.
     safety : float
-        Fraction of ``margin`` any interface may move between checks, ``0 < safety < 0.5``
-        (default 0.25).
+        Fraction of ``margin`` the fastest closing interface may move between checks
+        (``> 0``, default 0.25).
+    f_slack : float
+        Relative drift of :math:`f = \mu(n_g - n_g^{eq})` allowed for between checks in the
+        speed bounds (``>= 0``, default 0.5); a check that finds :math:`f` outside the range
+        assumed at the previous one counts in ``n_f_violations``.
     min_promote_radius : float, optional
         Circles smaller than this are never promoted (they would be handed straight back by
         the topology's vanishing rule; such circles are far below the critical radius and
@@ -400,6 +522,11 @@ class ModelSwitcher(Tracker):
     n_checks, n_promoted, n_demoted : int
     check_time : float
         Wall seconds spent in checks.
+    min_circle_gap : float
+        Smallest raw boundary gap between a circle and any other interface found at a check
+        (before switching). Below the topology's contact distance a contact was missed.
+    n_f_violations : int
+        Checks at which :math:`f` had left the range assumed at the previous check.
     """
 
     def __init__(
@@ -408,9 +535,10 @@ class ModelSwitcher(Tracker):
         margin: float | None = None,
         check_every: float | None = None,
         *,
-        margin_factor: float = 3.0,
-        hysteresis: float = 1.5,
+        margin_factor: float = 1.1,
+        hysteresis: float = 1.25,
         safety: float = 0.25,
+        f_slack: float = 0.5,
         min_promote_radius: float | None = None,
         demote: bool = True,
         promote: bool = True,
@@ -427,10 +555,11 @@ class ModelSwitcher(Tracker):
         if not hy >= 1.0:
             raise ValueError(f"hysteresis = {hysteresis!r}; allowed range: hysteresis >= 1")
         self.hysteresis = hy
-        sf = _real("safety", safety, "0 < safety < 0.5")
-        if not 0.0 < sf < 0.5:
-            raise ValueError(f"safety = {safety!r}; allowed range: 0 < safety < 0.5")
-        self.safety = sf
+        self.safety = _positive("safety", safety)
+        fs = _real("f_slack", f_slack, "f_slack >= 0")
+        if not fs >= 0.0:
+            raise ValueError(f"f_slack = {f_slack!r}; allowed range: f_slack >= 0")
+        self.f_slack = fs
         self.min_promote_radius = (
             None
             if min_promote_radius is None
@@ -446,60 +575,101 @@ class ModelSwitcher(Tracker):
         except (TypeError, ValueError) as exc:
             raise TypeError(f"protect must be a sequence of int ids, got {protect!r}") from exc
         self.interrupts = _Adaptive(self)
-        self._next_check = 0.0
+        self._next_check = None  # time of the next scheduled check (None: none yet)
+        self._f_range = None  # (f_lo, f_hi) assumed at the last check
         self.n_checks = 0
         self.n_promoted = 0
         self.n_demoted = 0
         self.check_time = 0.0
+        self.min_circle_gap = math.inf
+        self.n_f_violations = 0
 
     def __repr__(self) -> str:
         return (
             f"ModelSwitcher(tolerance={self.tolerance!r}, margin={self.margin!r}, "
-            f"check_every={self.check_every!r}, hysteresis={self.hysteresis!r}, "
-            f"safety={self.safety!r})"
+            f"check_every={self.check_every!r}, margin_factor={self.margin_factor!r}, "
+            f"hysteresis={self.hysteresis!r}, safety={self.safety!r}, f_slack={self.f_slack!r})"
         )
 
     def resolved_margin(self, spacing: float) -> float:
         """The promotion margin for marker spacing ``spacing``."""
         return self.margin if self.margin is not None else self.margin_factor * float(spacing)
 
+    # ------------------------------------------------------------------ restart state
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """What a restart needs besides the simulation's own state: the time of the next
+        scheduled check (NaN when none) and the ``f`` range assumed at the last check."""
+        fl, fh = self._f_range if self._f_range is not None else (math.nan, math.nan)
+        nc = math.nan if self._next_check is None else float(self._next_check)
+        return {
+            "switcher_next_check": np.float64(nc),
+            "switcher_f_range": np.array([fl, fh], np.float64),
+        }
+
+    def restore_state(self, arrays) -> None:
+        """Continue the schedule stored by :meth:`state_arrays` (keys missing: start afresh)."""
+        if "switcher_next_check" in arrays:
+            nc = float(arrays["switcher_next_check"])
+            self._next_check = None if math.isnan(nc) else nc
+        if "switcher_f_range" in arrays:
+            fl, fh = (float(x) for x in np.asarray(arrays["switcher_f_range"]).reshape(2))
+            self._f_range = None if math.isnan(fl) else (fl, fh)
+
     # ------------------------------------------------------------------ tracker protocol
     def initialize(self, model) -> float:
-        self._next_check = float(model.t)
-        return float(model.t)
+        # continue a schedule (a restart, or a second run of the same simulation); else check now
+        t = float(model.t)
+        if self._next_check is not None and self._next_check > t:
+            return float(self._next_check)
+        self._next_check = t
+        return t
 
     def handle(self, model, t) -> None:
         self.check(model)
 
     def on_event(self, model, first_new_event) -> None:
-        # a topology event (merger, vanishing) changes the neighbourhoods: re-check now
-        # (circle vanishings only widen gaps; switches are our own)
+        # a topology event (merger, split, ...) changes the neighbourhoods and speeds: re-check
+        # now, over the horizon up to the check already scheduled (the run loop keeps it);
+        # circle vanishings only widen gaps; switches are our own
         kinds = model.event_log.kind[first_new_event:]
         if any(k not in ("promote", "demote", "vanish", "hole_vanish") for k in kinds):
-            nxt = self._next_check
-            self.check(model)
-            # the run loop keeps the earlier scheduled time; never postpone it
-            self._next_check = min(self._next_check, nxt)
+            if self._next_check is not None and self._next_check > model.t:
+                self.check(model, horizon=self._next_check - float(model.t))
 
     # ------------------------------------------------------------------ the check
-    def speed_bound(self, sim) -> float:
-        r"""Largest speed of any interface now: :math:`(\mathrm{sign}\,f - 1/r)_+` over circles and
-        :math:`|f - K_j|` over markers."""
-        from .geometry import vertex_geometry
+    def speed_bound(self, sim, speeds=None) -> float:
+        r"""The speed that sets the check cadence: the fastest a *round* interface can close a
+        gap. :math:`\max |f_\pm|` (a convex rim advances into gas at most at :math:`f_+`), the
+        circles' closing speeds (:func:`closing_speeds`: gas for clusters, precipitate for
+        holes) and, where a hole exists (a hole circle or a clockwise loop), the polygons'
+        precipitate speeds (receding convex rims). Faster advance into gas happens only at
+        concave parts of a polygon (e.g. the neck of a fresh merger); it is covered by the
+        per-pair horizon term of the effective gap, not by the cadence."""
+        sp = closing_speeds(sim, self.f_slack) if speeds is None else speeds
+        v = max(abs(sp["f_hi"]), abs(sp["f_lo"]))
+        c, p = sp["circles"], sp["curves"]
+        if c.size:
+            col = (sim.state.csign < 0).astype(np.int64)
+            v = max(v, float(c[np.arange(c.shape[0]), col].max()))
+        holes = bool(np.any(sim.state.csign < 0))
+        if not holes and p.size:
+            from ._geometry_kernels import _signed_areas
 
-        f = sim._f if math.isfinite(sim._f) else 0.0
-        v = 0.0
-        c = sim.circles
-        if c["radii"].size:
-            r = np.maximum(c["radii"], 1e-300)
-            v = max(v, float(np.max(np.maximum(c["sign"] * f - 1.0 / r, 0.0))))
-        if sim.state.X.shape[0]:
-            _, K, _ = vertex_geometry(sim.front)
-            v = max(v, float(np.max(np.abs(f - K))))
+            st = sim.state
+            holes = bool(np.any(_signed_areas(st.X, st.offsets, st.shift) < 0))
+        if holes and p.size:
+            v = max(v, float(p[:, 1].max()))
         return v
 
-    def check(self, sim) -> tuple[list[int], list[int]]:
-        """Promote and demote what is due now; schedule the next check. Returns the ids
+    def _contact_distance(self, sim) -> float:
+        topo = getattr(sim, "topology", None)
+        if topo is not None and hasattr(topo, "distances"):
+            return float(topo.distances(sim.spacing)[0])
+        return float(sim.spacing)
+
+    def check(self, sim, horizon=None) -> tuple[list[int], list[int]]:
+        """Promote and demote what is due now; schedule the next check (unless ``horizon``,
+        the time to an already scheduled check, is given). Returns the ids
         ``(promoted, demoted)``."""
         import time
 
@@ -507,16 +677,41 @@ class ModelSwitcher(Tracker):
         self.n_checks += 1
         h = sim.spacing
         margin = self.resolved_margin(h)
+        d = self._contact_distance(sim)
+        if not margin > d:
+            raise ValueError(
+                f"margin = {margin!r} must exceed the topology's contact distance {d!r} "
+                "(allowed range: margin > contact distance)"
+            )
         rmin = self.min_promote_radius if self.min_promote_radius is not None else 2.5 * h
+        f = sim._f if math.isfinite(sim._f) else 0.0
+        if self._f_range is not None and not (self._f_range[0] <= f <= self._f_range[1]):
+            self.n_f_violations += 1
+        sp = closing_speeds(sim, self.f_slack)
+        v = self.speed_bound(sim, sp)
+        if horizon is None:
+            dt = self.safety * margin / v if v > 0 else math.inf
+            if self.check_every is not None:
+                dt = min(dt, self.check_every)
+            if not math.isfinite(dt):
+                dt = 1e300
+            # never schedule at (or within round-off of) the current time: the loop would spin
+            dt = max(dt, 1e-9 * max(1.0, abs(float(sim.t))))
+            w = dt
+        else:
+            w = max(float(horizon), 0.0)
         promoted: list[int] = []
         demoted: list[int] = []
-        if self.promote and sim.state.S.size:
-            fr = sim.front
-            c = sim.circles
-            g = boundary_gaps(fr, c, cut=margin)
-            due = np.flatnonzero((g["gap"] < margin) & (c["radii"] >= rmin))
-            if due.size:
-                promoted = promote_circles(sim, due, gaps=g["gap"][due])
+        c = sim.circles
+        if c["radii"].size:
+            g = boundary_gaps(sim.front, c, cut=margin, horizon=w, speeds=sp)
+            if g["gap"].size:
+                self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
+            if self.promote:
+                due = np.flatnonzero((g["effective_gap"] < margin) & (c["radii"] >= rmin))
+                if due.size:
+                    promoted = promote_circles(sim, due, gaps=g["gap"][due])
+                    sp = closing_speeds(sim, self.f_slack)
         if self.demote and sim.state.X.shape[0]:
             fr = sim.front
             se = shape_errors(fr)
@@ -526,27 +721,26 @@ class ModelSwitcher(Tracker):
                 cand = cand[~np.isin(fr.ids[cand], list(blocked))]
             if cand.size:
                 dm = self.hysteresis * margin
+                sgn = np.where(se["area"][cand] > 0, 1, -1)
                 q = {
                     "centers": se["centroid"][cand],
                     "radii": se["radius"][cand],
                     "curve": cand,
+                    "sign": sgn,
                 }
-                g = boundary_gaps(fr, sim.circles, queries=q, cut=dm)
-                ok = (g["gap"] >= dm) & (g["inside"] == 0)
+                qs = dict(sp, queries=sp["curves"][cand, (sgn < 0).astype(np.int64)])
+                g = boundary_gaps(
+                    fr, sim.circles, queries=q, cut=dm, horizon=self.hysteresis * w, speeds=qs
+                )
+                ok = (g["effective_gap"] >= dm) & (g["inside"] == 0)
                 sel = cand[ok]
                 if sel.size:
                     demoted = demote_curves(sim, sel, se["error"][sel], g["gap"][ok])
         self.n_promoted += len(promoted)
         self.n_demoted += len(demoted)
-        v = self.speed_bound(sim)
-        dt = self.safety * margin / v if v > 0 else math.inf
-        if self.check_every is not None:
-            dt = min(dt, self.check_every)
-        if not math.isfinite(dt):
-            dt = 1e300
-        # never schedule at (or within round-off of) the current time: the run loop would spin
-        dt = max(dt, 1e-9 * max(1.0, abs(float(sim.t))))
-        self._next_check = float(sim.t) + dt
+        if horizon is None:
+            self._next_check = float(sim.t) + w
+            self._f_range = (sp["f_lo"], sp["f_hi"])
         self.check_time += time.perf_counter() - w0
         return promoted, demoted
 

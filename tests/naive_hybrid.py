@@ -99,3 +99,56 @@ def boundary_gaps(qc, qr, qowner, circles_c, circles_r, segs_a, segs_b, seg_owne
             gap[i] = min(gap[i], max(dmin - r, r - dmax))
             inside[i] += r - dmax > 0
     return gap, inside
+
+
+def effective_gaps(
+    qc, qr, qowner, qu, qphase, circles_c, circles_r, circles_u, segs_a, segs_b, seg_owner,
+    seg_u, L, w,
+):  # fmt: skip
+    """Brute-force smallest effective gap ``g - w (u_q + u_t)`` of every query circle.
+
+    ``circles_u`` (k, 2) and ``seg_u`` (n_seg, 2): target speeds (gas, precipitate); the
+    column used is the query's phase ``qphase`` (0 gas, 1 precipitate). Gaps as in
+    :func:`boundary_gaps`, each pair separately.
+    """
+    nq = len(qr)
+    out = np.full(nq, np.inf)
+    for i in range(nq):
+        c = np.asarray(qc[i], float)
+        r = float(qr[i])
+        col = int(qphase[i])
+        for j in range(len(circles_r)):
+            if qowner[i] == -1 - j:
+                continue
+            d = np.asarray(circles_c[j], float) - c
+            d -= L * np.round(d / L)
+            dd = float(np.hypot(*d))
+            rj = float(circles_r[j])
+            g = max(dd - r - rj, abs(r - rj) - dd)
+            out[i] = min(out[i], g - w * (qu[i] + circles_u[j][col]))
+        for k in range(len(segs_a)):
+            if qowner[i] == seg_owner[k]:
+                continue
+            a = np.asarray(segs_a[k], float)
+            b = np.asarray(segs_b[k], float)
+            mid = 0.5 * (a + b)
+            sh = L * np.round((mid - c) / L)
+            a = a - c - sh
+            b = b - c - sh
+            d = b - a
+            t = np.clip(-(a @ d) / (d @ d), 0, 1) if d @ d > 0 else 0.0
+            dmin = float(np.hypot(*(a + t * d)))
+            dmax = max(float(np.hypot(*a)), float(np.hypot(*b)))
+            g = max(dmin - r, r - dmax)
+            out[i] = min(out[i], g - w * (qu[i] + seg_u[k][col]))
+    return out
+
+
+def closing_speeds(f, f_slack, circle_sign, circle_r, curves_K):
+    """Reference of :func:`sharpfront.hybrid.closing_speeds` from given curvatures: per circle
+    and per curve (list of marker-curvature arrays) the (gas, precipitate) columns
+    ``max((f+ - K)_+)``, ``max((K - f-)_+)``, ``f+- = f +- f_slack |f|``."""
+    fh, fl = f + f_slack * abs(f), f - f_slack * abs(f)
+    circ = [(max(fh - s / r, 0.0), max(s / r - fl, 0.0)) for s, r in zip(circle_sign, circle_r)]
+    curv = [(max(0.0, float(np.max(fh - K))), max(0.0, float(np.max(K - fl)))) for K in curves_K]
+    return np.array(circ, float).reshape(-1, 2), np.array(curv, float).reshape(-1, 2)

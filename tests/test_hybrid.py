@@ -15,6 +15,7 @@ from sharpfront.hybrid import (
     attach_model,
     boundary_gaps,
     circle_polygon,
+    closing_speeds,
     demote_curves,
     promote_circles,
     shape_errors,
@@ -115,6 +116,55 @@ def test_boundary_gap_kernel_matches_brute_force(rng):
     )
     np.testing.assert_allclose(g["gap"], ref, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(g["inside"], ins)
+    # effective gaps g - w (u_q + u_t): random speeds, both phases, with and without a cut
+    cu = rng.uniform(0, 0.5, (40, 2))
+    pu = rng.uniform(0, 0.5, (4, 2))
+    seg_u = [pu[o] for o in owner]
+    sign = rng.choice([-1, 1], 40)
+    circ_s = dict(circ, sign=sign)
+    qu = cu[np.arange(40), (sign < 0).astype(int)]
+    for w, cut in ((0.0, math.inf), (3.0, math.inf), (3.0, 2.0)):
+        g = boundary_gaps(fr, circ_s, cut=cut, horizon=w, speeds={"circles": cu, "curves": pu})
+        ref = naive.effective_gaps(
+            cc, cr, -1 - np.arange(40), qu, sign < 0, cc, cr, cu, segs_a, segs_b, owner, seg_u,
+            L, w,
+        )  # fmt: skip
+        close = ref <= cut
+        assert close.sum() >= 5
+        np.testing.assert_allclose(g["effective_gap"][close], ref[close], rtol=0, atol=1e-12)
+        assert np.all(g["effective_gap"][~close] > cut)
+    q = dict(q, sign=np.array([1, -1, 1, 1]))
+    qspeed = rng.uniform(0, 0.3, 4)
+    g = boundary_gaps(
+        fr, circ_s, queries=q, horizon=2.0,
+        speeds={"circles": cu, "curves": pu, "queries": qspeed},
+    )  # fmt: skip
+    ref = naive.effective_gaps(
+        se["centroid"], se["radius"], np.arange(4), qspeed, q["sign"] < 0, cc, cr, cu, segs_a,
+        segs_b, owner, seg_u, L, 2.0,
+    )  # fmt: skip
+    np.testing.assert_allclose(g["effective_gap"], ref, rtol=0, atol=1e-12)
+
+
+def test_closing_speeds_match_reference(rng):
+    from sharpfront.geometry import vertex_geometry
+
+    ring = scenes.cluster_with_hole(P.L, 15.0, 5.0, center=(65.0, 50.0), spacing=1.0)
+    curves = [star(rng, (25.0, 50.0), 8.0, 40, 0.1), ring.curve(0), ring.curve(1)]
+    fr = FrontState.from_curves(curves, P.L)  # a wavy cluster, a rim, a hole rim (clockwise)
+    circ = {"centers": [[20.0, 15.0], [20.0, 85.0]], "radii": [3.0, 7.0], "ids": [10, 11],
+            "sign": [1, -1]}  # fmt: skip
+    sim = Simulation(fr, P, spacing=1.0, circles=circ)
+    _, K, _ = vertex_geometry(sim.front)
+    off = sim.front.offsets
+    for fs in (0.0, 0.5):
+        sp = closing_speeds(sim, fs)
+        rc, rp = naive.closing_speeds(
+            sim._f, fs, [1, -1], [3.0, 7.0], [K[off[i] : off[i + 1]] for i in range(3)]
+        )
+        np.testing.assert_allclose(sp["circles"], rc, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(sp["curves"], rp, rtol=1e-14, atol=1e-15)
+        assert sp["f_hi"] >= sim._f >= sp["f_lo"]
 
 
 def test_boundary_gaps_periodic_and_nested():
@@ -189,15 +239,42 @@ def test_circles_model_demotes_every_loop_and_auto_default():
     assert sim3.model == "polygons" and sim3.switcher is None and len(sim3.event_log) == 0
 
 
+def _demotion_threshold(sw, sim):
+    """Gap above which two equal round loops are demoted by ``sw`` (the rule of the class doc):
+    g - hysteresis * dt * (u1 + u2) >= hysteresis * margin, dt = safety * margin / v."""
+    sp = closing_speeds(sim, sw.f_slack)
+    margin = sw.resolved_margin(sim.spacing)
+    dt = sw.safety * margin / sw.speed_bound(sim, sp)
+    return sw.hysteresis * margin + sw.hysteresis * dt * 2 * sp["curves"][:, 0].max()
+
+
 def test_no_demotion_when_a_neighbour_is_within_the_margin():
     sw = ModelSwitcher(tolerance=0.02, margin=2.0, hysteresis=2.0)
-    for gap, expect in ((3.0, 0), (3.9, 0), (4.5, 2)):
+    # two equal growing clusters (reservoir closure, f > 1/R): the threshold includes their
+    # approach over the horizon; just below it neither is demoted, just above both are
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=300.0)
+    fr = scenes.two_circles(p.L, 10.0, 10.0, 3.0, spacing=1.0)
+    sim = Simulation(fr, p, "reservoir", spacing=1.0, topology=Topology())
+    assert np.all(closing_speeds(sim, sw.f_slack)["curves"][:, 0] > 0.05)
+    thr = _demotion_threshold(sw, sim)
+    assert thr > 4.0 + 0.2  # the approach term counts
+    for gap, expect in ((thr - 0.1, 0), (thr + 0.1, 2)):
+        fr = scenes.two_circles(p.L, 10.0, 10.0, gap, spacing=1.0)
+        sim = Simulation(fr, p, "reservoir", spacing=1.0, topology=Topology())
+        assert _demotion_threshold(sw, sim) == pytest.approx(thr, rel=1e-6)
+        _, demoted = sw.check(sim)
+        assert len(demoted) == expect, (gap, thr)
+    # two equal clusters in the area closure: f is the perimeter-weighted mean curvature, so
+    # f - K = 0 to round-off at every marker (neither grows); without f_slack no approach,
+    # threshold = hysteresis * margin
+    for gap, expect in ((3.9, 0), (4.1, 2)):
         fr = scenes.two_circles(P.L, 8.0, 8.0, gap, spacing=1.0)
         sim = Simulation(fr, P, spacing=1.0, topology=Topology())
-        _, demoted = sw.check(sim)
-        assert len(demoted) == expect, gap
+        sw0 = ModelSwitcher(tolerance=0.02, margin=2.0, hysteresis=2.0, f_slack=0.0)
+        assert closing_speeds(sim, 0.0)["curves"][:, 0].max() <= 1e-12
+        assert len(sw0.check(sim)[1]) == expect, gap
     # a circle near a polygon is promoted; far from it, it stays a circle
-    for gap, expect in ((1.5, 1), (2.5, 0)):
+    for gap, expect in ((1.5, 1), (3.5, 0)):
         fr = scenes.ellipse(P.L, 12.0, 6.0, center=(50.0, 50.0), spacing=1.0)
         circ = {"centers": [[62.0 + gap + 3.0, 50.0]], "radii": [3.0], "ids": [7], "sign": [1]}
         sim = Simulation(fr, P, spacing=1.0, topology=Topology(), circles=circ)
@@ -209,18 +286,43 @@ def test_no_demotion_when_a_neighbour_is_within_the_margin():
     _, demoted = sw.check(sim)
     assert len(demoted) == 1
     assert sim.circles["sign"].tolist() == [-1] and sim.front.n_curves == 1
-    # the next check comes after safety * margin / v_max, capped by check_every
-    sw2 = ModelSwitcher(margin=2.0, check_every=0.5)
-    sw2.check(sim)
-    v = sw2.speed_bound(sim)
-    assert v > 0
-    assert sw2._next_check - sim.t == pytest.approx(min(0.5, 0.25 * 2.0 / v), rel=1e-12)
+    # the next check comes after safety * margin / v, capped by check_every
+    for cap in (0.5, 100.0):
+        sw2 = ModelSwitcher(margin=2.0, check_every=cap)
+        sw2.check(sim)
+        v = sw2.speed_bound(sim)
+        assert v >= abs(sim._f) > 0
+        assert sw2._next_check - sim.t == pytest.approx(min(cap, 0.25 * 2.0 / v), rel=1e-12)
+    # margin must exceed the contact distance
+    with pytest.raises(ValueError, match="margin"):
+        ModelSwitcher(margin=1.0).check(sim)
     # protected ids and non-round loops stay polygons
     fr = scenes.circles(P.L, [(20.0, 20.0), (70.0, 70.0)], [6.0, 6.0], spacing=1.0)
     sim = Simulation(fr, P, spacing=1.0)
     assert ModelSwitcher(protect=[0]).check(sim)[1] == [1]
     sim = Simulation(scenes.flower(P.L, 10.0, 0.2, 4, spacing=1.0), P, spacing=1.0)
     assert ModelSwitcher(tolerance=0.02).check(sim)[1] == []
+
+
+def test_shrinking_neighbours_stay_circles():
+    """Two small clusters 1.3 spacings apart next to a big one: both shrink, so they never
+    approach — "auto" keeps them circles at a gap far below the old fixed margin (3 h), and the
+    all-polygon run does not merge them either."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=120.0)
+    cs = [(30.0, 60.0), (30.0 + 11.3, 60.0), (85.0, 60.0)]
+    fr = scenes.circles(p.L, cs, [5.0, 5.0, 16.0], spacing=1.0)
+    out = {}
+    for model in ("auto", "polygons"):
+        sim = Simulation(fr, p, spacing=1.0, topology=Topology(), model=model)
+        watch = _GapWatch()
+        res = sim.run(40.0, trackers=[watch])
+        assert res.success, res.message
+        out[model] = sim
+    auto = out["auto"]
+    assert auto.event_log.count("promote") == 0 and auto.event_log.count("merge") == 0
+    assert out["polygons"].event_log.count("merge") == 0
+    assert auto.switcher.n_demoted == 3 and auto.switcher.min_circle_gap > 1.3
+    assert auto.event_log.count("vanish") == 2  # both small ones shrank away
 
 
 class _GapWatch(Tracker):
@@ -264,11 +366,19 @@ def test_promotion_happens_before_contact():
     for k in (k for k in range(len(ev)) if kinds[k] == "merge"):
         for pid in set(ev.parents[k]) & {1, 2, 3}:
             assert promoted_at[pid] < k and ev.time[promoted_at[pid]] < ev.time[k]
-    margin = sim.switcher.resolved_margin(sim.spacing)
+    sw = sim.switcher
+    margin = sw.resolved_margin(sim.spacing)
     d = Topology().distances(sim.spacing)[0]
-    for info in (i for k, i in zip(kinds, ev.info) if k == "promote"):
+    t_merge = min(ev.time[k] for k in range(len(ev)) if kinds[k] == "merge")
+    for t, info in ((t, i) for t, k, i in zip(ev.time, kinds, ev.info) if k == "promote"):
         gap = float(info.split("gap=")[1])
-        assert d < gap < margin
+        # promoted at an effective gap < margin: the raw gap is above the contact distance;
+        # between round interfaces (before the first merger) also below margin + the pair's
+        # approach over one check (each closes at most safety * margin); after a merger the
+        # neck of the new polygon is fast, so circles near it are promoted earlier
+        assert d < gap
+        if t < t_merge:
+            assert gap < margin * (1 + 2 * sw.safety)
     # circles never overlapped anything while they were circles
     assert watch.n > 10 and watch.min_gap > d
     assert sim.observables()["clusters"] == 1
@@ -328,7 +438,11 @@ def test_bad_input():
     with pytest.raises(ValueError, match="margin"):
         ModelSwitcher(margin=0.0)
     with pytest.raises(ValueError, match="safety"):
-        ModelSwitcher(safety=0.5)
+        ModelSwitcher(safety=0.0)
+    with pytest.raises(ValueError, match="f_slack"):
+        ModelSwitcher(f_slack=-0.1)
+    with pytest.raises(ValueError, match="margin_factor"):
+        ModelSwitcher(margin_factor=-1.0)
     with pytest.raises(ValueError, match="hysteresis"):
         ModelSwitcher(hysteresis=0.5)
     with pytest.raises(ValueError, match="check_every"):
@@ -354,6 +468,15 @@ def test_bad_input():
         circle_polygon((0, np.nan), 1.0, 1.0)
     with pytest.raises(TypeError, match="front"):
         shape_errors(np.zeros((4, 2)))
+    circ = {"centers": [[1.0, 1.0]], "radii": [1.0]}
+    with pytest.raises(ValueError, match="horizon"):
+        boundary_gaps(FrontState.empty(P.L), circ, horizon=-1.0)
+    with pytest.raises(ValueError, match="cut"):
+        boundary_gaps(FrontState.empty(P.L), circ, cut=-1.0)
+    with pytest.raises(ValueError, match=r"speeds\['circles'\]"):
+        boundary_gaps(FrontState.empty(P.L), circ, speeds={"circles": [[-1.0, 0.0]]})
+    with pytest.raises(ValueError, match=r"speeds\['circles'\]"):
+        boundary_gaps(FrontState.empty(P.L), circ, speeds={"circles": [1.0, 0.0, 2.0]})
     sim = Simulation(fr, P, spacing=1.0)
     with pytest.raises(ValueError, match="curves"):
         demote_curves(sim, [3])

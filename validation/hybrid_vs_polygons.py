@@ -17,7 +17,14 @@ int |N_auto - N_poly| dt / int N_poly dt (pointwise, one vanishing straddling a 
 ``Simulation.run`` (numba compiled and cached beforehand by a tiny warm-up run); the process
 CPU times are recorded too (the machine is shared, so wall times carry the load).
 Set ``HYBRID_SPARSE_HASH=1`` to measure with a proposed cap of the topology's hash grid
-(see ``_sparse_hash``).
+(see ``_sparse_hash``). Both models run with the same circle-vanishing mode, ``VANISH``
+(env ``HYBRID_VANISH``, default ``"exact"``, the Simulation default when this was measured).
+
+Trade-off sweeps (auto only, same reference): the demotion tolerance at the default margin,
+and the margin (``margin_factor``, in marker spacings) at the default tolerance. Safety
+diagnostics of every auto run: the smallest raw gap between a circle and another interface
+seen at any check (must stay above the contact distance d = 1) and the number of checks at
+which f had left the range the speed bounds assumed.
 
 Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 150 clusters to t = 300.
 """
@@ -41,6 +48,8 @@ PHI = 0.1
 R_LO, R_HI = 3.0, 9.0
 H = 1.0
 DEFAULT_TOL = 0.05
+DEFAULT_MARGIN = 1.1  # ModelSwitcher's default margin_factor
+VANISH = __import__("os").environ.get("HYBRID_VANISH", "exact")
 
 
 def _sparse_hash():
@@ -88,11 +97,12 @@ def cluster_radii(sim):
     return np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), c["radii"][c["sign"] > 0]])
 
 
-def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL):
-    sw = ModelSwitcher(tolerance=tolerance) if model == "auto" else None
+def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL, margin=DEFAULT_MARGIN):
+    sw = ModelSwitcher(tolerance=tolerance, margin_factor=margin) if model == "auto" else None
     sim = Simulation(
-        front, params, "area", spacing=H, topology=Topology(), model=model, switcher=sw
-    )
+        front, params, "area", spacing=H, topology=Topology(), model=model, switcher=sw,
+        vanish=VANISH,
+    )  # fmt: skip
     A0 = sim.area
     tr = SeriesTracker(TimeList(times))
     cpu0 = time.process_time()
@@ -126,6 +136,12 @@ def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL):
         ),
         "checks": sw.n_checks if sw else 0,
         "check_s": sw.check_time if sw else 0.0,
+        "margin_factor": margin if model == "auto" else None,
+        "vanish": VANISH,
+        # time-average number of markers on the output grid (trapezoid)
+        "mean_markers": float(np.trapezoid(d["n_markers"], d["t"]) / (d["t"][-1] - d["t"][0])),
+        "min_circle_gap": sw.min_circle_gap if sw else None,
+        "n_f_violations": sw.n_f_violations if sw else None,
     }
     return out
 
@@ -186,16 +202,26 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         run_model(pw, fw, m, 20.0, np.linspace(0, 20.0, 3))
     ref = run_model(params, front, "polygons", t_end, times)
     print(f"polygons: {ref['wall_s']:.1f} s, N {ref['N'][0]} -> {ref['N'][-1]}, {ref['events']}")
-    tols = [0.01, 0.02, 0.05, 0.1, 0.2] if not quick else [0.02, 0.05, 0.2]
-    runs = {}
-    for tol in tols:
-        r = run_model(params, front, "auto", t_end, times, tolerance=tol)
+    tols = [0.02, 0.05, 0.1, 0.2, 0.3, 0.5] if not quick else [0.05, 0.2]
+    margins = [1.5, 3.0] if not quick else []
+    runs, mruns = {}, {}
+
+    def one(tol, mf):
+        r = run_model(params, front, "auto", t_end, times, tolerance=tol, margin=mf)
         r["cmp"] = compare(ref, r, params, n_floor, t_end)
-        runs[tol] = r
         print(
-            f"auto tol={tol}: {r['wall_s']:.2f} s (checks {r['checks']}, {r['check_s']:.2f} s), "
+            f"auto tol={tol} margin={mf}: {r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU "
+            f"(checks {r['checks']}, {r['check_s']:.2f} s), mean markers {r['mean_markers']:.0f}, "
+            f"min circle gap {r['min_circle_gap']:.3f}, f violations {r['n_f_violations']}, "
             f"switches +{r['switch_promote']}/-{r['switch_demote']}, {r['cmp']}"
         )
+        return r
+
+    for tol in tols:
+        runs[tol] = one(tol, DEFAULT_MARGIN)
+    for mf in margins:
+        mruns[mf] = one(DEFAULT_TOL, mf)
+    mruns[DEFAULT_MARGIN] = runs[DEFAULT_TOL]
     aut = runs[DEFAULT_TOL]
     c = aut["cmp"]
 
@@ -222,14 +248,23 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     fig.savefig(figure_path(out_dir, "comparison"), dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    tt = np.array(tols)
-    ax[0].loglog(tt, [runs[t]["cmp"]["err_N"] + 1e-5 for t in tols], "o-", label="L1 |dN|/N")
-    ax[0].loglog(tt, [runs[t]["cmp"]["err_R"] + 1e-5 for t in tols], "s-", label="mean |d<R>|/<R>")
-    ax[0].set(xlabel="tolerance", ylabel="error vs polygons (+1e-5)")
-    ax[0].legend()
-    ax[1].semilogx(tt, [runs[t]["cmp"]["speedup"] for t in tols], "o-")
-    ax[1].set(xlabel="tolerance", ylabel="wall-time ratio polygons/auto")
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
+    for group, lab, mk in ((runs, "tolerance", "o-"), (mruns, "margin_factor", "s--")):
+        keys = sorted(group)
+        cpu = [group[k]["cmp"]["speedup_cpu"] for k in keys]
+        eN = [group[k]["cmp"]["err_N"] + 1e-5 for k in keys]
+        eR = [group[k]["cmp"]["err_R"] + 1e-5 for k in keys]
+        ax[0].semilogy(cpu, eN, mk, label=f"L1 |dN|/N, {lab} sweep")
+        ax[0].semilogy(cpu, eR, mk, alpha=0.5, label=f"mean |d<R>|/<R>, {lab} sweep")
+        for k, x, y in zip(keys, cpu, eN):
+            ax[0].annotate(f"{k:g}", (x, y), fontsize=7)
+        ax[1].plot(keys, cpu, mk, label=f"{lab} (CPU ratio)")
+    ax[0].plot([aut["cmp"]["speedup_cpu"]], [aut["cmp"]["err_N"] + 1e-5], "r*", ms=14,
+               label="default")  # fmt: skip
+    ax[0].set(xlabel="CPU-time ratio polygons/auto", ylabel="error vs polygons (+1e-5)")
+    ax[0].legend(fontsize=7)
+    ax[1].set(xlabel="tolerance  /  margin_factor", ylabel="CPU-time ratio polygons/auto")
+    ax[1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(figure_path(out_dir, "tolerance_tradeoff"), dpi=110)
     plt.close(fig)
@@ -245,12 +280,16 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             "sparse_hash_patch": patched,
             "reference": ref,
             "auto": {str(k): v for k, v in runs.items()},
+            "auto_margin_sweep": {str(k): v for k, v in mruns.items()},
+            "default": {"tolerance": DEFAULT_TOL, "margin_factor": DEFAULT_MARGIN},
         },
     )
     figs = [figure_path(out_dir, "comparison"), figure_path(out_dir, "tolerance_tradeoff")]
     det = (
         f"{n_clusters} clusters, t_end {t_end}, grid of 41 times, N >= {n_floor}; "
-        f"tolerance {DEFAULT_TOL}; polygons {ref['wall_s']:.1f} s, auto {aut['wall_s']:.1f} s"
+        f"tolerance {DEFAULT_TOL}, margin {DEFAULT_MARGIN} h; polygons {ref['wall_s']:.1f} s "
+        f"wall / {ref['cpu_s']:.1f} s CPU, auto {aut['wall_s']:.1f} s / {aut['cpu_s']:.1f} s; "
+        f"vanish={VANISH!r}"
         f"{'; with the sparse-hash patch' if patched else ''}"
     )
     return [
@@ -265,6 +304,10 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                     figures=figs, details=det),
         Claim.within("wall-time ratio polygons/auto", c["speedup"], 10.0 if not quick else 2.0,
                      math.inf, figures=figs, details=det),
+        Claim.within("CPU-time ratio polygons/auto", c["speedup_cpu"],
+                     10.0 if not quick else 2.0, math.inf, figures=figs, details=det),
+        Claim.within("smallest circle gap at any check (contact distance 1)",
+                     aut["min_circle_gap"], 1.0, math.inf, details=det),
         Claim.check("area conservation (both models)", max(ref["area_dev"], aut["area_dev"]),
                     0.0, 1e-12, details=det),
         Claim.holds("switches in both directions happened", aut["switch_promote"] > 0
