@@ -210,8 +210,19 @@ class Simulation:
         with ``switcher``. Default ``"polygons"`` (the behaviour without switching).
     switcher : sharpfront.hybrid.ModelSwitcher, optional
         The ``"auto"`` policy (default ``ModelSwitcher()``); runs as the first tracker.
-    vanish : {"exact", "step"}
-        How a signed circle that reaches :math:`R = 0` is handled. ``"exact"`` (default): the
+    vanish : {"ode", "exact", "step"}
+        How the signed circles are integrated and how one that reaches :math:`R = 0` is handled.
+        ``"ode"`` (default): every step first integrates the circles on their own, coupled
+        through the closure's instantaneous :math:`g = \mu(n_g - n_g^{eq})` (the polygons enter
+        by their total length, linear in time over the step, and their total turning), by RK4
+        substeps in :math:`S = R^2` and the last approach to :math:`R = 0` in the r-form
+        :math:`dt/dR = R/(\mathrm{sign}\,R g - 1)` (smooth where :math:`S(t)` is not); the
+        polygons' :math:`n_g` then solves the exact closure with the circles' end areas, so the
+        closure stays exact at every step end. A circle that vanishes within the step leaves
+        the closure at its vanishing time, which is logged; no trial step, no copy of the
+        state. With no polygon left this is the exact circle ODE up to the RK4 error (measured
+        ~1e-8 relative in the vanishing times). ``"exact"``: the circles take the
+        stepper's linearised BDF2 step, the
         whole state is advanced to the vanishing time, located by a secant search on trial
         steps (each an O(M) step of every curve), and the step ramp restarts. ``"step"``: the
         circle is dropped from the closure of the step in which it vanishes (its area at the
@@ -238,7 +249,7 @@ class Simulation:
         small_loops: str = "stop",
         model: str = "polygons",
         switcher=None,
-        vanish: str = "exact",
+        vanish: str = "ode",
         _restore: dict | None = None,
     ):
         from .geometry import segment_intersections
@@ -252,8 +263,8 @@ class Simulation:
             raise ValueError(f"closure = {closure!r}; allowed values: 'area', 'reservoir'")
         if not math.isclose(front.L, params.L, rel_tol=1e-12):
             raise ValueError(f"front.L = {front.L!r} differs from params.L = {params.L!r}")
-        if vanish not in ("exact", "step"):
-            raise ValueError(f"vanish = {vanish!r}; allowed values: 'exact', 'step'")
+        if vanish not in ("ode", "exact", "step"):
+            raise ValueError(f"vanish = {vanish!r}; allowed values: 'ode', 'exact', 'step'")
         self.vanish = vanish
         if small_loops not in ("stop", "demote"):
             raise ValueError(f"small_loops = {small_loops!r}; allowed values: 'stop', 'demote'")
@@ -720,6 +731,24 @@ class Simulation:
         self._remove_circles(gone)
         return True
 
+    def _log_vanished(self, t0: float) -> None:
+        """``vanish="ode"``: log the circles the compiled chunk removed (their ``S`` is 0 and
+        they no longer enter the closure) at their vanishing times, in time order, and drop
+        them from the state."""
+        tv = self.state.vanished_at
+        gone = np.flatnonzero(tv >= 0.0)
+        for j in gone[np.argsort(tv[gone], kind="stable")]:
+            kind = "vanish" if self.state.csign[j] > 0 else "hole_vanish"
+            self.event_log.append(
+                t0 + float(tv[j]),
+                kind,
+                (int(self._cids[j]),),
+                (),
+                self._centers[j, 0],
+                self._centers[j, 1],
+            )
+        self._remove_circles(gone)
+
     def _vanish_in_step(self, dt: float, kw: dict, t_next: float):
         """``vanish="step"``: one step of ``dt`` with every circle that vanishes in it dropped.
 
@@ -887,7 +916,11 @@ class Simulation:
                 ratio_max=self.ratio_max,
                 step_max=budget if self.topology is not None else math.inf,
             )
-            steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
+            t0 = self.t
+            if self.vanish == "ode":
+                steps, flag, f, disp, curve = self.state.advance(dt_eff, n, circle_scheme=1, **kw)
+            else:
+                steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
             if flag in (Flag.TOO_FAR,):
                 force = True  # disp is the rejected step's; the committed ones are unknown
             elif steps:
@@ -896,6 +929,8 @@ class Simulation:
                 self._f = f
                 self.step_count += steps
                 self.t = t_next if (steps == n and not ramp) else self.t + steps * dt_eff
+                if self.vanish == "ode" and np.any(self.state.vanished_at >= 0.0):
+                    self._log_vanished(t0)
             if flag == Flag.REMESH:
                 self._remesh()
             elif flag == Flag.SMALL_LOOP:
