@@ -19,7 +19,10 @@ Segments are binned by their midpoint, wrapped into ``[0, L)^2``, on an ``n x n`
 side ``L / n`` is at least ``max_segment_length + distance``; two segments closer than
 ``distance`` then have midpoints in the same or adjacent cells (3 x 3 stencil, periodic), and the
 period vector that brings segment ``j`` next to segment ``i`` is ``L * round((m_i - m_j) / L)``.
-Building and querying cost O(M) for a bounded number of segments per cell.
+Building and querying cost O(M) for a bounded number of segments per cell. The cell table is
+dense (one slot per cell) while the cell count is comparable to the segment count, and a
+hashed table of ~2M slots otherwise (a sparse front in a large box: one huge curve, few
+clusters), so there is no cap on the cell count and no O(cells) work.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ __all__ = [
     "close_segment_pairs",
     "crossing_segment_pairs",
     "grid_size",
+    "table_slots",
     "segment_distance",
 ]
 
@@ -117,15 +121,43 @@ def _seg_seg_dist2(ax, ay, bx, by, cx, cy, dx, dy):
 
 # ---------------------------------------------------------------------- hash kernels
 @njit
-def _bin_segments(a, b, L, n):
-    """Counting sort of segments by the cell of their wrapped midpoint.
+def _part1by1(x):
+    """Spread the low 16 bits of x to the even bit positions (Morton interleave)."""
+    x &= 0xFFFF
+    x = (x | (x << 8)) & 0x00FF00FF
+    x = (x | (x << 4)) & 0x0F0F0F0F
+    x = (x | (x << 2)) & 0x33333333
+    x = (x | (x << 1)) & 0x55555555
+    return x
 
-    Returns ``(cell, start, order)``: ``cell`` (M,) flat cell index of every segment, ``start``
-    (n*n + 1,) and ``order`` (M,) such that cell ``k`` holds ``order[start[k]:start[k+1]]``.
+
+@njit
+def _bucket(ix, iy, n, T):
+    """Table slot of cell (ix, iy): the flat index when the table is dense (``T == n * n``),
+    else the low bits of the cell's Morton (Z-order) code, ``T`` a power of two.
+
+    The Morton slots tile the plane periodically (cells ``2^k`` apart in both directions
+    share a slot, the kernels tell them apart by the true cell key) and keep neighbouring
+    cells close in memory, so a curve's 3 x 3 queries stay in cache.
+    """
+    if T == n * n:
+        return iy * n + ix
+    return (_part1by1(ix) | (_part1by1(iy) << 1)) & (T - 1)
+
+
+@njit
+def _bin_segments_table(a, b, L, n, T):
+    """Counting sort of segments by the table slot of the cell of their wrapped midpoint.
+
+    Returns ``(cell, start, order)``: ``cell`` (M,) flat cell key ``iy * n + ix`` of every
+    segment, ``start`` (T + 1,) and ``order`` (M,) such that slot ``k`` holds
+    ``order[start[k]:start[k+1]]`` (in increasing segment index). With ``T == n * n`` the slot
+    is the cell itself; otherwise several cells may share a slot (callers compare ``cell``).
     """
     m = a.shape[0]
     cell = np.empty(m, np.int64)
-    counts = np.zeros(n * n + 1, np.int64)
+    slot = np.empty(m, np.int64)
+    counts = np.zeros(T + 1, np.int64)
     inv = n / L
     for k in range(m):
         mx = 0.5 * (a[k, 0] + b[k, 0])
@@ -142,20 +174,27 @@ def _bin_segments(a, b, L, n):
             ix = 0
         if iy < 0:
             iy = 0
-        c = iy * n + ix
-        cell[k] = c
+        cell[k] = iy * n + ix
+        c = _bucket(ix, iy, n, T)
+        slot[k] = c
         counts[c + 1] += 1
-    start = np.empty(n * n + 1, np.int64)
+    start = np.empty(T + 1, np.int64)
     start[0] = 0
-    for c in range(n * n):
+    for c in range(T):
         start[c + 1] = start[c] + counts[c + 1]
     fill = start[:-1].copy()
     order = np.empty(m, np.int64)
     for k in range(m):
-        c = cell[k]
+        c = slot[k]
         order[fill[c]] = k
         fill[c] += 1
     return cell, start, order
+
+
+@njit
+def _bin_segments(a, b, L, n):
+    """Dense-table :func:`_bin_segments_table` (``T = n * n`` slots, one per cell)."""
+    return _bin_segments_table(a, b, L, n, n * n)
 
 
 @njit
@@ -227,11 +266,16 @@ def _close_pairs_kernel(
 ):
     """Find segment pairs closer than ``dist`` (see :func:`close_segment_pairs`).
 
-    Cell pairs are visited once each with the half stencil (0,0), (1,0), (-1,1), (0,1), (1,1)
-    (needs ``n >= 3``). With ``fill`` False only counts; otherwise also writes the first
-    ``len(out_i)`` pairs into ``out_*``. Returns the number of pairs.
+    Every segment ``p`` visits the 3 x 3 periodic block of cells around its own (``n >= 3``:
+    nine distinct cells) and pairs with the segments ``t > p`` binned there, so each pair is
+    seen once; the cost is O(M) for bounded cell occupancy, independent of the number of cells
+    (the table ``start`` may be dense, one slot per cell, or hashed: see
+    :func:`_bin_segments_table`). With ``fill`` False only counts; otherwise also writes the
+    first ``len(out_i)`` pairs into ``out_*``. Returns the number of pairs.
     """
     m = a.shape[0]
+    T = start.shape[0] - 1
+    dense = T == n * n
     d2max = dist * dist
     hl = np.empty(m)
     mx = np.empty(m)
@@ -240,69 +284,64 @@ def _close_pairs_kernel(
         hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
         mx[k] = 0.5 * (a[k, 0] + b[k, 0])
         my[k] = 0.5 * (a[k, 1] + b[k, 1])
-    offx = np.array([0, 1, -1, 0, 1])
-    offy = np.array([0, 0, 1, 1, 1])
     cnt = 0
-    for cy in range(n):
-        for cx in range(n):
-            c0 = cy * n + cx
-            lo0 = start[c0]
-            hi0 = start[c0 + 1]
-            if lo0 == hi0:
-                continue
-            for kk in range(5):
-                c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
-                hi1 = start[c1 + 1]
-                for q in range(lo0, hi0):
-                    p = order[q]
-                    r0 = q + 1 if kk == 0 else start[c1]
-                    for r in range(r0, hi1):
-                        t = order[r]
-                        if p < t:
-                            i = p
-                            j = t
-                        else:
-                            i = t
-                            j = p
-                        sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
-                        sy = int(math.floor((my[i] - my[j]) / L + 0.5))
-                        ox = sx * L
-                        oy = sy * L
-                        ex = mx[i] - mx[j] - ox
-                        ey = my[i] - my[j] - oy
-                        rr = hl[i] + hl[j] + dist
-                        if ex * ex + ey * ey >= rr * rr:
-                            continue
-                        # the cheap conjunctive tests first (same results, fewer exact distances)
-                        if antiparallel_only:
-                            dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
-                                b[i, 1] - a[i, 1]
-                            ) * (b[j, 1] - a[j, 1])
-                            if dot > 0.0:
-                                continue
-                        if seg_curve[i] == seg_curve[j]:
-                            g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
-                            if g < arc_min:
-                                continue
-                        d2 = _seg_seg_dist2(
-                            a[i, 0],
-                            a[i, 1],
-                            b[i, 0],
-                            b[i, 1],
-                            a[j, 0] + ox,
-                            a[j, 1] + oy,
-                            b[j, 0] + ox,
-                            b[j, 1] + oy,
+    for i in range(m):
+        # segment order: consecutive segments of a curve share their cell, so the nine
+        # neighbour slots and their segments stay in cache (a hashed table scatters cells)
+        ci = cell[i]
+        cix = ci % n
+        ciy = ci // n
+        for dyc in range(-1, 2):
+            ny = (ciy + dyc) % n
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                key = ny * n + nx
+                sl = _bucket(nx, ny, n, T)
+                for q in range(start[sl], start[sl + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    if not dense and cell[j] != key:
+                        continue
+                    sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
+                    sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                    ox = sx * L
+                    oy = sy * L
+                    ex = mx[i] - mx[j] - ox
+                    ey = my[i] - my[j] - oy
+                    rr = hl[i] + hl[j] + dist
+                    if ex * ex + ey * ey >= rr * rr:
+                        continue
+                    # the cheap conjunctive tests first (same results, fewer exact distances)
+                    if antiparallel_only:
+                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
+                            b[j, 1] - a[j, 1]
                         )
-                        if d2 >= d2max:
+                        if dot > 0.0:
                             continue
-                        if fill and cnt < out_i.shape[0]:
-                            out_i[cnt] = i
-                            out_j[cnt] = j
-                            out_s[cnt, 0] = sx
-                            out_s[cnt, 1] = sy
-                            out_d[cnt] = math.sqrt(d2)
-                        cnt += 1
+                    if seg_curve[i] == seg_curve[j]:
+                        g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                        if g < arc_min:
+                            continue
+                    d2 = _seg_seg_dist2(
+                        a[i, 0],
+                        a[i, 1],
+                        b[i, 0],
+                        b[i, 1],
+                        a[j, 0] + ox,
+                        a[j, 1] + oy,
+                        b[j, 0] + ox,
+                        b[j, 1] + oy,
+                    )
+                    if d2 >= d2max:
+                        continue
+                    if fill and cnt < out_i.shape[0]:
+                        out_i[cnt] = i
+                        out_j[cnt] = j
+                        out_s[cnt, 0] = sx
+                        out_s[cnt, 1] = sy
+                        out_d[cnt] = math.sqrt(d2)
+                    cnt += 1
     return cnt
 
 
@@ -312,6 +351,8 @@ def _crossing_kernel(
 ):
     """Find pairs of non-adjacent segments that intersect (touching counts)."""
     m = a.shape[0]
+    T = start.shape[0] - 1
+    dense = T == n * n
     hl = np.empty(m)
     for k in range(m):
         hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
@@ -326,10 +367,13 @@ def _crossing_kernel(
             for dxc in range(-1, 2):
                 nx = (cix + dxc) % n
                 ny = (ciy + dyc) % n
-                cc = ny * n + nx
+                key = ny * n + nx
+                cc = _bucket(nx, ny, n, T)
                 for q in range(start[cc], start[cc + 1]):
                     j = order[q]
                     if j <= i:
+                        continue
+                    if not dense and cell[j] != key:
                         continue
                     mjx = 0.5 * (a[j, 0] + b[j, 0])
                     mjy = 0.5 * (a[j, 1] + b[j, 1])
@@ -433,16 +477,32 @@ def segment_table(front):
     }
 
 
-def grid_size(L: float, cell_min: float, max_cells: int = 1 << 22) -> int:
-    """Cells per side ``n`` of the hash: ``L / n >= cell_min``, ``n**2 <= max_cells``, ``n >= 1``.
+def grid_size(L: float, cell_min: float, max_cells=None) -> int:
+    """Cells per side ``n`` of the hash: the largest ``n`` with ``L / n >= cell_min``
+    (``n >= 1``; optionally capped so that ``n**2 <= max_cells``).
 
-    Returns 1 or 2 only when the box is too small for a 3 x 3 stencil (see the callers).
+    The table of :func:`_hash` is dense (one slot per cell) only while ``n**2`` is comparable
+    to the number of segments, and hashed otherwise, so no cap is needed: cells stay as small
+    as the contact test allows however large the box. Returns 1 or 2 only when the box is too
+    small for a 3 x 3 stencil (see the callers).
     """
     if not (np.isfinite(cell_min) and cell_min > 0):
         raise ValueError(f"cell_min = {cell_min!r}; allowed range: finite cell_min > 0")
-    n = int(math.floor(L / cell_min))
-    n = max(1, min(n, int(math.isqrt(max_cells))))
-    return n
+    n = max(1, int(math.floor(L / cell_min)))
+    if max_cells is not None:
+        n = max(1, min(n, int(math.isqrt(int(max_cells)))))
+    # cell keys iy * n + ix and the hash products stay far inside int64
+    return min(n, 1 << 26)
+
+
+def table_slots(n: int, m: int) -> int:
+    """Slots of the cell table for ``n x n`` cells and ``m`` segments: ``n**2`` (dense) when
+    ``n**2 <= 8 m + 4096``, else the power of two ``>= 2 m`` (hashed; memory and set-up O(m)).
+    The dense table is faster (neighbouring cells are neighbours in memory) while it is not
+    much larger than the segment list."""
+    if n * n <= 8 * m + 4096:
+        return n * n
+    return 1 << max(6, int(2 * m - 1).bit_length())
 
 
 def _hash(table, L, cell_min):
@@ -452,7 +512,8 @@ def _hash(table, L, cell_min):
             f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
             f"(longest segment + contact distance) = {3 * cell_min!r}"
         )
-    cell, start, order = _bin_segments(table["a"], table["b"], float(L), n)
+    m = int(table["a"].shape[0])
+    cell, start, order = _bin_segments_table(table["a"], table["b"], float(L), n, table_slots(n, m))
     return n, cell, start, order
 
 
@@ -524,7 +585,10 @@ def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, 
     if k > cap:
         bufs = _pair_buffers(k)
         _close_pairs_kernel(*args, True, *bufs)
-    return tuple(x[:k].copy() for x in bufs)
+    # a canonical order (by i, then j, then shift), independent of the table layout
+    out = tuple(x[:k] for x in bufs)
+    srt = np.lexsort((out[2][:, 1], out[2][:, 0], out[1], out[0]))
+    return tuple(np.ascontiguousarray(x[srt]) for x in out)
 
 
 def _pair_buffers(k):
@@ -577,6 +641,8 @@ def crossing_segment_pairs(front, table=None):
     out_s = np.empty((k, 2), np.int64)
     if k:
         _crossing_kernel(*args, True, out_i, out_j, out_s)
+        srt = np.lexsort((out_s[:, 1], out_s[:, 0], out_j, out_i))
+        out_i, out_j, out_s = out_i[srt], out_j[srt], np.ascontiguousarray(out_s[srt])
     return out_i, out_j, out_s
 
 

@@ -19,6 +19,12 @@ time being the fair single-core figure on a shared, loaded machine):
   vanishing (first run: every kernel is compiled); a second fresh process with the same cache
   folder does the same (cache load only; goal <= 2 s). Also ``import sharpfront`` alone.
 
+* **detection study** (:func:`detection_study`; owner: topology): one ``needs_surgery`` call and
+  ``close_segment_pairs`` alone on one curve of 10^3 ... 10^6 markers and on 10 ... 10^4
+  clusters, best of 5 CPU times, fitted exponents, ``detection_scaling.json`` / ``.png``.
+  ``BENCH_SCALING_PART=detection`` runs only this part (it then updates the ``detection`` key of
+  an existing ``bench_scaling.json`` instead of replacing the file).
+
 Usage: ``python validation/bench_scaling.py [--quick] [--out DIR]``.
 """
 
@@ -115,6 +121,79 @@ def detect_cost(front: FrontState, repeats: int = 3) -> tuple[float, float, bool
     ans = topo.needs_surgery(front, H)  # warm-up
     w, c = _best(lambda: topo.needs_surgery(front, H), repeats)
     return w, c, bool(ans)
+
+
+def detection_study(quick: bool, out_dir: Path) -> dict:
+    """Detection cost (one ``Topology.needs_surgery`` call, and ``close_segment_pairs``
+    alone) against markers: one curve of M markers, and N clusters; best of 5 CPU times."""
+    import json
+
+    import matplotlib.pyplot as plt
+
+    from sharpfront import _spatial
+    from sharpfront.topology import Topology
+
+    rng = np.random.default_rng(8)
+    Ms = [1000, 10_000, 100_000] if quick else [1000, 10_000, 100_000, 1_000_000]
+    Ns = [10, 100, 1000] if quick else [10, 100, 1000, 10_000]
+    rows = []
+    scenes_ = [("markers", m, one_curve(m)) for m in Ms]
+    scenes_ += [("clusters", k, many_clusters(k, rng)) for k in Ns]
+    for sweep, size, fr in scenes_:
+        topo = Topology()
+        topo.needs_surgery(fr, H)  # warm-up (cache load)
+        w, c = _best(lambda topo=topo, fr=fr: topo.needs_surgery(fr, H), 5)
+        tb = _spatial.segment_table(fr)
+        pw, pc = _best(
+            lambda fr=fr, tb=tb: _spatial.close_segment_pairs(
+                fr, H, 2 * H, antiparallel_only=True, table=tb
+            ),
+            5,
+        )
+        n = _spatial.grid_size(fr.L, float(tb["length"].max()) + H)
+        rows.append({"sweep": sweep, "size": size, "markers": fr.n_markers, "L": fr.L,
+                     "cells_per_side": n, "table_slots": _spatial.table_slots(n, fr.n_markers),
+                     "detect_cpu_s": c, "detect_wall_s": w, "pairs_cpu_s": pc,
+                     "pairs_wall_s": pw})  # fmt: skip
+        print(f"detection, {sweep} {size:8d} ({fr.n_markers} markers, {n}^2 cells, "
+              f"{rows[-1]['table_slots']} slots): needs_surgery {c * 1e3:9.3f} ms, "
+              f"close_segment_pairs {pc * 1e3:9.3f} ms (CPU)", flush=True)  # fmt: skip
+    expo = {}
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for sweep, mk in (("markers", "o"), ("clusters", "s")):
+        rr = [r for r in rows if r["sweep"] == sweep]
+        M = [r["markers"] for r in rr]
+        expo[f"detect_vs_{sweep}"] = _fit(M, [r["detect_cpu_s"] for r in rr])
+        expo[f"pairs_vs_{sweep}"] = _fit(M, [r["pairs_cpu_s"] for r in rr])
+        lab = "one curve" if sweep == "markers" else "clusters"
+        ax.loglog(
+            M,
+            [r["detect_cpu_s"] for r in rr],
+            mk + "-",
+            label=f"needs_surgery, {lab} (slope {expo[f'detect_vs_{sweep}']:.2f})",
+        )
+        ax.loglog(
+            M,
+            [r["pairs_cpu_s"] for r in rr],
+            mk + "--",
+            label=f"close_segment_pairs, {lab} (slope {expo[f'pairs_vs_{sweep}']:.2f})",
+        )
+    # fmt: skip
+    Mref = np.array([1e3, 1e6])
+    ax.loglog(Mref, Mref / 1e7, "k-", lw=0.6, label="1e7 segments/s")
+    ax.set_xlabel("markers M")
+    ax.set_ylabel("CPU seconds per call")
+    ax.set_title(f"topology detection, h = {H}, d = h (load {os.getloadavg()[0]:.1f})", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(figure_path(out_dir, "detection_scaling"), dpi=100)
+    plt.close(fig)
+    print("detection exponents:", expo, flush=True)
+    out = {"rows": rows, "exponents": expo, "exponent_goal": 1.1, "spacing": H,
+           "load_average": os.getloadavg()}  # fmt: skip
+    (out_dir / "detection_scaling.json").write_text(json.dumps(out, indent=2, default=float))
+    return out
 
 
 def simulation_cost(front: FrontState, n_steps: int) -> dict:
@@ -364,6 +443,13 @@ def _fit(x, y) -> float:
 def bench(quick: bool, out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
 
+    if os.environ.get("BENCH_SCALING_PART") == "detection":
+        import json
+
+        prev = out_dir / "bench_scaling.json"
+        data = json.loads(prev.read_text()) if prev.exists() else {}
+        data["detection"] = detection_study(quick, out_dir)
+        return data
     load0 = os.getloadavg()
     budget = 1e6 if quick else 5e6  # marker-steps per stepper timing
     rng = np.random.default_rng(8)
@@ -458,7 +544,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
     fig.savefig(figure_path(out_dir, "bench_scaling"), dpi=100)
     plt.close(fig)
     _ensemble_figure(ens, out_dir)
+    det = detection_study(quick, out_dir)
     return {
+        "detection": det,
         "rows": rows,
         "exponents": expo,
         "exponent_goal": 1.1,
