@@ -418,11 +418,12 @@ class Simulation:
         return default_dt(self.spacing, self._rho(), f)
 
     def _rho(self) -> float:
-        from .geometry import signed_areas
+        from ._geometry_kernels import _signed_areas
 
         rho = math.inf
         if self.state.offsets.size > 1:
-            a = signed_areas(self.front)
+            st = self.state
+            a = _signed_areas(st.X, st.offsets, st.shift)  # no FrontState copy
             closed = np.all(self._winding == 0, axis=1)
             if np.any(closed):
                 rho = float(np.sqrt(np.abs(a[closed]).min() / np.pi))

@@ -272,7 +272,7 @@ def test_random_scenes_surgery(seed, overlap):
 @given(
     seed=st.integers(0, 2**32 - 1),
     closure=st.sampled_from(["area", "reservoir"]),
-    vanish=st.sampled_from(["exact", "step"]),
+    vanish=st.sampled_from(["ode", "exact", "step"]),
 )
 def test_random_scenes_through_simulation(seed, closure, vanish):
     from sharpfront import Params
@@ -310,7 +310,9 @@ def test_vanishing_follows_circle_law():
     r_h = math.sqrt(a / math.pi)
     assert circ["radii"][0] == r_h  # same area, bit for bit
     assert float(log.info[0].split()[0].split("=")[1]) == a  # exact area in the log
-    sim = Simulation(g, p, closure="reservoir", spacing=H, topology=top, circles=circ, dt=1e-3)
+    # default settings (vanish="ode", default step): measured 1.2e-9; the linearised circle
+    # step of vanish="exact" needed dt = 1e-3 for this
+    sim = Simulation(g, p, closure="reservoir", spacing=H, topology=top, circles=circ)
     t_ode = reference.single_circle_vanish_time(p, r_h)
     res = sim.run(1.5 * t_ode)
     t_sim = [t for k, t in zip(res.events.kind, res.events.time) if k == "vanish"]
@@ -370,11 +372,11 @@ def _circle_ode_vanish_times(R0, t_end):
     return out
 
 
-@pytest.mark.parametrize("vanish, tol", [("exact", 1.5e-3), ("step", 2e-3)])
+@pytest.mark.parametrize("vanish, tol", [("ode", 1e-6), ("exact", 1.5e-3), ("step", 2e-3)])
 def test_circle_vanishing_modes_against_ode(vanish, tol):
     """40 competing circles (area closure): every vanishing time agrees with the N-circle ODE
-    (measured 4.7e-4 exact, 6.7e-4 step at the default step h^2/2 = 0.125); the closure holds to
-    round-off; both modes find the same circles gone."""
+    (measured 7.8e-9 ode, 4.7e-4 exact, 6.7e-4 step at the default step h^2/2 = 0.125); the
+    closure holds to round-off; all modes find the same circles gone."""
     from sharpfront import Params
     from sharpfront.simulation import Simulation
 
@@ -398,9 +400,9 @@ def test_circle_vanishing_modes_against_ode(vanish, tol):
 
 
 def test_vanish_step_mode_with_polygons_and_topology():
-    """vanish='step' with polygons and the hook: small loops are handed off and vanish, the
-    closure holds to round-off (both closures), and the vanishings match vanish='exact' in
-    number, order and time (to 1e-2 relative)."""
+    """vanish='step' and 'ode' with polygons and the hook: small loops are handed off and
+    vanish, the closure holds to round-off (both closures), and the vanishings match
+    vanish='exact' in number, order and time (to 1e-2 relative)."""
     from sharpfront import Params
     from sharpfront.simulation import Simulation
 
@@ -413,7 +415,7 @@ def test_vanish_step_mode_with_polygons_and_topology():
     for closure in ("area", "reservoir"):
         p = Params(n_star=0.2, C=0.3125, eps=f.precipitate_area() / L**2 + 0.04, L=L)
         out = {}
-        for vanish in ("exact", "step"):
+        for vanish in ("exact", "step", "ode"):
             sim = Simulation(f, p, closure=closure, spacing=H, topology=Topology(), vanish=vanish)
             r = sim.run(150.0)
             assert r.success, r.message
@@ -424,10 +426,11 @@ def test_vanish_step_mode_with_polygons_and_topology():
                            if kd == "vanish"]  # fmt: skip
             assert check_front(sim.front) == []
         assert len(out["exact"]) >= 3
-        assert [i for i, _ in out["exact"]] == [i for i, _ in out["step"]]
         te = np.array([t for _, t in out["exact"]])
-        ts = np.array([t for _, t in out["step"]])
-        assert np.max(np.abs(ts / te - 1.0)) <= 1e-2
+        for other in ("step", "ode"):
+            assert [i for i, _ in out["exact"]] == [i for i, _ in out[other]]
+            ts = np.array([t for _, t in out[other]])
+            assert np.max(np.abs(ts / te - 1.0)) <= 1e-2
 
 
 def test_unchanged_curve_mapping_matches_loop(rng):

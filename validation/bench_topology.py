@@ -8,8 +8,9 @@ and circles counted together). Reported: wall time to the target, the time spent
 topology hook (detection and surgery separately), steps, events per kind, markers over time.
 
 ``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0;
-``BENCH_TOPOLOGY_VANISH`` (``step``, the default, or ``exact``) picks the Simulation's circle
-vanishing mode. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
+``BENCH_TOPOLOGY_VANISH`` (``ode``, the default, ``step`` or ``exact``) picks the Simulation's
+circle vanishing mode. Also reported: marker-steps computed by the compiled stepper (every
+``StepperState.advance`` call, trial steps of ``exact``/``step`` included) per CPU second. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
 and reports how far it got if the target count is not reached by then.
 """
 
@@ -61,7 +62,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000 if quick else 10_000))
     target = N0 // 100
-    vanish = os.environ.get("BENCH_TOPOLOGY_VANISH", "step")
+    vanish = os.environ.get("BENCH_TOPOLOGY_VANISH", "ode")
     # the target itself: report how far the run got if it is not reached (on a loaded machine
     # BENCH_TOPOLOGY_WALL_CAP lets the run go on, so that its CPU time to the target is known)
     wall_cap = float(os.environ.get("BENCH_TOPOLOGY_WALL_CAP", 600.0))
@@ -75,6 +76,17 @@ def bench(quick: bool, out_dir: Path) -> dict:
     front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=h)
     t_scene = time.perf_counter() - t0
     top = _timed_topology()
+    from sharpfront.stepper import StepperState
+
+    marker_steps = [0]
+    advance = StepperState.advance
+
+    def counted(self, dt, n_steps, **kw):
+        r = advance(self, dt, n_steps, **kw)
+        marker_steps[0] += r[0] * self.X.shape[0]
+        return r
+
+    StepperState.advance = counted  # count marker-steps (restored below)
     t0 = time.perf_counter()
     sim = Simulation(front, p, closure="area", spacing=h, topology=top, vanish=vanish)
     t_init = time.perf_counter() - t0
@@ -116,6 +128,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         dt_slice = min(dt_slice * 1.25, 0.2 * sim.t + 1.0)
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
+    StepperState.advance = advance
     kinds = {}
     for k in sim.event_log.kind:
         kinds[k] = kinds.get(k, 0) + 1
@@ -154,6 +167,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "topology_apply_s": top.t_apply,
         "topology_apply_calls": top.n_apply,
         "steps": steps,
+        "marker_steps": marker_steps[0],
+        "marker_steps_per_cpu_s": marker_steps[0] / max(cpu, 1e-300),
         "t_end": sim.t,
         "events": kinds,
         "rows": rows,
@@ -162,7 +177,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
         f"[vanish={vanish}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
         f"(target <= 600 s); "
         f"topology: detect {top.t_detect:.1f} s / {top.n_detect} calls, apply {top.t_apply:.1f} s"
-        f" / {top.n_apply} calls; {steps} steps; events {kinds}"
+        f" / {top.n_apply} calls; {steps} steps; "
+        f"{marker_steps[0] / max(cpu, 1e-300) / 1e6:.2f} M marker-steps per CPU s; events {kinds}"
     )
     return out
 
