@@ -327,6 +327,7 @@ class Simulation:
         self.step_count = 0
         self._n_remesh = 0
         self._dt_scale = 1.0
+        self._ok_chunks = 0  # good chunks since the step scale was last cut (restart state)
         self._next_id = int(
             max(front.next_id, int(circles["ids"].max()) + 1 if circles["ids"].size else 0)
         )
@@ -527,6 +528,7 @@ class Simulation:
             "ng": np.float64(self.ng),
             "dt_prev": np.float64(st.dt_prev),
             "dt_scale": np.float64(self._dt_scale),
+            "ok_chunks": np.int64(self._ok_chunks),
             "step_count": np.int64(self.step_count),
             "kA": np.int64(self._kA),
             "A_target": np.float64(self._A_target),
@@ -567,6 +569,7 @@ class Simulation:
         self.t = float(a["t"])
         self._f = float(a["f"])
         self._dt_scale = float(a["dt_scale"])
+        self._ok_chunks = int(a["ok_chunks"]) if "ok_chunks" in a else 0
         self.step_count = int(a["step_count"])
         self._kA = int(a["kA"])
         self._A_target = float(a["A_target"])
@@ -871,7 +874,6 @@ class Simulation:
             pass
         lo, hi = self.remesh_bounds
         area_min = math.pi * self.vanish_radius**2
-        ok_chunks = 0
         n_events_seen = len(self.event_log)
         # displacement since the last contact check: with a hook, the check runs once the
         # markers have moved up to its budget (not after every chunk), which keeps the
@@ -961,7 +963,7 @@ class Simulation:
             elif flag == Flag.TOO_FAR:
                 # shrink the step so one step stays within the hook's displacement budget
                 self._dt_scale *= max(0.1, min(0.9, 0.8 * budget / max(disp, 1e-300)))
-                ok_chunks = 0
+                self._ok_chunks = 0
                 if dt * self._dt_scale < 1e-6 * self.spacing**2:
                     status = "unstable"
                     message = (
@@ -969,7 +971,7 @@ class Simulation:
                     )
             elif flag == Flag.UNSTABLE:
                 self._dt_scale *= 0.5
-                ok_chunks = 0
+                self._ok_chunks = 0
                 if dt * 0.5 < 1e-6 * self.spacing**2:
                     status = "unstable"
                     message = (
@@ -977,10 +979,10 @@ class Simulation:
                         f"{dt * 0.5:.3g}); state kept at the last good step"
                     )
             if flag not in (Flag.UNSTABLE, Flag.TOO_FAR) and steps:
-                ok_chunks += 1
-                if self._dt_scale < 1.0 and ok_chunks >= 4:
+                self._ok_chunks += 1
+                if self._dt_scale < 1.0 and self._ok_chunks >= 4:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)
-                    ok_chunks = 0
+                    self._ok_chunks = 0
             if status == "finished" and (
                 self.topology is None
                 or force

@@ -21,7 +21,7 @@ from sharpfront.hybrid import (
     shape_errors,
 )
 from sharpfront.topology import Topology
-from sharpfront.trackers import Tracker
+from sharpfront.trackers import TimeList, Tracker
 
 P = Params(n_star=0.2, C=0.3125, eps=0.3, L=100.0)
 
@@ -482,3 +482,52 @@ def test_bad_input():
         demote_curves(sim, [3])
     with pytest.raises(ValueError, match="index"):
         promote_circles(sim, [0])
+
+
+class _Snapshot(Tracker):
+    """Stores ``snapshot_arrays`` at given times (what the runner's storage does)."""
+
+    def __init__(self, times):
+        super().__init__(TimeList(times))
+        self.arrays = {}
+
+    def handle(self, model, t):
+        self.arrays[float(t)] = model.snapshot_arrays()
+
+
+@pytest.mark.parametrize("model", ["auto", "polygons"])
+@pytest.mark.parametrize("vanish", ["ode", "exact"])
+def test_restart_with_switcher_is_bitwise_identical(vanish, model, rng):
+    """A run with model="auto", restarted from a mid-run snapshot, ends bit for bit where the
+    uninterrupted run ends: the switcher's schedule (next check time) travels in the
+    snapshot; without it the restart checks at once and the switch times drift."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=150.0)
+    fr = scenes.random_circles(
+        p.L, area_fraction=0.15, radius_sampler=lambda r, n: r.uniform(3.0, 8.0, n), rng=rng,
+        min_gap=1.0, spacing=1.0,
+    )  # fmt: skip
+    times = [13.7, 41.3, 80.0]
+    opts = dict(spacing=1.0, model=model, vanish=vanish)
+    sim = Simulation(fr, p, topology=Topology(), **opts)
+    snap = _Snapshot(times)
+    res = sim.run(80.0, trackers=[snap])
+    assert res.success, res.message
+    n_switch = sim.event_log.count("promote") + sim.event_log.count("demote")
+    assert (n_switch > 10 or model == "polygons") and sim.event_log.count("merge") >= 1
+    for ts in times[:2]:
+        a = snap.arrays[ts]
+        assert model == "polygons" or float(a["switcher_next_check"]) > ts
+        opts2 = {k: v for k, v in opts.items() if k != "spacing"}
+        sim2 = Simulation.from_snapshot_arrays(a, p, topology=Topology(), **opts2)
+        sim2.run(80.0, trackers=[_Snapshot([t for t in times if t > ts])])
+        b, c = sim.snapshot_arrays(), sim2.snapshot_arrays()
+        assert b.keys() == c.keys()
+        for k in b:
+            np.testing.assert_array_equal(b[k], c[k], err_msg=f"{k} after restart at {ts}")
+        # the events after the restart are the same, at the same times
+        ev, ev2 = sim.event_log, sim2.event_log
+        later = [k for k in range(len(ev)) if ev.time[k] > ts]
+        assert len(later) == len(ev2) > 0
+        for k2, k in enumerate(later):
+            assert (ev.time[k], ev.kind[k], ev.parents[k]) == (ev2.time[k2], ev2.kind[k2],
+                                                              ev2.parents[k2])  # fmt: skip
