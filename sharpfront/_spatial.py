@@ -266,16 +266,18 @@ def _close_pairs_kernel(
 ):
     """Find segment pairs closer than ``dist`` (see :func:`close_segment_pairs`).
 
-    Every segment ``p`` visits the 3 x 3 periodic block of cells around its own (``n >= 3``:
-    nine distinct cells) and pairs with the segments ``t > p`` binned there, so each pair is
-    seen once; the cost is O(M) for bounded cell occupancy, independent of the number of cells
-    (the table ``start`` may be dense, one slot per cell, or hashed: see
-    :func:`_bin_segments_table`). With ``fill`` False only counts; otherwise also writes the
-    first ``len(out_i)`` pairs into ``out_*``. Returns the number of pairs.
+    Dense table (``start`` has ``n * n + 1`` entries, one slot per cell): cell pairs are
+    visited once each with the half stencil (0,0), (1,0), (-1,1), (0,1), (1,1) (needs
+    ``n >= 3``), O(cells + M). Hashed table (fewer slots than cells, see
+    :func:`_bin_segments_table`): every segment ``i`` visits the 3 x 3 periodic block of cells
+    around its own (nine distinct cells) and pairs with the segments ``j > i`` binned there,
+    comparing true cell keys, O(M) whatever the number of cells. (The pair test is written
+    out in both loops: a helper returning a tuple is not inlined and costs 2x.) With ``fill``
+    False only counts; otherwise also writes the first ``len(out_i)`` pairs into ``out_*``.
+    Returns the number of pairs.
     """
     m = a.shape[0]
     T = start.shape[0] - 1
-    dense = T == n * n
     d2max = dist * dist
     hl = np.empty(m)
     mx = np.empty(m)
@@ -285,9 +287,68 @@ def _close_pairs_kernel(
         mx[k] = 0.5 * (a[k, 0] + b[k, 0])
         my[k] = 0.5 * (a[k, 1] + b[k, 1])
     cnt = 0
+    if T == n * n:
+        offx = np.array([0, 1, -1, 0, 1])
+        offy = np.array([0, 0, 1, 1, 1])
+        for cy in range(n):
+            for cx in range(n):
+                c0 = cy * n + cx
+                lo0 = start[c0]
+                hi0 = start[c0 + 1]
+                if lo0 == hi0:
+                    continue
+                for kk in range(5):
+                    c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
+                    hi1 = start[c1 + 1]
+                    for q in range(lo0, hi0):
+                        p = order[q]
+                        r0 = q + 1 if kk == 0 else start[c1]
+                        for r in range(r0, hi1):
+                            t = order[r]
+                            if p < t:
+                                i = p
+                                j = t
+                            else:
+                                i = t
+                                j = p
+                            sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
+                            sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                            ox = sx * L
+                            oy = sy * L
+                            ex = mx[i] - mx[j] - ox
+                            ey = my[i] - my[j] - oy
+                            rr = hl[i] + hl[j] + dist
+                            if ex * ex + ey * ey >= rr * rr:
+                                continue
+                            # the cheap conjunctive tests first (same results, fewer exact distances)
+                            if antiparallel_only:
+                                dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
+                                    b[i, 1] - a[i, 1]
+                                ) * (b[j, 1] - a[j, 1])
+                                if dot > 0.0:
+                                    continue
+                            if seg_curve[i] == seg_curve[j]:
+                                g = _same_curve_gap(
+                                    i, j, sx, sy, seg_curve[i], s0, s1, perim, winding
+                                )
+                                if g < arc_min:
+                                    continue
+                            d2 = _seg_seg_dist2(
+                                a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                            )  # fmt: skip
+                            if d2 >= d2max:
+                                continue
+                            if fill and cnt < out_i.shape[0]:
+                                out_i[cnt] = i
+                                out_j[cnt] = j
+                                out_s[cnt, 0] = sx
+                                out_s[cnt, 1] = sy
+                                out_d[cnt] = math.sqrt(d2)
+                            cnt += 1
+        return cnt
     for i in range(m):
         # segment order: consecutive segments of a curve share their cell, so the nine
-        # neighbour slots and their segments stay in cache (a hashed table scatters cells)
+        # neighbour slots and their segments stay in cache (the table scatters cells)
         ci = cell[i]
         cix = ci % n
         ciy = ci // n
@@ -299,9 +360,7 @@ def _close_pairs_kernel(
                 sl = _bucket(nx, ny, n, T)
                 for q in range(start[sl], start[sl + 1]):
                     j = order[q]
-                    if j <= i:
-                        continue
-                    if not dense and cell[j] != key:
+                    if j <= i or cell[j] != key:
                         continue
                     sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
                     sy = int(math.floor((my[i] - my[j]) / L + 0.5))
@@ -324,15 +383,8 @@ def _close_pairs_kernel(
                         if g < arc_min:
                             continue
                     d2 = _seg_seg_dist2(
-                        a[i, 0],
-                        a[i, 1],
-                        b[i, 0],
-                        b[i, 1],
-                        a[j, 0] + ox,
-                        a[j, 1] + oy,
-                        b[j, 0] + ox,
-                        b[j, 1] + oy,
-                    )
+                        a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                    )  # fmt: skip
                     if d2 >= d2max:
                         continue
                     if fill and cnt < out_i.shape[0]:
