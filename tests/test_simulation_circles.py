@@ -61,7 +61,8 @@ def test_single_circle_after_handoff_reservoir_default_settings():
 @pytest.mark.parametrize("closure", ["area", "reservoir"])
 def test_forty_circles_default_settings(closure):
     """40 circles (clusters and, for the reservoir, holes too): every vanishing time within
-    1e-6 of DOP853 (measured <= 1e-8) at the default step; closure exact throughout."""
+    1e-6 of DOP853 at the default step (measured 7.8e-9 area, 3.2e-10 reservoir; the old
+    vanish="exact": 4.7e-4, 1.5e-4); closure exact throughout."""
     rng = np.random.default_rng(3)
     k = 40
     R0 = rng.uniform(2.0, 6.0, k)
