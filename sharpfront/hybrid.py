@@ -484,8 +484,9 @@ class ModelSwitcher(Tracker):
     tolerance : float
         Largest shape error :math:`e = |P\triangle D|/|P|` (relative symmetric-difference area
         against the equal-area disc at the centroid) at which a loop is demoted,
-        ``0 <= tolerance < 2`` (default 0.05; docs/hybrid.md gives the measured error/speed
-        trade-off). It must exceed the discretisation floor of a round loop at the marker
+        ``0 <= tolerance < 2`` (default 0.2: on the 10^3-cluster ripening scene N(t) and <R>(t)
+        within 0.35 % of all-polygons at ~7x less CPU; docs/hybrid.md gives the measured
+        error/speed trade-off). It must exceed the discretisation floor of a round loop at the marker
         spacing, :math:`e_{floor} = 4\pi^2/(9\sqrt3\,m^2)` for an equal-area regular m-gon
         (0.0025 at m = 32), else nothing is ever demoted.
     margin : float, optional
@@ -501,8 +502,9 @@ class ModelSwitcher(Tracker):
         the horizon (``>= 1``, default 1.25), so a freshly demoted circle is not promoted at
         the next check.
     safety : float
-        Fraction of ``margin`` the fastest closing interface may move between checks
-        (``> 0``, default 0.25).
+        Fraction of ``margin`` the fastest round interface may move between checks
+        (``> 0``, default 0.5; it sets the check cadence, and with it the horizon term of the
+        effective gaps: larger values check less often and promote growing pairs earlier).
     f_slack : float
         Relative drift of :math:`f = \mu(n_g - n_g^{eq})` allowed for between checks in the
         speed bounds (``>= 0``, default 0.5); a check that finds :math:`f` outside the range
@@ -531,13 +533,13 @@ class ModelSwitcher(Tracker):
 
     def __init__(
         self,
-        tolerance: float = 0.05,
+        tolerance: float = 0.2,
         margin: float | None = None,
         check_every: float | None = None,
         *,
         margin_factor: float = 1.1,
         hysteresis: float = 1.25,
-        safety: float = 0.25,
+        safety: float = 0.5,
         f_slack: float = 0.5,
         min_promote_radius: float | None = None,
         demote: bool = True,

@@ -292,7 +292,8 @@ def test_no_demotion_when_a_neighbour_is_within_the_margin():
         sw2.check(sim)
         v = sw2.speed_bound(sim)
         assert v >= abs(sim._f) > 0
-        assert sw2._next_check - sim.t == pytest.approx(min(cap, 0.25 * 2.0 / v), rel=1e-12)
+        dt = min(cap, sw2.safety * 2.0 / v)
+        assert sw2._next_check - sim.t == pytest.approx(dt, rel=1e-12)
     # margin must exceed the contact distance
     with pytest.raises(ValueError, match="margin"):
         ModelSwitcher(margin=1.0).check(sim)

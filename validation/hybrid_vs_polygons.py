@@ -18,15 +18,16 @@ int |N_auto - N_poly| dt / int N_poly dt (pointwise, one vanishing straddling a 
 CPU times are recorded too (the machine is shared, so wall times carry the load).
 Set ``HYBRID_SPARSE_HASH=1`` to measure with a proposed cap of the topology's hash grid
 (see ``_sparse_hash``). Both models run with the same circle-vanishing mode, ``VANISH``
-(env ``HYBRID_VANISH``, default ``"exact"``, the Simulation default when this was measured).
+(env ``HYBRID_VANISH``, default ``"ode"``, the Simulation default).
 
 Trade-off sweeps (auto only, same reference): the demotion tolerance at the default margin,
-and the margin (``margin_factor``, in marker spacings) at the default tolerance. Safety
+the margin (``margin_factor``, in marker spacings) and the check cadence (``safety``) at the
+default tolerance. Safety
 diagnostics of every auto run: the smallest raw gap between a circle and another interface
 seen at any check (must stay above the contact distance d = 1) and the number of checks at
 which f had left the range the speed bounds assumed.
 
-Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 150 clusters to t = 300.
+Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 300 clusters to t = 300.
 """
 
 from __future__ import annotations
@@ -47,9 +48,10 @@ N_STAR, C, EPS = 0.2, 0.3125, 0.3
 PHI = 0.1
 R_LO, R_HI = 3.0, 9.0
 H = 1.0
-DEFAULT_TOL = 0.05
+DEFAULT_TOL = 0.2  # ModelSwitcher's default tolerance
 DEFAULT_MARGIN = 1.1  # ModelSwitcher's default margin_factor
-VANISH = __import__("os").environ.get("HYBRID_VANISH", "exact")
+DEFAULT_SAFETY = 0.5  # ModelSwitcher's default safety (check cadence)
+VANISH = __import__("os").environ.get("HYBRID_VANISH", "ode")
 
 
 def _sparse_hash():
@@ -97,8 +99,15 @@ def cluster_radii(sim):
     return np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), c["radii"][c["sign"] > 0]])
 
 
-def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL, margin=DEFAULT_MARGIN):
-    sw = ModelSwitcher(tolerance=tolerance, margin_factor=margin) if model == "auto" else None
+def run_model(
+    params, front, model, t_end, times, tolerance=DEFAULT_TOL, margin=DEFAULT_MARGIN, safety=None
+):
+    sf = DEFAULT_SAFETY if safety is None else safety
+    sw = (
+        ModelSwitcher(tolerance=tolerance, margin_factor=margin, safety=sf)
+        if model == "auto"
+        else None
+    )
     sim = Simulation(
         front, params, "area", spacing=H, topology=Topology(), model=model, switcher=sw,
         vanish=VANISH,
@@ -137,6 +146,7 @@ def run_model(params, front, model, t_end, times, tolerance=DEFAULT_TOL, margin=
         "checks": sw.n_checks if sw else 0,
         "check_s": sw.check_time if sw else 0.0,
         "margin_factor": margin if model == "auto" else None,
+        "safety": sf if model == "auto" else None,
         "vanish": VANISH,
         # time-average number of markers on the output grid (trapezoid)
         "mean_markers": float(np.trapezoid(d["n_markers"], d["t"]) / (d["t"][-1] - d["t"][0])),
@@ -192,8 +202,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     import matplotlib.pyplot as plt
 
     patched = _sparse_hash()
-    n_clusters, t_end = (150, 300.0) if quick else (1000, 400.0)
-    n_floor = 30 if quick else 100
+    n_clusters, t_end = (300, 300.0) if quick else (1000, 400.0)
+    n_floor = 50 if quick else 100
     params, front = make_scene(n_clusters, seed=7)
     times = np.linspace(0.0, t_end, 41)
     # warm-up: compile/cache every kernel on a tiny scene
@@ -204,13 +214,15 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     print(f"polygons: {ref['wall_s']:.1f} s, N {ref['N'][0]} -> {ref['N'][-1]}, {ref['events']}")
     tols = [0.02, 0.05, 0.1, 0.2, 0.3, 0.5] if not quick else [0.05, 0.2]
     margins = [1.5, 3.0] if not quick else []
+    safeties = [0.25, 1.0] if not quick else []
     runs, mruns = {}, {}
 
-    def one(tol, mf):
-        r = run_model(params, front, "auto", t_end, times, tolerance=tol, margin=mf)
+    def one(tol, mf, sf=None):
+        r = run_model(params, front, "auto", t_end, times, tolerance=tol, margin=mf, safety=sf)
         r["cmp"] = compare(ref, r, params, n_floor, t_end)
         print(
-            f"auto tol={tol} margin={mf}: {r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU "
+            f"auto tol={tol} margin={mf} safety={sf}: {r['wall_s']:.2f} s wall, "
+            f"{r['cpu_s']:.2f} s CPU "
             f"(checks {r['checks']}, {r['check_s']:.2f} s), mean markers {r['mean_markers']:.0f}, "
             f"min circle gap {r['min_circle_gap']:.3f}, f violations {r['n_f_violations']}, "
             f"switches +{r['switch_promote']}/-{r['switch_demote']}, {r['cmp']}"
@@ -222,6 +234,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     for mf in margins:
         mruns[mf] = one(DEFAULT_TOL, mf)
     mruns[DEFAULT_MARGIN] = runs[DEFAULT_TOL]
+    sruns = {sf: one(DEFAULT_TOL, DEFAULT_MARGIN, sf) for sf in safeties}
+    sruns[DEFAULT_SAFETY] = runs[DEFAULT_TOL]
     aut = runs[DEFAULT_TOL]
     c = aut["cmp"]
 
@@ -249,7 +263,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     plt.close(fig)
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
-    for group, lab, mk in ((runs, "tolerance", "o-"), (mruns, "margin_factor", "s--")):
+    groups = ((runs, "tolerance", "o-"), (mruns, "margin_factor", "s--"), (sruns, "safety", "^:"))
+    for group, lab, mk in groups:
         keys = sorted(group)
         cpu = [group[k]["cmp"]["speedup_cpu"] for k in keys]
         eN = [group[k]["cmp"]["err_N"] + 1e-5 for k in keys]
@@ -281,7 +296,12 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             "reference": ref,
             "auto": {str(k): v for k, v in runs.items()},
             "auto_margin_sweep": {str(k): v for k, v in mruns.items()},
-            "default": {"tolerance": DEFAULT_TOL, "margin_factor": DEFAULT_MARGIN},
+            "auto_safety_sweep": {str(k): v for k, v in sruns.items()},
+            "default": {
+                "tolerance": DEFAULT_TOL,
+                "margin_factor": DEFAULT_MARGIN,
+                "safety": DEFAULT_SAFETY,
+            },
         },
     )
     figs = [figure_path(out_dir, "comparison"), figure_path(out_dir, "tolerance_tradeoff")]
