@@ -238,6 +238,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     ax.axhline(1.0, color="C2", ls="--", lw=1, label="single-cluster coexistence")
     ax.set_xscale("log")
     ax.set_xlim(t_h, t_long)
+    ax.set_ylim(0.0, 1.1 * max(float(np.max(gg_all / g1s)), float(np.max(gc[tc >= t_h] / g1c))))
     ax.set_xlabel("t")
     ax.set_ylabel(r"$\mu (n_g - n_g^{eq}) / g^{(1)}$")
     ax.set_title(f"tracker continued to t = {t_long:g} (dotted: vanish, dashed: merge)")
