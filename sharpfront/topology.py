@@ -153,6 +153,15 @@ class Topology:
         :math:`(1 - 2\,\mathrm{check\_fraction})\,d`), so contact times are located more
         tightly, at the price of more checks near every close approach. The state is kept on
         the hook: use one hook per Simulation.
+    escape_fraction : float, optional
+        The same near-contact refinement applied by default to *hole-escape* approaches only:
+        facing pairs of two closed loops of opposite orientation (a hole's rim and its
+        cluster's outer rim, or an island and the rim of the hole round it) whose gap shrank
+        since the previous check, default 0.005, ``0 < escape_fraction <= check_fraction``;
+        None switches it off. It locates escape
+        times (claim 5 of the paper) to ~1e-4 at the price of shorter steps during each escape
+        approach only (a scene without holes pays nothing; docs/topology.md section 7).
+        Ignored when ``approach_fraction`` (all approaches) is set.
     validate : bool
         Run :func:`sharpfront.validity.check_front` after every apply and raise
         ``RuntimeError`` on a problem (tests and stress runs).
@@ -170,6 +179,7 @@ class Topology:
         spread: float = 3.0,
         check_fraction: float = 0.25,
         approach_fraction=None,
+        escape_fraction=0.005,
         validate: bool = False,
         max_events: int = 100_000,
     ):
@@ -190,22 +200,11 @@ class Topology:
                 f"check_fraction = {check_fraction!r}; allowed range: 0 < check_fraction <= 0.5"
             )
         self.check_fraction = float(check_fraction)
-        if approach_fraction is not None:
-            if isinstance(approach_fraction, bool) or not isinstance(
-                approach_fraction, (int, float, np.integer, np.floating)
-            ):
-                raise TypeError(
-                    "approach_fraction must be a real number or None, got "
-                    f"{type(approach_fraction).__name__}"
-                )
-            if not 0.0 < float(approach_fraction) <= self.check_fraction:
-                raise ValueError(
-                    f"approach_fraction = {approach_fraction!r}; allowed range: "
-                    f"0 < approach_fraction <= check_fraction = {self.check_fraction!r}"
-                )
-            approach_fraction = float(approach_fraction)
-        self.approach_fraction = approach_fraction
+        self.approach_fraction = self._check_fraction_opt("approach_fraction", approach_fraction)
+        self.escape_fraction = self._check_fraction_opt("escape_fraction", escape_fraction)
         self._budget = None  # near-contact displacement budget from the last check
+        self._escape_prev = {}  # smallest gap per pair of loop ids (hole escapes), last check
+        self._escape_out = np.zeros(0)  # the approaching gaps found at the last check
         self._last = None  # the last detection, reused by apply on the same front
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
@@ -218,6 +217,18 @@ class Topology:
         self.validate = bool(validate)
         self.max_events = int(max_events)
         self._spacing = None
+
+    def _check_fraction_opt(self, name, value):
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name} must be a real number or None, got {type(value).__name__}")
+        if not 0.0 < float(value) <= self.check_fraction:
+            raise ValueError(
+                f"{name} = {value!r}; allowed range: "
+                f"0 < {name} <= check_fraction = {self.check_fraction!r}"
+            )
+        return float(value)
 
     def __repr__(self) -> str:
         return (
@@ -294,6 +305,9 @@ class Topology:
             raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
         d, r_round, r_forced = self.distances(spacing)
         self._spacing = float(spacing)
+        # a re-check of the very front seen last (e.g. after a rejected step) keeps the
+        # hole-escape approach state as it was
+        same_front = self.escape_fraction is not None and self._recall(front, d) is not None
         self._budget = None
         if front.n_curves == 0:
             return False
@@ -301,28 +315,78 @@ class Topology:
         areas = _curve_areas(front, table)
         if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
             return True
-        if self.approach_fraction is None:
+        frac = self.approach_fraction
+        escape_only = False
+        if frac is None and self.escape_fraction is not None:
+            closed = ~np.any(front.winding != 0, axis=1)
+            if np.any(closed & (areas < 0)) and np.any(closed & (areas > 0)):
+                frac, escape_only = self.escape_fraction, True
+        if frac is None:
             pairs = _spatial.close_segment_pairs(
                 front, d, self.arc_factor * d, antiparallel_only=True, table=table
             )
             self._remember(front, d, table, pairs)
             return bool(pairs[0].size)
         d_far = (1.0 + 2.0 * self.check_fraction) * d
+        if escape_only:
+            # one more half-window, so that an approaching pair is seen at least once before
+            # its gap enters [d, d_far) (the gap closes by <= 2 check_fraction d per check)
+            d_far = (1.0 + 4.0 * self.check_fraction) * d
         pairs = _spatial.close_segment_pairs(
             front, d_far, self.arc_factor * d, antiparallel_only=True, table=table
         )
         near = pairs[3] < d
         self._remember(front, d, table, tuple(x[near] for x in pairs))
+        if np.any(near):
+            self._escape_prev = {}
+            return True
         dist = pairs[3]
+        if escape_only:
+            dist = self._escape_approach(front, table, areas, pairs, d, same_front)
         if dist.size == 0:
             return False
         g = float(dist.min())
-        if g < d:
-            return True
-        b = max(self.approach_fraction * d, 0.5 * (g - d))
+        b = max(frac * d, 0.5 * (g - d))
         if b < self.check_fraction * d:
             self._budget = b
         return False
+
+    def _escape_approach(self, front, table, areas, pairs, d, same_front=False):
+        """Gaps of the hole-escape pairs that are *approaching*, shape (k,).
+
+        Facing segment pairs of two closed loops of opposite orientation are grouped by the
+        loops' ids; a group counts when its smallest gap is below
+        ``(1 + 2 check_fraction) d`` and smaller than the same group's gap at the previous
+        check (a neck just made by a merge has its two rims at ~d but widens: no
+        refinement). The groups' gaps are kept for the next check; a re-check of the same
+        front (``same_front``) returns the previous answer and keeps the records.
+        """
+        if same_front:
+            return self._escape_out
+        ca, cb = table["curve"][pairs[0]], table["curve"][pairs[1]]
+        closed = ~np.any(front.winding != 0, axis=1)
+        sel = (ca != cb) & closed[ca] & closed[cb] & (areas[ca] * areas[cb] < 0)
+        prev = self._escape_prev
+        self._escape_prev = {}
+        self._escape_out = np.zeros(0)
+        if not np.any(sel):
+            return self._escape_out
+        ia, ib = front.ids[ca[sel]], front.ids[cb[sel]]
+        lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
+        g = pairs[3][sel]
+        srt = np.lexsort((g, hi, lo))
+        lo, hi, g = lo[srt], hi[srt], g[srt]
+        first = np.flatnonzero(np.r_[True, (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])])
+        out = []
+        window = (1.0 + 2.0 * self.check_fraction) * d
+        for k in first:  # one entry per pair of loops (few)
+            key = (int(lo[k]), int(hi[k]))
+            gk = float(g[k])
+            self._escape_prev[key] = gk
+            if gk < window and key in prev and gk < prev[key]:
+                out.append(gk)
+        self._escape_out = np.asarray(out, float)
+        return self._escape_out
 
     def _remember(self, front, d, table, pairs):
         """Keep the last detection (with a copy of the markers) for the next :meth:`apply`."""

@@ -10,9 +10,10 @@ closure, :math:`A` for the area closure, circles included) at every event.
 
 Hole escape time: the tracker detects the escape when the two rims come within the contact
 distance ``d``; the ODE's time at which the gap :math:`R - r - |o|` equals the gap *measured at
-detection* (logged in the event's info) is the prediction compared at 1e-3; the ODE time at gap
-``d`` and the time the circles touch are reported too (the first differs by the detection latency
-of one step, the second by the time the last ``d`` of gap takes to close).
+detection* (logged in the event's info) is the prediction compared at 1e-3, and so is the ODE's
+time at gap ``d`` itself (the hook's default ``escape_fraction`` refines the checks during a hole
+escape approach so that the contact is found with the gap in ``[0.99 d, d)``); the time the
+circles touch is reported too.
 """
 
 from __future__ import annotations
@@ -243,6 +244,17 @@ def scene_holes(quick, out):
                     figures=[fig],
                     details=det
                     + f"; ODE time at gap d={d}: {t_d:.6g}, circles touch at {sol.t_event:.6g}",
+                )
+            )
+            claims.append(
+                Claim.check(
+                    "hole escape time vs two-circle ODE at the gap d (default escape_fraction)",
+                    t_ev,
+                    t_d,
+                    1e-3,
+                    rel=True,
+                    figures=[fig],
+                    details=det + f"; gap at detection {g_meas:.6g}, d = {d}",
                 )
             )
         elif fate == "shrinks" and sol.fate == "shrinks":
