@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import prange
 
 from ._jit import njit
 
@@ -36,25 +37,78 @@ def _closure_g(closure, n, sum_r, sum_s, ga, gb):
     return ga - gb * sum_s
 
 
-# No fastmath here: ``reassoc`` would let LLVM cancel the compensation term and vectorise the loop
-# differently per array layout, so the same S could give sums that differ in the last bit
-# depending on which specialisation was compiled first (it broke bit-identical resumes).
+# Block length of the passes over all clusters. The blocks are fixed by the index alone, and the
+# partial results are combined in block order, so every result is independent of the number of
+# threads (``prange`` runs the blocks; one thread gives the same bits as many).
+BLOCK = 8192
+
+
+# No fastmath in the canonical sums: ``reassoc`` would let LLVM regroup the additions differently
+# in different call sites (or cancel a compensation term), and the cached ``sum S, sum R`` of a
+# state must be the same bits whichever pass computed them (bit-identical resumes). Four explicit
+# lanes keep the loop fast without reassociation.
 @njit(fastmath=False)
-def _sums(S):
-    """Neumaier-compensated ``sum S`` and plain ``sum sqrt(S)``, in index order."""
+def _lane_sums(S, lo, hi):
+    """Plain ``sum S[lo:hi]`` and ``sum sqrt(S[lo:hi])`` in four fixed lanes (canonical order)."""
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    i = lo
+    while i + 4 <= hi:
+        x0 = S[i]
+        x1 = S[i + 1]
+        x2 = S[i + 2]
+        x3 = S[i + 3]
+        a0 += x0
+        a1 += x1
+        a2 += x2
+        a3 += x3
+        r0 += math.sqrt(x0) if x0 > 0.0 else 0.0
+        r1 += math.sqrt(x1) if x1 > 0.0 else 0.0
+        r2 += math.sqrt(x2) if x2 > 0.0 else 0.0
+        r3 += math.sqrt(x3) if x3 > 0.0 else 0.0
+        i += 4
+    while i < hi:
+        x0 = S[i]
+        a0 += x0
+        r0 += math.sqrt(x0) if x0 > 0.0 else 0.0
+        i += 1
+    return (a0 + a1) + (a2 + a3), (r0 + r1) + (r2 + r3)
+
+
+@njit(fastmath=False)
+def _neumaier(parts, m):
+    """Neumaier-compensated ``sum parts[:m]`` in index order."""
     s = 0.0
     c = 0.0
-    r = 0.0
-    for i in range(S.size):
-        x = S[i]
+    for i in range(m):
+        x = parts[i]
         t = s + x
         if abs(s) >= abs(x):
             c += (s - t) + x
         else:
             c += (x - t) + s
         s = t
-        r += math.sqrt(x) if x > 0.0 else 0.0
-    return s + c, r
+    return s + c
+
+
+@njit(parallel=True)
+def _sums(S):
+    """Canonical ``sum S`` and ``sum sqrt(S)``: :func:`_lane_sums` per block of :data:`BLOCK`,
+    the block sums added with compensation in block order."""
+    n = S.size
+    nb = (n + BLOCK - 1) // BLOCK
+    ps = np.empty(max(nb, 1))
+    pr = np.empty(max(nb, 1))
+    for b in prange(nb):
+        lo = b * BLOCK
+        ps[b], pr[b] = _lane_sums(S, lo, min(n, lo + BLOCK))
+    return _neumaier(ps, nb), _neumaier(pr, nb)
 
 
 @njit
@@ -191,34 +245,34 @@ def _doomed_path(R0, g0, gdot, n_sub, h, gdd=0.0):
 
 
 @njit
-def _g_area(tau, n0, tvs, d0, d1, d2):
+def _g_area(tau, n0, tvs, d0, d1, d2, cb=0.0):
     """Area closure inside a step: ``g = N(tau) / D(tau)``, N a staircase, D quadratic.
 
     ``N(tau) = n0 - #{tvs <= tau}`` (``tvs`` sorted vanishing times inside the step) and
     ``D(tau) = d0 + d1 tau + d2 tau^2`` approximates ``sum R`` (continuous in time).
     """
     k = np.searchsorted(tvs, tau, side="right")
-    return (n0 - k) / (d0 + (d1 + d2 * tau) * tau)
+    return (n0 - k + cb * tau) / (d0 + (d1 + d2 * tau) * tau)
 
 
 @njit
-def _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2):
+def _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2, cb=0.0):
     """:func:`_dtau_dR` with g from :func:`_g_area`."""
-    den = _g_area(tau, n0, tvs, d0, d1, d2) * R - 1.0
+    den = _g_area(tau, n0, tvs, d0, d1, d2, cb) * R - 1.0
     if den >= 0.0:
         return 1.0
     return R / den
 
 
 @njit
-def _doomed_path_area(R0, n0, tvs, d0, d1, d2, n_sub, h):
+def _doomed_path_area(R0, n0, tvs, d0, d1, d2, n_sub, h, cb=0.0):
     """:func:`_doomed_path` with the area-closure g of :func:`_g_area` (jumps at vanishings)."""
-    if _g_area(0.0, n0, tvs, d0, d1, d2) * R0 >= 1.0:
+    if _g_area(0.0, n0, tvs, d0, d1, d2, cb) * R0 >= 1.0:
         return np.inf, 0.0, 0.0
     m = max(n_sub, int(math.ceil(n_sub * R0 * R0 / (2.0 * h))))
     tau = 0.0
     R = R0
-    f = _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2)
+    f = _dtau_dR_area(R, tau, n0, tvs, d0, d1, d2, cb)
     r_half = -1.0
     r_end = -1.0
     for sub in range(m):
@@ -226,13 +280,13 @@ def _doomed_path_area(R0, n0, tvs, d0, d1, d2, n_sub, h):
         Re = R0 * math.sqrt(1.0 - (sub + 1.0) / m) if sub < m - 1 else 0.0
         dR = Re - R
         Rm = 0.5 * (R + Re)
-        k2 = _dtau_dR_area(Rm, tau + 0.5 * dR * k1, n0, tvs, d0, d1, d2)
-        k3 = _dtau_dR_area(Rm, tau + 0.5 * dR * k2, n0, tvs, d0, d1, d2)
-        k4 = _dtau_dR_area(Re, tau + dR * k3, n0, tvs, d0, d1, d2)
+        k2 = _dtau_dR_area(Rm, tau + 0.5 * dR * k1, n0, tvs, d0, d1, d2, cb)
+        k3 = _dtau_dR_area(Rm, tau + 0.5 * dR * k2, n0, tvs, d0, d1, d2, cb)
+        k4 = _dtau_dR_area(Re, tau + dR * k3, n0, tvs, d0, d1, d2, cb)
         if k2 > 0.0 or k3 > 0.0 or k4 > 0.0:
             return np.inf, 0.0, 0.0
         tn = tau + dR * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
-        fn = _dtau_dR_area(Re, tn, n0, tvs, d0, d1, d2)
+        fn = _dtau_dR_area(Re, tn, n0, tvs, d0, d1, d2, cb)
         if fn > 0.0:
             return np.inf, 0.0, 0.0
         if r_half < 0.0 and tn >= 0.5 * h:
@@ -447,35 +501,33 @@ def _project_area(S, target):
     return total / target if target > 0.0 else 0.0
 
 
-@njit
-def _project_and_sums(S, target):
-    """:func:`_project_area`, then return the new compensated ``sum S`` and ``sum R``.
+@njit(parallel=True)
+def _project_and_sums(S, target, s, r):
+    """Shift the live S_i by ``f R_i`` so that ``sum S == target``; return the new sums.
 
-    The shift pass accumulates the new sums, so this costs two passes (a third only when
-    the first shift left more than 1e-15 relative).
+    ``s, r`` are ``sum S`` and ``sum sqrt(S)`` of the input (any accurate estimate: the shift
+    ``f = (target - s) / r`` is repeated, at most three times, until the canonical sum is within
+    1e-15 of ``target``). The returned sums are bit-identical to :func:`_sums` of the result:
+    each block is shifted and then summed by :func:`_lane_sums`, so one pass does both.
     """
-    s, r = _sums(S)
+    n = S.size
+    nb = (n + BLOCK - 1) // BLOCK
+    ps = np.empty(max(nb, 1))
+    pr = np.empty(max(nb, 1))
     for _ in range(3):
         if r <= 0.0:
             return s, r
         f = (target - s) / r
-        ns = 0.0
-        c = 0.0
-        nr = 0.0
-        for i in range(S.size):
-            x = S[i]
-            if x > 0.0:
-                x += f * math.sqrt(x)
-                S[i] = x
-            t = ns + x
-            if abs(ns) >= abs(x):
-                c += (ns - t) + x
-            else:
-                c += (x - t) + ns
-            ns = t
-            nr += math.sqrt(x) if x > 0.0 else 0.0
-        s = ns + c
-        r = nr
+        for b in prange(nb):
+            lo = b * BLOCK
+            hi = min(n, lo + BLOCK)
+            for i in range(lo, hi):
+                x = S[i]
+                if x > 0.0:
+                    S[i] = x + f * math.sqrt(x)
+            ps[b], pr[b] = _lane_sums(S, lo, hi)
+        s = _neumaier(ps, nb)
+        r = _neumaier(pr, nb)
         if abs(target - s) <= 1e-15 * abs(target):
             break
     return s, r
@@ -637,91 +689,169 @@ def _merge_pairs(S, xy, ids, L, pairs, next_id, ev_parents, ev_child, ev_xy):
     return k
 
 
-@njit
+@njit(parallel=True)
 def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K, gdd=0.0):
     """:func:`_t_step` for S sorted ascending (no coalescence: radii never cross).
 
-    The doomed clusters are then the prefix ``S[:nd]`` with ``S < theta h``, and the RK4
-    loops run branch-free over ``S[nd:]``. Returns ``(status, n_vanished, g_start, g_end, nd)``;
-    status 3 means a prefix cluster is not subcritical (use :func:`_t_step` instead).
+    The doomed clusters are then the prefix ``S[:nd]`` with ``S < theta h``, and the RK4 passes
+    run branch-free over ``S[nd:]`` in blocks of :data:`BLOCK` (``prange``; the block sums are
+    added in block order, so the result does not depend on the number of threads).
+
+    Area closure: ``g = N / sum R`` with N a staircase, one step down per vanishing inside the
+    step. The bulk's RK4 stages see instead a count linear in time, ``c(tau) = ca + cb tau``,
+    with the same integral and first moment over the step as the staircase (predicted
+    vanishing times ``t_k``: ``int c = N h - sum (h - t_k)``, ``int tau c = N h^2/2 - sum
+    (h^2 - t_k^2)/2``): sampling the staircase at the stage nodes is a first-order error per
+    vanishing (docs/ensemble.md §3). The returned ``g_end, g_half`` are the true-count values.
+
+    Returns ``(status, n_vanished, g_start, g_end, nd, g_half, sum_v, sum_rv)``; ``sum_v``,
+    ``sum_rv`` are ``sum acc`` and ``sum sqrt(acc)`` over the bulk ``acc[nd:]`` (plain block
+    sums). Status 3 means a prefix cluster is not subcritical (use :func:`_t_step` instead).
     """
     n = S.size
     g0 = _closure_g(closure, float(n), sum_r0, sum_s0, ga, gb)
-    nv = 0
-    nd = 0
-    vr_half = 0.0
-    vs_half = 0.0
-    vn_half = 0.0
-    vr_end = 0.0
-    vs_end = 0.0
-    vn_end = 0.0
     lim = theta * h
-    while nd < n and S[nd] < lim:
-        t, rh, re = _doomed_path(math.sqrt(S[nd]), g0, gdot, n_sub, h, gdd)
-        if t == np.inf:
-            return 3, 0, g0, g0, nd, g0
-        if t > h and re == 0.0:
-            t = h
-        tv[nd] = t
-        if t <= h:
-            nv += 1
-            acc[nd] = 0.0
-        else:
-            acc[nd] = re * re
-            vr_end += re
-            vs_end += re * re
-            vn_end += 1.0
-        if t > 0.5 * h:
-            vr_half += rh
-            vs_half += rh * rh
-            vn_half += 1.0
-        nd += 1
+    nd = np.searchsorted(S, lim)
+    # doomed prefix: own paths, in blocks
+    dblk = 256
+    ndb = (nd + dblk - 1) // dblk
+    dp = np.zeros((max(ndb, 1), 10))
+    for b in prange(ndb):
+        for i in range(b * dblk, min(nd, (b + 1) * dblk)):
+            t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
+            if t == np.inf:
+                dp[b, 9] = 1.0
+                tv[i] = np.inf
+                continue
+            if t > h and re == 0.0:
+                t = h
+            tv[i] = t
+            if t <= h:
+                dp[b, 0] += 1.0
+                acc[i] = 0.0
+                dp[b, 7] += h - t
+                dp[b, 8] += 0.5 * (h - t) * (h + t)
+            else:
+                acc[i] = re * re
+                dp[b, 4] += re
+                dp[b, 5] += re * re
+                dp[b, 6] += 1.0
+            if t > 0.5 * h:
+                dp[b, 1] += rh
+                dp[b, 2] += rh * rh
+                dp[b, 3] += 1.0
+    v = np.zeros(10)
+    for b in range(ndb):
+        for j in range(10):
+            v[j] += dp[b, j]
+    nv = int(v[0])
+    if v[9] > 0.0:
+        return 3, 0, g0, g0, nd, g0, 0.0, 0.0
+    vr_half, vs_half, vn_half = v[1], v[2], v[3]
+    vr_end, vs_end, vn_end = v[4], v[5], v[6]
     n_big = n - nd
-    g1 = g0
-    sr = 0.0
-    ss = 0.0
-    for i in range(nd, n):
-        s = S[i]
-        k = 2.0 * (g1 * math.sqrt(s) - 1.0)
-        acc[i] = s + h / 6.0 * k
-        y = s + 0.5 * h * k
-        K[i] = k
-        ss += y
-        sr += math.sqrt(max(y, 0.0))
-    g2 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
-    sr = 0.0
-    ss = 0.0
-    for i in range(nd, n):
-        s = S[i]
-        y = s + 0.5 * h * K[i]
-        k = 2.0 * (g2 * math.sqrt(max(y, 0.0)) - 1.0)
-        acc[i] += h / 3.0 * k
-        y = s + 0.5 * h * k
-        K[i] = k
-        ss += y
-        sr += math.sqrt(max(y, 0.0))
-    g3 = _closure_g(closure, n_big + vn_half, sr + vr_half, ss + vs_half, ga, gb)
-    sr = 0.0
-    ss = 0.0
-    for i in range(nd, n):
-        s = S[i]
-        y = s + 0.5 * h * K[i]
-        k = 2.0 * (g3 * math.sqrt(max(y, 0.0)) - 1.0)
-        acc[i] += h / 3.0 * k
-        y = s + h * k
-        K[i] = k
-        ss += y
-        sr += math.sqrt(max(y, 0.0))
-    g4 = _closure_g(closure, n_big + vn_end, sr + vr_end, ss + vs_end, ga, gb)
-    smin = np.inf
-    for i in range(nd, n):
-        y = S[i] + h * K[i]
-        k = 2.0 * (g4 * math.sqrt(max(y, 0.0)) - 1.0)
-        v = acc[i] + h / 6.0 * k
-        acc[i] = v
-        smin = min(smin, v)
-    status = 0 if smin > 0.0 else 1
-    return status, nv, g0, g4, nd, g3
+    ca = float(n)
+    cb = 0.0
+    if closure == AREA and nv > 0:
+        i0 = n * h - v[7]
+        i1 = 0.5 * n * h * h - v[8]
+        cb = 12.0 * (i1 - 0.5 * h * i0) / (h * h * h)
+        ca = (i0 - 0.5 * cb * h * h) / h
+    c_half = n_big + vn_half if cb == 0.0 else ca + 0.5 * h * cb
+    c_end = n_big + vn_end if cb == 0.0 else ca + h * cb
+    g1 = g0 if cb == 0.0 else _closure_g(closure, ca, sum_r0, sum_s0, ga, gb)
+    nb = (n_big + BLOCK - 1) // BLOCK
+    part = np.empty((max(nb, 1), 2))
+    for b in prange(nb):
+        lo = nd + b * BLOCK
+        ss = 0.0
+        sr = 0.0
+        for i in range(lo, min(n, lo + BLOCK)):
+            s = S[i]
+            k = 2.0 * (g1 * math.sqrt(s) - 1.0)
+            acc[i] = s + h / 6.0 * k
+            y = s + 0.5 * h * k
+            K[i] = k
+            ss += y
+            sr += math.sqrt(max(y, 0.0))
+        part[b, 0] = ss
+        part[b, 1] = sr
+    sr = vr_half
+    ss = vs_half
+    for b in range(nb):
+        ss += part[b, 0]
+        sr += part[b, 1]
+    g2 = _closure_g(closure, c_half, sr, ss, ga, gb)
+    for b in prange(nb):
+        lo = nd + b * BLOCK
+        ss = 0.0
+        sr = 0.0
+        for i in range(lo, min(n, lo + BLOCK)):
+            s = S[i]
+            y = s + 0.5 * h * K[i]
+            k = 2.0 * (g2 * math.sqrt(max(y, 0.0)) - 1.0)
+            acc[i] += h / 3.0 * k
+            y = s + 0.5 * h * k
+            K[i] = k
+            ss += y
+            sr += math.sqrt(max(y, 0.0))
+        part[b, 0] = ss
+        part[b, 1] = sr
+    sr = vr_half
+    ss = vs_half
+    for b in range(nb):
+        ss += part[b, 0]
+        sr += part[b, 1]
+    g3 = _closure_g(closure, c_half, sr, ss, ga, gb)
+    g3t = _closure_g(closure, n_big + vn_half, sr, ss, ga, gb)
+    for b in prange(nb):
+        lo = nd + b * BLOCK
+        ss = 0.0
+        sr = 0.0
+        for i in range(lo, min(n, lo + BLOCK)):
+            s = S[i]
+            y = s + 0.5 * h * K[i]
+            k = 2.0 * (g3 * math.sqrt(max(y, 0.0)) - 1.0)
+            acc[i] += h / 3.0 * k
+            y = s + h * k
+            K[i] = k
+            ss += y
+            sr += math.sqrt(max(y, 0.0))
+        part[b, 0] = ss
+        part[b, 1] = sr
+    sr = vr_end
+    ss = vs_end
+    for b in range(nb):
+        ss += part[b, 0]
+        sr += part[b, 1]
+    g4 = _closure_g(closure, c_end, sr, ss, ga, gb)
+    g4t = _closure_g(closure, n_big + vn_end, sr, ss, ga, gb)
+    smin = np.empty(max(nb, 1))
+    for b in prange(nb):
+        lo = nd + b * BLOCK
+        m = np.inf
+        ss = 0.0
+        sr = 0.0
+        for i in range(lo, min(n, lo + BLOCK)):
+            y = S[i] + h * K[i]
+            k = 2.0 * (g4 * math.sqrt(max(y, 0.0)) - 1.0)
+            x = acc[i] + h / 6.0 * k
+            acc[i] = x
+            m = min(m, x)
+            ss += x
+            sr += math.sqrt(max(x, 0.0))
+        smin[b] = m
+        part[b, 0] = ss
+        part[b, 1] = sr
+    status = 0
+    sv = 0.0
+    rv = 0.0
+    for b in range(nb):
+        if not smin[b] > 0.0:
+            status = 1
+        sv += part[b, 0]
+        rv += part[b, 1]
+    return status, nv, g0, g4t, nd, g3t, sv, rv
 
 
 @njit
@@ -751,13 +881,13 @@ def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
 
 
 @njit
-def _correct_doomed_area(tv, acc, m, h, n0, tvs, d0, d1, d2, n_sub, S):
+def _correct_doomed_area(tv, acc, m, h, n0, tvs, d0, d1, d2, n_sub, S, cb=0.0):
     """:func:`_correct_doomed` for the area closure, with g from :func:`_g_area`."""
     nv = 0
     for i in range(m):
         if tv[i] == np.inf:
             continue
-        t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h)
+        t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h, cb)
         if t < np.inf:
             if t > h and re == 0.0:
                 t = h

@@ -83,6 +83,10 @@ class EnsembleSettings:
     s_tol : float
         At a vanishing, other clusters with ``S <= s_tol * mean(S)`` (exact ties) vanish with
         it, ``0 <= s_tol < 1e-6``.
+    threads : int
+        Threads for the batch passes over all clusters (``>= 1``; more than numba's
+        ``NUMBA_NUM_THREADS`` are capped). Results are bit-identical for every value: the
+        passes work in fixed blocks whose partial sums are added in block order.
     """
 
     eta: float = 0.01
@@ -94,6 +98,7 @@ class EnsembleSettings:
     q_t: float = 4.0
     s_tol: float = 1e-12
     approach_tol: float = 1e-10
+    threads: int = 1
 
     def __post_init__(self):
         def chk(name, ok, allowed):
@@ -109,13 +114,14 @@ class EnsembleSettings:
         chk("q_t", lambda v: v >= 1, "q_t >= 1")
         chk("s_tol", lambda v: 0 <= v < 1e-6, "0 <= s_tol < 1e-6")
         chk("approach_tol", lambda v: v > 0, "approach_tol > 0")
-        for name in ("n_sub", "n_sub_vanish", "n_event"):
+        for name in ("n_sub", "n_sub_vanish", "n_event", "threads"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                 raise TypeError(f"{name} must be an int, got {type(v).__name__}")
         chk("n_sub", lambda v: v >= 1, "n_sub >= 1")
         chk("n_sub_vanish", lambda v: v >= 1, "n_sub_vanish >= 1")
         chk("n_event", lambda v: v >= 0, "n_event >= 0")
+        chk("threads", lambda v: v >= 1, "threads >= 1")
 
 
 # ====================================================================== events
@@ -651,8 +657,8 @@ class CircleEnsemble:
     def _h_max(self) -> float:
         return self.settings.eta * self._state_sums()[0] / self._n
 
-    def _finish_step(self, t_new, g_start, g_end, h, removed_mask=None):
-        from ._ensemble_kernels import _compact, _compact_xy, _project_and_sums
+    def _finish_step(self, t_new, g_start, g_end, h, removed_mask=None, sums=None):
+        from ._ensemble_kernels import _compact, _compact_xy, _project_and_sums, _sums
 
         n = self._n
         S = self._S[:n]
@@ -674,7 +680,10 @@ class CircleEnsemble:
             self._merged = self._coalesce() > 0
             self._cache = None
         if self._code == 0 and self._n:
-            ss, sr = _project_and_sums(self._S[: self._n], self._A0)
+            S = self._S[: self._n]
+            if sums is None or self._merged or removed_mask is not None:
+                sums = _sums(S)
+            ss, sr = _project_and_sums(S, self._A0, *sums)
             self._cache = (float(ss), float(sr))
             err = abs(ss - self._A0) / self._A0
             self._max_cons_err = max(self._max_cons_err, err)
@@ -710,12 +719,15 @@ class CircleEnsemble:
             self._gdd,
         )
         hp = self._hprev
+        bulk_sums = None
         for _ in range(60):
             status = 3
             if self._sorted:
-                status, nv, g0, g1, nd, g3 = _t_step_sorted(S, ss0, sr0, h, *args)
+                status, nv, g0, g1, nd, g3, sv, rv = _t_step_sorted(S, ss0, sr0, h, *args)
+                bulk_sums = (sv, rv)
             if status == 3:
                 nd = -1
+                bulk_sums = None
                 status, nv, g0, g1, g3 = _t_step(S, ss0, sr0, h, *args)
             if status == 0:
                 # corrector: g(tau) on the doomed paths from the quadratic through the previous
@@ -735,8 +747,18 @@ class CircleEnsemble:
                     D0, D1, D2 = sr0, n_half / g3, (n - tvs.size) / g1
                     c1 = (4.0 * D1 - 3.0 * D0 - D2) / h
                     c2 = 2.0 * (D2 - 2.0 * D1 + D0) / (h * h)
+                    cb = 0.0
+                    n_count = float(n)
+                    if tvs.size:
+                        # the same moment-matched linear count as the bulk's stages
+                        # (_t_step_sorted): a staircase makes each RK4 substep that crosses a
+                        # jump first order; the linear count keeps the paths smooth
+                        i0 = n * h - float(np.sum(h - tvs))
+                        i1 = 0.5 * n * h * h - 0.5 * float(np.sum((h - tvs) * (h + tvs)))
+                        cb = 12.0 * (i1 - 0.5 * h * i0) / h**3
+                        n_count = (i0 - 0.5 * cb * h * h) / h
                     nv = _correct_doomed_area(
-                        tv, acc, m, h, float(n), tvs, D0, c1, c2, st.n_sub_vanish, S
+                        tv, acc, m, h, n_count, tvs[:0], D0, c1, c2, st.n_sub_vanish, S, cb
                     )
                 else:
                     nv = _correct_doomed(tv, acc, m, h, g0, gdot, gdd, st.n_sub_vanish, S)
@@ -780,7 +802,11 @@ class CircleEnsemble:
             self._K = self._K[nv:]
             self._tv = self._tv[nv:]
             self._n = n - nv
-        self._finish_step(t_new, g0, g1, h)
+        sums = None
+        if bulk_sums is not None and self._code == 0:
+            pre = self._S[: max(nd - nv, 0)]
+            sums = (bulk_sums[0] + float(pre.sum()), bulk_sums[1] + float(np.sqrt(pre).sum()))
+        self._finish_step(t_new, g0, g1, h, sums=sums)
         self._set_g_history(g0, gdot, gdd, h, t_old)
 
     def _set_g_history(self, g0, gdot, gdd, h, t_old):
@@ -1034,6 +1060,10 @@ class CircleEnsemble:
         def due(tn):
             return tn <= self.t + tol * max(1.0, abs(self.t))
 
+        import numba
+
+        threads_before = numba.get_num_threads()  # thread-local in numba
+        numba.set_num_threads(min(self.settings.threads, numba.config.NUMBA_NUM_THREADS))
         try:
             while True:
                 while s_next < math.inf and due(s_next):
@@ -1080,6 +1110,7 @@ class CircleEnsemble:
         except (RuntimeError, FloatingPointError) as exc:
             status, message = "failed", str(exc)
         finally:
+            numba.set_num_threads(threads_before)
             for tr in trackers:
                 tr.finalize(self)
         wall = _time.perf_counter() - wall0

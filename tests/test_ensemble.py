@@ -301,3 +301,67 @@ def test_doomed_path_area_staircase_matches_reference(R0):
         errs[m] = max(e)
     assert errs[256] <= 1e-5
     assert errs[256] <= 0.5 * errs[64]
+
+
+@pytest.mark.parametrize("R0", [1.0, 2.2])
+def test_doomed_path_area_linear_count_matches_reference(R0):
+    # the moment-matched linear count c(tau) = ca + cb tau used by the batch corrector: smooth,
+    # so the RK4-in-R path converges at its full order against the naive reference
+    from naive_ensemble import naive_doomed_path
+
+    from sharpfront._ensemble_kernels import _doomed_path_area
+
+    ca, cb, d0, d1, d2, h = 40.0, -1.3, 380.0, -0.6, 0.01, 2.0
+
+    def g(t):
+        return (ca + cb * t) / (d0 + d1 * t + d2 * t * t)
+
+    ref = naive_doomed_path(R0, g, h)
+    errs = {}
+    for m in (16, 64):
+        tv, rh, re = _doomed_path_area(R0, ca, np.empty(0), d0, d1, d2, m, h, cb)
+        e = []
+        if ref[0] <= h:
+            e.append(abs(tv - ref[0]) / ref[0])
+        else:
+            assert tv > h  # survivors report a time past the step end
+        for mine, r in ((rh, ref[1]), (re, ref[2])):
+            if math.isnan(r):
+                assert mine == 0.0
+            else:
+                e.append(abs(mine - r) / R0)
+        errs[m] = max(e)
+    # measured: 2.6e-8 -> 7.5e-10 (R0 = 1), 3.5e-8 -> 9.8e-11 (R0 = 2.2)
+    assert errs[64] <= 2e-9
+    assert errs[16] / errs[64] >= 16.0  # at least second order in the substep
+
+
+# ---------------------------------------------------------------------- blocked passes
+@pytest.mark.parametrize("n", [0, 1, 7, 8192, 8193, 40000])
+def test_canonical_sums_match_fsum_and_projection(n, rng):
+    from sharpfront._ensemble_kernels import _project_and_sums, _sums
+
+    S = rng.uniform(0.0, 200.0, n)
+    S[::5] = 0.0  # vanished entries count as R = 0
+    s, r = _sums(S)
+    assert abs(s - math.fsum(S.tolist())) <= 1e-15 * max(1.0, abs(s))
+    assert abs(r - math.fsum(np.sqrt(S).tolist())) <= 1e-13 * max(1.0, abs(r))
+    if n:
+        target = 1.001 * s
+        s2, r2 = _project_and_sums(S, target, s, r)
+        # the sums returned by the projection are the canonical sums of the result, bit for bit
+        assert (s2, r2) == _sums(S)
+        assert abs(s2 - target) <= 1e-15 * target
+        assert abs(math.fsum(S.tolist()) - target) <= 2e-15 * target
+
+
+def test_batch_results_independent_of_thread_count():
+    numba = pytest.importorskip("numba")
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 threads")
+    R = np.random.default_rng(11).uniform(5, 15, 30000)
+    p = P.replace(L=float(math.sqrt(math.pi * np.sum(R * R) / 0.1)))
+    runs = [CircleEnsemble(R, p, threads=k).run(n_stop=3000) for k in (1, 2)]
+    np.testing.assert_array_equal(runs[0].events.vanish_t, runs[1].events.vanish_t)
+    np.testing.assert_array_equal(runs[0].ng, runs[1].ng)
+    assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS  # restored after run

@@ -85,8 +85,7 @@ def test_ensemble_run_folder_contents(tmp_path):
 
 @needs_ensemble
 def test_ensemble_resume_bitwise_after_a_first_run(tmp_path):
-    """Resume is bit-identical once the process has run one ensemble (see the xfail below for
-    the first-run difference, a separate known bug)."""
+    """Resume is bit-identical also after the process has run another ensemble."""
     scene = ensemble_scene()
     run_scene(scene, out_dir=tmp_path / "warm", progress=False)
     run_scene(scene, out_dir=tmp_path / "a", progress=False)
@@ -98,13 +97,6 @@ def test_ensemble_resume_bitwise_after_a_first_run(tmp_path):
 
 
 @needs_ensemble
-@pytest.mark.xfail(
-    strict=False,
-    reason="known bug, under investigation: the first CircleEnsemble run in a process sometimes "
-    "differs in the last bit of n_g (from t ~ 4) from later identical runs (seen in ~1 of 3 "
-    "processes); not the hash seed, not uninitialised work buffers, not a second numba "
-    "specialisation, not fastmath reassoc",
-)
 def test_ensemble_resume_after_crash_is_bitwise_identical(tmp_path):
     scene = ensemble_scene()
     run_scene(scene, out_dir=tmp_path / "a", progress=False)
