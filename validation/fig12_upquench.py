@@ -322,7 +322,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                     n_excess == 0, f"{n_excess} of {int(after.sum())} samples with more",
                     "0", figures=figs,
                     details=det + f"; wide interfaces merge close clusters and dissolve small ones "
-                    f"early; information: clusters at t_end: tracker {N_end_s}, continuum "
+                    f"early (an earlier pinch-off of a neck in the continuum would act the other way; "
+                    f"none shows in this count); information: clusters at t_end: tracker {N_end_s}, continuum "
                     f"{N_end_c}"),
     ]  # fmt: skip
 
