@@ -47,6 +47,7 @@ import numpy as np
 from _common import Claim, figure_path, front_display, script_main, write_json
 
 N_STAR, C, EPS = 0.2, 0.3125, 0.3
+MASS_DEFICIT = 2.3  # grains per unit rim length missing against a step at n = 1/2 (n* = 0.2)
 
 
 def run(quick: bool, out_dir: Path) -> list[Claim]:
@@ -137,7 +138,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     dng = np.gradient(res_c.ng, res_c.t)
     Pc = np.array([o["perimeter"] for o in cont_obs])
     Hc = np.array([o["holes"] for o in cont_obs])
-    gt, gt_round = [], []
+    gt, gt_round, gt_mass = [], [], []
+    dP = np.gradient(Pc, tc)
     for t in times:
         if t >= 2 * t_h:
             i = int(np.argmin(abs(tc - t)))
@@ -145,6 +147,10 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             rate = float(np.interp(t, res_c.t, dng))
             gt.append(gc[i] * Pc[i] / (2 * np.pi * (n_cl - Hc[i]) - p.box_area * rate))
             gt_round.append(gc[i] * Rc[i] * n_cl / (n_cl - p.box_area * rate / (2 * np.pi)))
+            # information: the contour area differs from the mass by the rim's mass deficit
+            # (~2.3 per unit length, DESIGN.md section 5): dA/dt = -L^2 n_g' + 2.3 dP/dt
+            dA = -p.box_area * rate + MASS_DEFICIT * float(dP[i])
+            gt_mass.append(gc[i] * Pc[i] / (2 * np.pi * (n_cl - Hc[i]) + dA))
     # the continuum's single-cluster value for its actual contour shape at t_end (one cluster)
     shape_excess = float(Pc[-1] / (2 * np.pi * np.sqrt(Ac_end / np.pi))) if Nc[-1] == 1 else None
     # n_g at the tracker's vanishings: the slope of n_g drops by 2 pi / L^2 (N falls by one
@@ -259,7 +265,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         "tracker_long": {"t": tl, "g": gl, "clusters": Nl, "runtime_s": t_sharp_long,
         "status": res_l.status, "one_cluster_from": one_at},
         "continuum_perimeter": Pc, "continuum_holes": Hc, "mean_field_x_perimeter": gt,
-        "mean_field_x_round": gt_round, "continuum_shape_excess_t_end": shape_excess,
+        "mean_field_x_round": gt_round, "mean_field_x_mass_deficit": gt_mass, "continuum_shape_excess_t_end": shape_excess,
         "peaks": {"vanishings": n_v, "slope_drop_ratios": jumps, "local_maxima": int(n_peak)},
         "status_tracker": res_s.status, "message_tracker": res_s.message,
     })  # fmt: skip
@@ -271,6 +277,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     )
     xr = [round(float(x), 4) for x in gt_round]
     xp = [round(float(x), 4) for x in gt]
+    xm = [round(float(x), 4) for x in gt_mass]
     return [
         Claim.holds("tracker run from the continuum contour finished", res_s.status == "finished",
                     res_s.status, "finished", details=res_s.message),
@@ -309,7 +316,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                      f"information: the round-cluster form g sum R / (N - L^2 n_g'/2pi) gives "
                      f"{xr} (it assumes P = 2 pi sum R, false for the continuum's non-round and "
                      "bridged clusters); the remaining deviation is a finite-width effect "
-                     "(interface width ~25, mass deficit ~2.3 per unit length of rim)"),
+                     "(interface width ~25); with the rim's mass deficit in dA/dt "
+                     f"(dA/dt = -L^2 n_g' + 2.3 dP/dt, 2.3 per unit length) x = {xm}"),
         Claim.holds("the slope of the tracker's n_g drops at every cluster disappearance",
                     n_v > 0 and n_kink == n_v, f"{n_kink}/{n_v}", "all", figures=figs,
                     details=det + f"; drop in units of 2 pi / L^2 (theory: 1 - g R over the "
