@@ -884,7 +884,7 @@ def _compensate_candidates(pieces, radius, L):
     return cand
 
 
-def _smooth_normal_move(pieces, cand, target, L):
+def _smooth_normal_move(pieces, cand, target, L, max_move=math.inf):
     r"""Move all candidate markers at once by :math:`\alpha\,w_k\,\hat n_k` (unit normal of
     the chord :math:`p_{k+1} - p_{k-1}`, pointing out of the precipitate), with :math:`\alpha`
     the root of the exact quadratic :math:`A(\alpha) - A(0) = B\alpha + C\alpha^2 =`
@@ -926,6 +926,8 @@ def _smooth_normal_move(pieces, cand, target, L):
     if disc < 0.0:
         return None
     alpha = 2.0 * target / (B + math.sqrt(disc))
+    if abs(alpha) * max(float(np.abs(Dq).max()) if Dq.size else 0.0 for Dq in D) > max_move:
+        return None  # too large a move for the local spacing: the caller widens the region
     realised = 0.0
     for (p, w, _), Dq in zip(pieces, D):
         old = p.copy()
@@ -960,10 +962,26 @@ def _compensate(pieces, target, radius, L):
     """
     if target == 0.0:
         return
-    cand = _compensate_candidates(pieces, radius, L)
-    if not cand:
-        return
-    realised = _smooth_normal_move(pieces, cand, target, L)
+    # the smooth move may not exceed a third of the shortest nearby segment (a larger one folds
+    # the curve at concave corners, where the normals converge): widen the region until it
+    # fits (the whole of every piece at most)
+    seg_min = math.inf
+    total = 0.0
+    for p, w, _ in pieces:
+        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
+        seg_min = min(seg_min, float(seg.min()))
+        total = max(total, float(seg.sum()))
+    cand = []
+    realised = None
+    for _ in range(8):
+        cand = _compensate_candidates(pieces, radius, L)
+        if not cand:
+            return
+        last = radius >= total
+        realised = _smooth_normal_move(pieces, cand, target, L, math.inf if last else seg_min / 3.0)
+        if realised is not None or last:
+            break
+        radius *= 2.0
     if realised is not None:
         target = target - realised
         if target == 0.0:
