@@ -760,6 +760,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
     c_half = n_big + vn_half if cb == 0.0 else ca + 0.5 * h * cb
     c_end = n_big + vn_end if cb == 0.0 else ca + h * cb
     g1 = g0 if cb == 0.0 else _closure_g(closure, ca, sum_r0, sum_s0, ga, gb)
+    # K holds sqrt(y) of the next stage value (computed once for the stage sums, reused for k)
     nb = (n_big + BLOCK - 1) // BLOCK
     part = np.empty((max(nb, 1), 2))
     for b in prange(nb):
@@ -771,9 +772,10 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
             k = 2.0 * (g1 * math.sqrt(s) - 1.0)
             acc[i] = s + h / 6.0 * k
             y = s + 0.5 * h * k
-            K[i] = k
+            q = math.sqrt(max(y, 0.0))
+            K[i] = q
             ss += y
-            sr += math.sqrt(max(y, 0.0))
+            sr += q
         part[b, 0] = ss
         part[b, 1] = sr
     sr = vr_half
@@ -788,13 +790,13 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
         sr = 0.0
         for i in range(lo, min(n, lo + BLOCK)):
             s = S[i]
-            y = s + 0.5 * h * K[i]
-            k = 2.0 * (g2 * math.sqrt(max(y, 0.0)) - 1.0)
+            k = 2.0 * (g2 * K[i] - 1.0)
             acc[i] += h / 3.0 * k
             y = s + 0.5 * h * k
-            K[i] = k
+            q = math.sqrt(max(y, 0.0))
+            K[i] = q
             ss += y
-            sr += math.sqrt(max(y, 0.0))
+            sr += q
         part[b, 0] = ss
         part[b, 1] = sr
     sr = vr_half
@@ -810,13 +812,13 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
         sr = 0.0
         for i in range(lo, min(n, lo + BLOCK)):
             s = S[i]
-            y = s + 0.5 * h * K[i]
-            k = 2.0 * (g3 * math.sqrt(max(y, 0.0)) - 1.0)
+            k = 2.0 * (g3 * K[i] - 1.0)
             acc[i] += h / 3.0 * k
             y = s + h * k
-            K[i] = k
+            q = math.sqrt(max(y, 0.0))
+            K[i] = q
             ss += y
-            sr += math.sqrt(max(y, 0.0))
+            sr += q
         part[b, 0] = ss
         part[b, 1] = sr
     sr = vr_end
@@ -833,8 +835,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
         ss = 0.0
         sr = 0.0
         for i in range(lo, min(n, lo + BLOCK)):
-            y = S[i] + h * K[i]
-            k = 2.0 * (g4 * math.sqrt(max(y, 0.0)) - 1.0)
+            k = 2.0 * (g4 * K[i] - 1.0)
             x = acc[i] + h / 6.0 * k
             acc[i] = x
             m = min(m, x)

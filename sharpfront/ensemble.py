@@ -89,7 +89,7 @@ class EnsembleSettings:
         passes work in fixed blocks whose partial sums are added in block order.
     """
 
-    eta: float = 0.01
+    eta: float = 0.0125
     n_sub: int = 2
     n_sub_vanish: int = 4
     theta: float = 3.0

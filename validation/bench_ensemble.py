@@ -51,22 +51,29 @@ def timed_run(make, **run_kw):
     tracemalloc.start()
     e = make()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     res = e.run(**run_kw)
     wall = time.perf_counter() - t0
+    res.stats["cpu_s"] = time.process_time() - c0  # all threads of the process
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return e, res, wall, peak
 
 
-def bench_speed(results, sizes=((10**6, 10**4), (10**7, 10**5))):
+def bench_speed(results, sizes=((10**6, 10**4), (10**7, 10**5)), threads=(1,)):
     out = []
-    for n0, n1 in sizes:
+    for (n0, n1), th in [(sz, th) for sz in sizes for th in threads]:
         R = np.random.default_rng(1).uniform(5, 15, n0)
         p = box_params(R)
         load = os.getloadavg()[0]
-        _, res, wall, peak = timed_run(lambda R=R, p=p: CircleEnsemble(R, p), n_stop=n1)
+        _, res, wall, peak = timed_run(
+            lambda R=R, p=p, th=th: CircleEnsemble(R, p, threads=th), n_stop=n1
+        )
         row = {
             "loadavg_1min_before": load,
+            "loadavg_1min_after": os.getloadavg()[0],
+            "threads": th,
+            "cpu_s": res.stats["cpu_s"],
             "n0": n0,
             "n_stop": n1,
             "wall_s": wall,
@@ -77,7 +84,8 @@ def bench_speed(results, sizes=((10**6, 10**4), (10**7, 10**5))):
             "status": res.status,
         }
         print(
-            f"speed: {n0:.0e} -> {n1:.0e}: {wall:.2f} s, {row['steps']} steps, "
+            f"speed: {n0:.0e} -> {n1:.0e}, {th} thread(s): {wall:.2f} s wall, "
+            f"{row['cpu_s']:.2f} s CPU, load {load:.1f}, {row['steps']} steps, "
             f"{row['bytes_per_cluster']:.1f} B/cluster (+8 input), "
             f"conservation {row['max_area_conservation_error']:.1e}"
         )
@@ -216,6 +224,9 @@ def main(argv=None):
     ap.add_argument("--only", choices=["speed", "coalescence", "ratio", "precision"])
     ap.add_argument("--quick", action="store_true", help="smaller sweeps")
     ap.add_argument("--no-1e7", action="store_true", help="skip the 1e7 -> 1e5 run")
+    ap.add_argument(
+        "--threads", default="1", help="comma-separated thread counts for the speed runs"
+    )
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / "results.json"
@@ -225,7 +236,7 @@ def main(argv=None):
     print(f"warm-up (compilation or cache load): {time.perf_counter() - t0:.1f} s")
     if args.only in (None, "speed"):
         sizes = ((10**6, 10**4),) if args.no_1e7 else ((10**6, 10**4), (10**7, 10**5))
-        bench_speed(results, sizes)
+        bench_speed(results, sizes, tuple(int(x) for x in args.threads.split(",")))
     if args.only in (None, "coalescence"):
         bench_coalescence(results)
     if args.only in (None, "ratio"):
