@@ -507,7 +507,8 @@ def _project_and_sums(S, target, s, r):
 
     ``s, r`` are ``sum S`` and ``sum sqrt(S)`` of the input (any accurate estimate: the shift
     ``f = (target - s) / r`` is repeated, at most three times, until the canonical sum is within
-    1e-15 of ``target``). The returned sums are bit-identical to :func:`_sums` of the result:
+    1e-14 of ``target``: one pass when the estimate is good to that). The returned sums are
+    bit-identical to :func:`_sums` of the result:
     each block is shifted and then summed by :func:`_lane_sums`, so one pass does both.
     """
     n = S.size
@@ -528,7 +529,7 @@ def _project_and_sums(S, target, s, r):
             ps[b], pr[b] = _lane_sums(S, lo, hi)
         s = _neumaier(ps, nb)
         r = _neumaier(pr, nb)
-        if abs(target - s) <= 1e-15 * abs(target):
+        if abs(target - s) <= 1e-14 * abs(target):
             break
     return s, r
 
@@ -855,7 +856,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
     return status, nv, g0, g4t, nd, g3t, sv, rv
 
 
-@njit
+@njit(parallel=True)
 def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
     """Re-integrate the doomed clusters of a batch step (``tv[:m] < inf``) with a corrected g.
 
@@ -867,7 +868,7 @@ def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
     of clusters that vanish within the step.
     """
     nv = 0
-    for i in range(m):
+    for i in prange(m):  # independent paths; the integer count is exact in any order
         if tv[i] == np.inf:
             continue
         t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
@@ -881,11 +882,11 @@ def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
     return nv
 
 
-@njit
+@njit(parallel=True)
 def _correct_doomed_area(tv, acc, m, h, n0, tvs, d0, d1, d2, n_sub, S, cb=0.0):
     """:func:`_correct_doomed` for the area closure, with g from :func:`_g_area`."""
     nv = 0
-    for i in range(m):
+    for i in prange(m):  # independent paths; the integer count is exact in any order
         if tv[i] == np.inf:
             continue
         t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h, cb)
