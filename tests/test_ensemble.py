@@ -74,8 +74,9 @@ def test_single_cluster_reservoir_relaxes_to_stable_equilibrium():
 # ---------------------------------------------------------------------- accuracy vs DOP853
 @pytest.mark.slow
 @pytest.mark.parametrize("closure", ["area", "reservoir"])
-def test_event_times_match_dop853(closure):
-    R = np.random.default_rng(1).uniform(5, 15, 1000)
+@pytest.mark.parametrize("seed", [1, 3])  # seed 3: 2.6e-6 in the area closure before the
+def test_event_times_match_dop853(closure, seed):  # moment-matched count (docs/ensemble.md §3)
+    R = np.random.default_rng(seed).uniform(5, 15, 1000)
     ref, _ = reference_vanishing_times(R, P, closure, n_stop=10)
     res = CircleEnsemble(R, P, closure=closure).run(n_stop=10)
     assert res.status == "n_stop"
