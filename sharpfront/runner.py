@@ -37,6 +37,7 @@ from .scenefile import (
     output_times,
     params_from_scene,
     radius_sampler_from_spec,
+    simulation_model,
     validate_scene,
 )
 from .storage import RunFolder, StorageTracker, atomic_write_text
@@ -249,6 +250,7 @@ def _model_options(scene: dict, kind: str) -> dict:
         return opts
     opts = {"closure": m["closure"], "spacing": m["spacing"], "dt": m["dt"]}
     opts["topology"] = _make_topology(scene)
+    opts["model"] = simulation_model(scene)  # per-cluster switching where safe (hybrid.md)
     return opts
 
 

@@ -59,6 +59,7 @@ __all__ = [
     "output_times",
     "params_from_scene",
     "radius_sampler_from_spec",
+    "simulation_model",
     "validate_scene",
     "write_scene",
 ]
@@ -549,6 +550,26 @@ def radius_sampler_from_spec(spec, name: str = "radius_sampler"):
 
     sampler.spec = dict(spec)
     return sampler
+
+
+#: Polygon-scene generators whose shapes are not the point of the run (many clusters of
+#: whatever shape the process gives them): with ``model.kind = "auto"`` their Simulation
+#: switches each cluster between circle and polygon (``Simulation(model="auto")``,
+#: docs/hybrid.md). Every other polygon generator imposes a shape (a circle whose curvature
+#: error is measured, Fourier modes, an ellipse, a flower, a hole, a stripe, ...) and runs as
+#: pure polygons.
+HYBRID_GENERATORS = ("continuum",)
+
+
+def simulation_model(scene: dict) -> str:
+    """The ``model`` of the :class:`~sharpfront.Simulation` of a validated polygon scene:
+    ``"auto"`` (per-cluster circle/polygon switching) when ``model.kind = "auto"`` and the
+    generator is one of :data:`HYBRID_GENERATORS` (shape is not the point); else
+    ``"polygons"`` (``kind = "polygons"``, or a scene that asks for shape)."""
+    kind = scene["model"]["kind"]
+    if kind == "auto" and scene["initial"]["generator"] in HYBRID_GENERATORS:
+        return "auto"
+    return "polygons"
 
 
 def output_times(scene: dict):

@@ -532,3 +532,38 @@ def test_restart_with_switcher_is_bitwise_identical(vanish, model, rng):
         for k2, k in enumerate(later):
             assert (ev.time[k], ev.kind[k], ev.parents[k]) == (ev2.time[k2], ev2.kind[k2],
                                                               ev2.parents[k2])  # fmt: skip
+
+
+def test_scene_auto_runs_hybrid_and_resumes_bitwise(tmp_path):
+    """Scene files: ``model.kind = "auto"`` on a shape-free polygon generator (the up-quench
+    hand-over) runs ``Simulation(model="auto")``; a crash and ``resume`` give the same folder
+    bit for bit (the switcher's schedule is in the snapshots). ``kind = "polygons"`` or a
+    shape-imposing generator runs pure polygons."""
+    from test_runner import Crash, assert_same_folders
+
+    from sharpfront.runner import resume, run_scene
+    from sharpfront.scenefile import simulation_model, validate_scene
+
+    scene = {
+        "scene": {"name": "cont"},
+        "params": {"n_star": 0.2, "C": 0.3125, "eps": 0.3, "L": 128.0},
+        "initial": {"generator": "continuum", "args": {"t_start": 150.0}},
+        "model": {"closure": "reservoir"},
+        "run": {"t_end": 400.0, "output": "fixed", "interval": 50.0, "seed": 1},
+        "output": {"plots": False},
+    }
+    assert simulation_model(validate_scene(scene)) == "auto"
+    shaped = dict(
+        scene, initial={"generator": "flower", "args": {"R0": 20.0, "amplitude": 0.2, "k": 5}}
+    )
+    assert simulation_model(validate_scene(shaped)) == "polygons"
+    explicit = dict(scene, model={"kind": "polygons", "closure": "reservoir"})
+    assert simulation_model(validate_scene(explicit)) == "polygons"
+    a = run_scene(scene, out_dir=tmp_path / "a", progress=False)
+    assert a.status == "finished"
+    kinds = list(a.events.kind)
+    assert kinds.count("demote") >= 1  # round, isolated clusters became circles
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, out_dir=tmp_path / "b", progress=False, trackers=[Crash(270.0)])
+    resume(tmp_path / "b", progress=False)
+    assert_same_folders(tmp_path / "a", tmp_path / "b")

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from _common import Claim, figure_path, script_main, timer, write_json
-from hybrid_vs_polygons import _sparse_hash, cluster_radii, ks_distance, step_l1
+from hybrid_vs_polygons import _sparse_hash, cluster_radii, cluster_steps, ks_distance, step_l1
 
 from sharpfront import Params, Simulation, scenes
 from sharpfront.ensemble import CircleEnsemble
@@ -60,6 +60,20 @@ class _Roundness(SeriesTracker):
         fr = model.front
         a = fr.signed_areas() if fr.n_curves else np.zeros(0)
         self.data.setdefault("n_polygon_clusters", []).append(int(np.sum(a > 0)))
+
+
+def repeat_mergers(log, kinds) -> tuple[int, int]:
+    """``(mergers, of which involve an earlier merger's product)``: with the circle rule a
+    product is round at once; in the hybrid it stays elongated for a while and reaches (or
+    misses) different neighbours."""
+    products = set()
+    n = n2 = 0
+    for k in range(len(log)):
+        if log.kind[k] in kinds:
+            n += 1
+            n2 += bool(products.intersection(log.parents[k]))
+            products.update(log.children[k])
+    return n, n2
 
 
 def run(quick: bool, out_dir: Path) -> list[Claim]:
@@ -141,7 +155,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
 
     # ---- comparison
     t_first_merge = min(ev.times("merge") + elog.times("coalesce") + [t_end])
-    grid_hy = (np.asarray(res.t), np.asarray(res.clusters))
+    grid_hy = cluster_steps(res, ev)  # each circle vanishing at its logged time
     grid_en = (np.asarray(eres.t), np.asarray(eres.n))
     pre = step_l1(grid_en[0], grid_en[1], grid_hy[0], grid_hy[1], t_first_merge)
     full = step_l1(grid_en[0], grid_en[1], grid_hy[0], grid_hy[1], float(sim.t))
@@ -176,6 +190,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         "merged_products": n_unrelaxed + int(relax.size),
         "merged_shape_error_at_end": merged_err,
         "switches": {"promote": ev.count("promote"), "demote": sw.n_demoted},
+        "repeat_mergers_auto": repeat_mergers(ev, ("merge", "merge_hole"))[1],
+        "repeat_mergers_ensemble": repeat_mergers(elog, ("coalesce",))[1],
         "auto_area_dev": hy_area_dev,
         "ensemble_area_dev": en_area_dev,
         "sparse_hash_patch": patched,

@@ -119,7 +119,6 @@ def run_model(
         res = sim.run(t_end, trackers=[tr])
     cpu = time.process_time() - cpu0
     d = tr.as_arrays()
-    # N(t) exactly: the run records at every event (a right-continuous step function)
     ev = sim.event_log
     out = {
         "model": model,
@@ -130,8 +129,8 @@ def run_model(
         "n_steps": res.n_steps,
         "t": d["t"],
         "N": d["clusters"],
-        "rec_t": res.t,
-        "rec_N": res.clusters,
+        # N(t) exactly (cluster_steps: records, with each vanishing at its logged time)
+        **dict(zip(("rec_t", "rec_N"), cluster_steps(res, sim.event_log))),
         "R_mean": d["mean_radius"],
         "ng": d["ng"],
         "n_markers": d["n_markers"],
@@ -154,6 +153,38 @@ def run_model(
         "n_f_violations": sw.n_f_violations if sw else None,
     }
     return out
+
+
+def cluster_steps(res, log):
+    """N(t) as a right-continuous step function ``(t, N)`` with every circle vanishing at its
+    logged time.
+
+    The run records the cluster count after every chunk that had events; with
+    ``vanish="ode"`` a circle that vanishes inside a step is logged at its vanishing time but
+    recorded only at the chunk's end (up to one step later). Here each ``"vanish"`` event
+    between two records takes one cluster away at its own time; every other change (mergers,
+    splits: done between chunks) stays at the record time, and the count at each record time
+    is the recorded one.
+    """
+    t_rec = np.asarray(res.t, float)
+    n_rec = np.asarray(res.clusters)
+    ev_t = np.asarray(log.time, float)
+    is_v = np.array([k == "vanish" for k in log.kind], bool)
+    vt = np.sort(ev_t[is_v])
+    slot = np.searchsorted(t_rec, vt, side="left")  # record index closing each vanishing
+    times, vals = [t_rec[0]], [int(n_rec[0])]
+    j = 0
+    for i in range(1, t_rec.size):
+        n = vals[-1]
+        while j < vt.size and slot[j] <= i:
+            if slot[j] == i and t_rec[i - 1] < vt[j] < t_rec[i]:
+                n -= 1
+                times.append(vt[j])
+                vals.append(n)
+            j += 1
+        times.append(t_rec[i])
+        vals.append(int(n_rec[i]))
+    return np.asarray(times), np.asarray(vals)
 
 
 def ks_distance(a, b):
