@@ -666,8 +666,10 @@ def _dS(S, sg, g):
 
 
 @njit
-def _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp):
-    """The closure's instantaneous g (see the block comment above)."""
+def _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, slot, psl):
+    """The closure's instantaneous g (see the block comment above). Circles with
+    ``slot >= 0`` follow a prescribed S(t) of slope ``psl`` (area closure: g keeps the total
+    area rate zero with those slopes)."""
     if lin > 0.0:
         a = 0.0
         for j in range(S.shape[0]):
@@ -678,22 +680,31 @@ def _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp):
     den = P0 + P1 * s
     for j in range(S.shape[0]):
         if alive[j]:
+            if slot[j] >= 0:
+                num -= np.pi * csign[j] * psl[j]
+                continue
             num += 2.0 * np.pi * csign[j]
             den += 2.0 * np.pi * (np.sqrt(S[j]) if S[j] > 0.0 else 0.0)
     return num / den if den > 0.0 else 0.0
 
 
 @njit
-def _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, out):
-    """Fills ``out`` (k,) with dS/ds; returns (g, dAp/ds)."""
-    g = _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp)
+def _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, out, slot, psl):
+    """Fills ``out`` (k,) with dS/ds (the prescribed slope for slotted circles); returns
+    (g, dAp/ds)."""
+    g = _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, slot, psl)
     for j in range(S.shape[0]):
-        out[j] = _dS(S[j], csign[j], g) if alive[j] else 0.0
+        if not alive[j]:
+            out[j] = 0.0
+        elif slot[j] >= 0:
+            out[j] = psl[j]
+        else:
+            out[j] = _dS(S[j], csign[j], g)
     return g, g * (P0 + P1 * s) - Kp
 
 
 @njit
-def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk, Y):
+def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk, Y, nos, nos_sl):
     """Final approach of circle ``v`` to r = 0: RK4 in r_v on (t, S_i, Ap). ``Sw`` (k,)
     receives the state at r_v = 0 (``Sw[v] = 0``); returns (elapsed time, Ap), elapsed -1 when
     circle ``v`` is not clearly shrinking on the way."""
@@ -719,7 +730,9 @@ def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk,
             Y[v] = rr * rr
             ts = t + c * hr * kt
             As = Ap + c * hr * ka
-            g, dA = _coupled_rates(Y, csign, alive, As, ts, target, lin, P0, P1, Kp, kk[st])
+            g, dA = _coupled_rates(
+                Y, csign, alive, As, ts, target, lin, P0, P1, Kp, kk[st], nos, nos_sl
+            )
             den = csign[v] * rr * g - 1.0
             if den > -0.05:
                 return -1.0, Ap0
@@ -741,10 +754,91 @@ def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk,
 
 
 @njit
+def _single_rform(r0, s0, sg, A0, A1, num, target, lin, pt, pS):
+    """Final approach of one circle to r = 0 with the other interfaces' aggregate linear in
+    time: area ``g = num / (A0 + A1 (t - s0) + 2 pi r)``, reservoir ``g = (target - A0 - A1
+    (t - s0) - pi sg r^2) / lin``. RK4 in r; ``pt``, ``pS`` (NR + 1,) receive the node times and
+    S = r^2. Returns the elapsed time, or -1 when the circle is not clearly shrinking."""
+    hr = -r0 / NR
+    t = s0
+    pt[0] = s0
+    pS[0] = r0 * r0
+    for i in range(NR):
+        r = r0 + i * hr
+        kt = 0.0
+        acc = 0.0
+        for st in range(4):
+            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+            rr = r + c * hr
+            ts = t + c * hr * kt
+            if lin > 0.0:
+                g = (target - A0 - A1 * (ts - s0) - np.pi * sg * rr * rr) / lin
+            else:
+                g = num / (A0 + A1 * (ts - s0) + 2.0 * np.pi * rr)
+            den = sg * rr * g - 1.0
+            if den > -0.05:
+                return -1.0
+            kt = rr / den
+            acc += (1.0 if (st == 0 or st == 3) else 2.0) * kt
+        t += hr * acc / 6.0
+        pt[i + 1] = t
+        pS[i + 1] = (r + hr) * (r + hr)
+    pS[NR] = 0.0
+    return t - s0
+
+
+@njit
+def _node_S(t, pt, pS):
+    """S of a circle on its final approach at time ``t``: linear between the r-form nodes."""
+    if t <= pt[0]:
+        return pS[0]
+    for m in range(NR):
+        if t <= pt[m + 1]:
+            w = (t - pt[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 1.0
+            return pS[m] + w * (pS[m + 1] - pS[m])
+    return 0.0
+
+
+@njit
+def _node_slope(t, pt, pS):
+    """dS/dt of the prescribed final approach at ``t`` (the node segment containing it)."""
+    eps = 1e-12 * (pt[NR] - pt[0])
+    for m in range(NR):
+        if t + eps < pt[m + 1]:
+            return (pS[m + 1] - pS[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 0.0
+    m = NR - 1
+    return (pS[m + 1] - pS[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 0.0
+
+
+@njit
+def _next_node(t, pt):
+    """The first r-form node time clearly after ``t`` (round-off of a substep ending on a node
+    is skipped); the last node if none."""
+    eps = 1e-12 * (pt[NR] - pt[0])
+    for m in range(NR + 1):
+        if pt[m] > t + eps:
+            return pt[m]
+    return pt[NR]
+
+
+#: above this many living circles a vanishing circle's final approach is integrated on its own
+#: (O(NR) work, the other interfaces' aggregate linear in time; they follow with its S(t)
+#: interpolated on the r-form nodes) instead of with all circles (O(NR k) work per vanishing)
+K_COUPLED = 64
+NSLOT = 256  # circles on a decoupled final approach at once
+
+
+@njit
 def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
     """Advance the living circles (``cvan < 0``) over ``dt`` in place, coupled through the
     closure's instantaneous g; a circle that vanishes gets ``S = 0`` and ``cvan = t0 + tv``.
-    Returns g at the end."""
+    Returns g at the end.
+
+    Up to ``K_COUPLED`` living circles, a vanishing circle's final approach (r-form) carries
+    all circles along. Above, each circle about to vanish gets its own r-form with the other
+    interfaces' aggregate linear in time (O(NR) work), and then follows its r-form nodes
+    (S linear between them) while the others go on with RK4 substeps; any number of circles
+    can be on such a final approach at once (``NSLOT``)."""
     k = S.shape[0]
     alive = cvan < 0.0
     tried = np.zeros(k, np.bool_)
@@ -752,45 +846,113 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
     kk = np.empty((4, k))
     Y = np.empty(k)
     Sw = np.empty(k)
+    ka = np.zeros(4)
+    slot = np.full(k, -1, np.int64)  # slot of a circle on its decoupled final approach
+    psl = np.zeros(k)  # its prescribed slope
+    nos = np.full(k, -1, np.int64)  # no slots (the coupled path)
+    pt = np.empty((NSLOT, NR + 1))
+    pS = np.empty((NSLOT, NR + 1))
+    pj = np.full(NSLOT, -1, np.int64)  # circle in each slot
+    n_slot = 0
     s = 0.0
     Ap = Ap0
     smax = 0.0
+    n_alive = 0
+    a_start = 0.0  # sum sign S: the circles-alone area invariant
     for j in range(k):
         if alive[j]:
             smax = max(smax, S[j])
+            n_alive += 1
+            a_start += csign[j] * S[j]
     tiny = S_TINY * smax
-    for _ in range(1000000):
+    alone = lin == 0.0 and P0 == 0.0 and P1 == 0.0 and Kp == 0.0
+    for _ in range(10000000):
         rem = dt - s
         if rem <= 0.0:
             break
-        _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, d)
+        hmax = rem
+        for q in range(NSLOT):
+            j = pj[q]
+            if j >= 0:
+                S[j] = _node_S(s, pt[q], pS[q])
+                psl[j] = _node_slope(s, pt[q], pS[q])
+                hmax = min(hmax, pt[q, NR] - s)
+        g0, dA0 = _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, d, slot, psl)
         v = -1
         tau_v = np.inf
-        hmax = rem
         gone = False
+        new_slot = False
         for j in range(k):
-            if not alive[j] or d[j] == 0.0:
+            if not alive[j] or d[j] == 0.0 or slot[j] >= 0:
                 continue
             if d[j] < 0.0 and S[j] <= tiny:
                 # below round-off (1e-15 of the largest area): gone now
                 alive[j] = False
                 cvan[j] = t0 + s + S[j] / (-d[j])
                 S[j] = 0.0
+                n_alive -= 1
                 gone = True
                 continue
             tau = S[j] / abs(d[j])
-            if d[j] < 0.0 and not tried[j] and tau < 2.0 * rem and tau < tau_v:
-                v = j
-                tau_v = tau
+            if d[j] < 0.0 and not tried[j] and tau < 2.0 * rem:
+                if n_alive <= K_COUPLED and n_slot == 0:
+                    if tau < tau_v:
+                        v = j
+                        tau_v = tau
+                elif n_slot < NSLOT:
+                    # decoupled final approach: the others' aggregate, linear in time
+                    A0 = 0.0
+                    A1 = 0.0
+                    num = Kp
+                    if lin > 0.0:
+                        A0 = Ap
+                        A1 = dA0
+                        for i in range(k):
+                            if alive[i] and i != j:
+                                A0 += np.pi * csign[i] * S[i]
+                                A1 += np.pi * csign[i] * d[i]
+                    else:
+                        A0 = P0 + P1 * s
+                        A1 = P1
+                        for i in range(k):
+                            if not alive[i]:
+                                continue
+                            if slot[i] >= 0:
+                                num -= np.pi * csign[i] * psl[i]
+                            elif i != j:
+                                num += 2.0 * np.pi * csign[i]
+                                if S[i] > 0.0:
+                                    ri = np.sqrt(S[i])
+                                    A0 += 2.0 * np.pi * ri
+                                    A1 += np.pi * d[i] / ri
+                            else:
+                                num += 2.0 * np.pi * csign[i]
+                    q = 0
+                    while pj[q] >= 0:
+                        q += 1
+                    tv = _single_rform(
+                        np.sqrt(S[j]), s, csign[j], A0, A1, num, target, lin, pt[q], pS[q]
+                    )
+                    tried[j] = True
+                    if tv >= 0.0 and tv <= rem:
+                        pj[q] = j
+                        slot[j] = q
+                        n_slot += 1
+                        new_slot = True
+                        break  # the rates change: re-evaluate before the next one
+                    continue
             hmax = min(hmax, CSUB * tau)
-        if gone:
+        if gone or new_slot:
             continue
         if v >= 0:
-            tv, Apv = _coupled_rform(S, csign, alive, Ap, s, v, target, lin, P0, P1, Kp, Sw, kk, Y)
+            tv, Apv = _coupled_rform(
+                S, csign, alive, Ap, s, v, target, lin, P0, P1, Kp, Sw, kk, Y, nos, psl
+            )
             if tv >= 0.0 and tv <= rem:
                 for j in range(k):
                     S[j] = Sw[j]
                 alive[v] = False
+                n_alive -= 1
                 cvan[v] = t0 + s + tv
                 Ap = Apv
                 s = s + tv
@@ -798,20 +960,59 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
             tried[v] = True
             continue
         h = hmax
-        ka = np.zeros(4)
         for st in range(4):
             c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             for j in range(k):
                 Y[j] = S[j] + c * h * kk[st - 1, j] if st > 0 else S[j]
+            for q in range(NSLOT):
+                j = pj[q]
+                if j >= 0:
+                    Y[j] = _node_S(s + c * h, pt[q], pS[q])
+                    psl[j] = _node_slope(s + c * h, pt[q], pS[q])
             As = Ap + c * h * ka[st - 1] if st > 0 else Ap
-            _, ka[st] = _coupled_rates(Y, csign, alive, As, s + c * h, target, lin, P0, P1, Kp,
-                                       kk[st])  # fmt: skip
+            _, ka[st] = _coupled_rates(
+                Y, csign, alive, As, s + c * h, target, lin, P0, P1, Kp, kk[st], slot, psl
+            )
         for j in range(k):
-            if alive[j]:
+            if alive[j] and slot[j] < 0:
                 S[j] += h * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
         Ap += h * (ka[0] + 2.0 * ka[1] + 2.0 * ka[2] + ka[3]) / 6.0
+        s_old = s
         s = dt if h >= rem else s + h
-    return _closure_g(S, csign, alive, Ap, dt, target, lin, P0, P1, Kp)
+        ended = False
+        for q in range(NSLOT):
+            j = pj[q]
+            if j >= 0 and s_old + h >= pt[q, NR] - 1e-12 * (pt[q, NR] - pt[q, 0]):
+                S[j] = 0.0
+                alive[j] = False
+                n_alive -= 1
+                cvan[j] = t0 + pt[q, NR]
+                s = min(pt[q, NR], dt) if pt[q, NR] < s else s
+                slot[j] = -1
+                pj[q] = -1
+                n_slot -= 1
+                ended = True
+        if ended and alone:
+            # circles alone, area closure: the prescribed final approaches keep the total area
+            # only to the RK4 quadrature of their slopes; project back onto it (a uniform
+            # normal displacement of the free living circles)
+            a_now = 0.0
+            rs = 0.0
+            for j in range(k):
+                if alive[j]:
+                    a_now += csign[j] * S[j]
+                    if slot[j] < 0 and S[j] > 0.0:
+                        rs += np.sqrt(S[j])
+            if rs > 0.0:
+                dI = a_start - a_now
+                for j in range(k):
+                    if alive[j] and slot[j] < 0 and S[j] > 0.0:
+                        S[j] += csign[j] * dI * np.sqrt(S[j]) / rs
+    for q in range(NSLOT):  # pragma: no cover - a slot always ends within the step
+        j = pj[q]
+        if j >= 0:
+            S[j] = _node_S(dt, pt[q], pS[q])
+    return _closure_g(S, csign, alive, Ap, dt, target, lin, P0, P1, Kp, slot, psl)
 
 
 @njit

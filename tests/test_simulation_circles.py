@@ -246,3 +246,37 @@ def test_circle_scheme_validated():
     st = StepperState(np.zeros((0, 2)), np.zeros(1, np.int64), np.zeros((0, 2)), [1.0], [1.0])
     with pytest.raises(ValueError, match="circle_scheme"):
         st.advance(0.1, 1, target=0.0, lin=0.0, circle_scheme=2, **KW)
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_many_circles_decoupled_final_approach(closure):
+    """Above K_COUPLED (64) living circles each final approach is integrated on its own (the
+    others' aggregate linear in time) and several can run at once: 100 circles against DOP853
+    (measured 1.4e-5 area, 1.5e-7 reservoir: a final approach does not see the jump of g when
+    another circle vanishes during it; the coupled path below 64 circles: 1e-8); closure exact
+    (area: projected back after each decoupled vanishing)."""
+    from sharpfront._stepper_kernels import K_COUPLED
+
+    rng = np.random.default_rng(3)
+    k, Lb = 100, 150.0
+    assert k > K_COUPLED
+    R0 = rng.uniform(2.0, 6.0, k)
+    sign = np.ones(k, np.int64)
+    eps = 0.3
+    if closure == "reservoir":
+        sign[::5] = -1
+        eps = 0.02 + np.pi * np.sum(sign * R0**2) / Lb**2
+    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
+    circ = {"centers": rng.uniform(0, Lb, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
+    target, lin = _reservoir(p)
+    ref, _ = naive.circle_ode_vanish_times(R0**2, sign, 30.0, closure, target, lin)
+    sim = Simulation(FrontState.empty(Lb), p, closure=closure, spacing=0.5, circles=circ)
+    res = sim.run(30.0)
+    tv = _vanish_times(sim.event_log)
+    assert set(tv) == set(ref) and len(tv) >= 30
+    err = max(abs(tv[i] / ref[i] - 1.0) for i in tv)
+    assert err <= (3e-5 if closure == "area" else 1e-6), err
+    if closure == "area":
+        assert np.max(np.abs(res.area / res.area[0] - 1.0)) <= 1e-13
+    else:
+        assert np.max(np.abs((res.area / p.box_area + res.ng) / p.eps - 1.0)) <= 1e-12
