@@ -22,7 +22,12 @@ import time
 import tracemalloc
 from pathlib import Path
 
-import numpy as np
+# With threads > 1 on a shared machine, OpenMP's default spin-wait burns the waiting thread's
+# time slice while its partner is descheduled (measured: 41 s instead of 3.4 s); must be set
+# before numba loads its threading layer. Results do not depend on it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
