@@ -398,6 +398,104 @@ def _close_pairs_kernel(
 
 
 @njit
+def _close_pairs_subset_kernel(
+    a,
+    b,
+    seg_curve,
+    s0,
+    s1,
+    perim,
+    winding,
+    L,
+    n,
+    start,
+    order,
+    cell,
+    dist,
+    arc_min,
+    antiparallel_only,
+    sub,
+    in_sub,
+    fill,
+    out_i,
+    out_j,
+    out_s,
+    out_d,
+):
+    """:func:`_close_pairs_kernel` restricted to the pairs with at least one segment in
+    ``sub`` (int64 segment indices; ``in_sub`` (M,) int64 is 1 on them): each such segment
+    queries the 3 x 3 cells around its own, O(len(sub)) after the O(M) binning. A pair with
+    both segments in ``sub`` is taken from its smaller index only. Dense and hashed tables
+    alike (the slot of a cell comes from :func:`_bucket`)."""
+    m = a.shape[0]
+    T = start.shape[0] - 1
+    d2max = dist * dist
+    hl = np.empty(m)
+    mx = np.empty(m)
+    my = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
+        mx[k] = 0.5 * (a[k, 0] + b[k, 0])
+        my[k] = 0.5 * (a[k, 1] + b[k, 1])
+    cnt = 0
+    for q0 in range(sub.shape[0]):
+        p = sub[q0]
+        ci = cell[p]
+        cix = ci % n
+        ciy = ci // n
+        for dyc in range(-1, 2):
+            ny = (ciy + dyc) % n
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                key = ny * n + nx
+                sl = _bucket(nx, ny, n, T)
+                for q in range(start[sl], start[sl + 1]):
+                    t = order[q]
+                    if t == p or cell[t] != key:
+                        continue
+                    if in_sub[t] and t < p:
+                        continue
+                    if p < t:
+                        i = p
+                        j = t
+                    else:
+                        i = t
+                        j = p
+                    sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
+                    sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                    ox = sx * L
+                    oy = sy * L
+                    ex = mx[i] - mx[j] - ox
+                    ey = my[i] - my[j] - oy
+                    rr = hl[i] + hl[j] + dist
+                    if ex * ex + ey * ey >= rr * rr:
+                        continue
+                    if antiparallel_only:
+                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
+                            b[j, 1] - a[j, 1]
+                        )
+                        if dot > 0.0:
+                            continue
+                    if seg_curve[i] == seg_curve[j]:
+                        g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                        if g < arc_min:
+                            continue
+                    d2 = _seg_seg_dist2(
+                        a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                    )  # fmt: skip
+                    if d2 >= d2max:
+                        continue
+                    if fill and cnt < out_i.shape[0]:
+                        out_i[cnt] = i
+                        out_j[cnt] = j
+                        out_s[cnt, 0] = sx
+                        out_s[cnt, 1] = sy
+                        out_d[cnt] = math.sqrt(d2)
+                    cnt += 1
+    return cnt
+
+
+@njit
 def _crossing_kernel(
     a, b, seg_curve, offsets, winding, L, n, start, order, cell, fill, out_i, out_j, out_s
 ):
@@ -569,7 +667,9 @@ def _hash(table, L, cell_min):
     return n, cell, start, order
 
 
-def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, table=None):
+def close_segment_pairs(
+    front, distance, arc_min=None, antiparallel_only=False, table=None, curves=None
+):
     r"""All pairs of segments closer than ``distance`` that are not neighbours along a curve.
 
     Parameters
@@ -587,6 +687,9 @@ def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, 
         Report only pairs whose directions have a non-positive dot product (facing fronts).
     table : dict, optional
         A precomputed :func:`segment_table` of ``front``.
+    curves : array_like of int, optional
+        Only the pairs with at least one segment on one of these curves (indices into the
+        front); the query then costs O(their segments) after the O(M) binning.
 
     Returns
     -------
@@ -628,15 +731,31 @@ def close_segment_pairs(front, distance, arc_min=None, antiparallel_only=False, 
         am,
         bool(antiparallel_only),
     )
+    kernel = _close_pairs_kernel
+    if curves is not None:
+        cv = np.unique(np.asarray(curves, dtype=np.int64).ravel())
+        if cv.size and (cv[0] < 0 or cv[-1] >= front.n_curves):
+            raise ValueError(
+                f"curves must be curve indices in [0, {front.n_curves}); got {cv[[0, -1]]}"
+            )
+        in_sub = np.zeros(m, np.int64)
+        off = front.offsets
+        for c in cv:
+            in_sub[off[c] : off[c + 1]] = 1
+        sub = np.flatnonzero(in_sub).astype(np.int64)
+        if sub.size == 0:
+            return empty
+        args = args + (sub, in_sub)
+        kernel = _close_pairs_subset_kernel
     # one pass into buffers of a guessed size; a second pass only when they overflow
     cap = max(256, m // 16)
     bufs = _pair_buffers(cap)
-    k = _close_pairs_kernel(*args, True, *bufs)
+    k = kernel(*args, True, *bufs)
     if k == 0:
         return empty
     if k > cap:
         bufs = _pair_buffers(k)
-        _close_pairs_kernel(*args, True, *bufs)
+        kernel(*args, True, *bufs)
     # a canonical order (by i, then j, then shift), independent of the table layout
     out = tuple(x[:k] for x in bufs)
     srt = np.lexsort((out[2][:, 1], out[2][:, 0], out[1], out[0]))

@@ -457,6 +457,7 @@ class Topology:
         n_events = 0
         failed: set = set()
         known = self._recall(front, d) if contacts else None
+        fresh = None  # curves made by the last pass (None: query all)
         while contacts:
             # ---- contacts: one pass handles every disjoint contact, then re-detect
             if front.n_curves == 0:
@@ -465,9 +466,16 @@ class Topology:
                 table, (ci, cj, cs, cd) = known
                 known = None
             else:
+                # after a pass every contact left involves a curve it created (the others
+                # were reconnected or refused): query only from those
                 table = _spatial.segment_table(front)
                 ci, cj, cs, cd = _spatial.close_segment_pairs(
-                    front, d, self.arc_factor * d, antiparallel_only=True, table=table
+                    front,
+                    d,
+                    self.arc_factor * d,
+                    antiparallel_only=True,
+                    table=table,
+                    curves=fresh,
                 )
             if ci.size == 0:
                 break
@@ -511,6 +519,7 @@ class Topology:
             if did == 0:
                 break
             front = self._drop(front, ~touched, next_id[0], new_curves)
+            fresh = np.arange(front.n_curves - len(new_curves), front.n_curves)
             if n_events >= self.max_events:
                 break
         # ---- vanishing loops -> circles

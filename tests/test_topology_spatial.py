@@ -90,3 +90,24 @@ def test_slot_collisions_do_not_change_results(rng, slots):
     assert res[n * n] == res[slots]
     assert res[n * n] == set(naive.close_pairs(f, dist))
     assert res[n * n, "x"] == res[slots, "x"] == len(naive.crossing_pairs(f))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_subset_query_equals_filtered_full_query(seed):
+    """``close_segment_pairs(..., curves=S)`` = the full result restricted to pairs with a
+    segment on a curve of S (dense table at L = 60, hashed at L = 400)."""
+    rng = np.random.default_rng(50 + seed)
+    for L in (60.0, 400.0):
+        f = sparse_front(rng, L, 10)
+        t = _spatial.segment_table(f)
+        full = _spatial.close_segment_pairs(f, 1.3, antiparallel_only=False, table=t)
+        key = {(int(a), int(b), *map(int, c)) for a, b, c in zip(full[0], full[1], full[2])}
+        assert key
+        for S in ([0], [1, 3], list(range(f.n_curves)), []):
+            got = _spatial.close_segment_pairs(f, 1.3, table=t, curves=S)
+            gk = {(int(a), int(b), *map(int, c)) for a, b, c in zip(got[0], got[1], got[2])}
+            want = {k for k in key if t["curve"][k[0]] in S or t["curve"][k[1]] in S}
+            assert gk == want
+            assert np.all(np.diff(got[0]) >= 0)
+    with pytest.raises(ValueError, match="curves"):
+        _spatial.close_segment_pairs(f, 1.3, curves=[f.n_curves])
