@@ -18,6 +18,9 @@ for every merger in the hybrid run, the time until its product is round again (d
 the number of non-round (polygon) clusters over time. Before the first merger both models solve
 the same equations, so N(t) must agree there (the one claim on the comparison itself).
 
+Full mode also runs the same scene with every cluster a polygon (the reference the hybrid
+stands for; 61 s CPU at 10^4) and compares merger counts and N(t).
+
 Full: 10^4 clusters (L ~ 2475) to t = 30. --quick: 1000 clusters to t = 60.
 """
 
@@ -138,6 +141,24 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         "max": float(np.max(se_end["error"][alive])) if alive.any() else math.nan,
     }
 
+    # ---- all-polygon reference (full mode only: 61 s CPU at 10^4): what the hybrid stands for
+    poly = None
+    if not quick:
+        psim = Simulation(front, params, "area", spacing=H, topology=Topology(), model="polygons")
+        cpu0 = time.process_time()
+        pres = psim.run(t_end)
+        pev = psim.event_log
+        poly = {
+            "cpu_s": time.process_time() - cpu0,
+            "N_end": int(pres.clusters[-1]),
+            "merges": repeat_mergers(pev, ("merge", "merge_hole"))[0],
+            "repeat_mergers": repeat_mergers(pev, ("merge", "merge_hole"))[1],
+            "N_L1_auto_vs_polygons": step_l1(
+                *cluster_steps(res, ev), *cluster_steps(pres, pev), float(t_end)
+            ),
+        }
+        print(f"polygons: {poly}")
+
     # ---- circle ensemble with coalescence
     ens = CircleEnsemble(r0, params, "area", centers=cen0, coalescence=True, contact_distance=H)
     etr = SeriesTracker(TimeList(times))
@@ -195,6 +216,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         "auto_area_dev": hy_area_dev,
         "ensemble_area_dev": en_area_dev,
         "sparse_hash_patch": patched,
+        "polygons_reference": poly,
     }
     print(summary)
 
@@ -235,7 +257,12 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         Claim.check("auto: area conservation", hy_area_dev, 0.0, 1e-12, details=det),
         Claim.check("N(t) auto vs ensemble before the first merger (L1)", pre, 0.0, 0.01,
                     figures=figs, details=det),
-    ]  # fmt: skip
+    ] + ([] if poly is None else [
+        Claim.check("N(t) auto vs all-polygons over the run (L1)",
+                    poly["N_L1_auto_vs_polygons"], 0.0, 0.01, figures=figs,
+                    details=det + f"; mergers auto {summary['merges_auto']}, polygons "
+                    f"{poly['merges']}, ensemble {n_coal}"),
+    ])  # fmt: skip
 
 
 if __name__ == "__main__":
