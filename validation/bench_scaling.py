@@ -23,7 +23,8 @@ time being the fair single-core figure on a shared, loaded machine):
   ``close_segment_pairs`` alone on one curve of 10^3 ... 10^6 markers and on 10 ... 10^4
   clusters, best of 5 CPU times, fitted exponents, ``detection_scaling.json`` / ``.png``.
   ``BENCH_SCALING_PART=detection`` runs only this part (it then updates the ``detection`` key of
-  an existing ``bench_scaling.json`` instead of replacing the file).
+  an existing ``bench_scaling.json`` instead of replacing the file); ``BENCH_SCALING_PART=ensemble``
+  likewise runs only the circle-ensemble study.
 
 Usage: ``python validation/bench_scaling.py [--quick] [--out DIR]``.
 """
@@ -354,7 +355,7 @@ def ensemble_study(quick: bool) -> dict:
     rows.append({"method": "solve_ivp DOP853 (reference)", "N": 1000, "setting": "rtol=1e-12",
                  "t": t_ex, "wall_s": w, "cpu_s": c})  # fmt: skip
     for n in Ns:
-        etas = [0.05, 0.02, 0.01, 0.005] if n <= 100_000 else [0.05, 0.02, 0.01]
+        etas = [0.05, 0.02, 0.0125, 0.005] if n <= 100_000 else [0.05, 0.02, 0.0125]
         eta_ref = 0.001 if n <= 100_000 else 0.002
         t_ref, w, c, ts = ensemble_t(n, eta=eta_ref, n_sub=4, n_sub_vanish=16)
         ref = exact.get(n, t_ref)
@@ -388,7 +389,7 @@ def ensemble_study(quick: bool) -> dict:
         rows.append({"method": "solve_ivp RK45 + events", "N": 3000, "setting": "rtol=1e-06",
                      "t": t, "wall_s": w, "cpu_s": c, "error": math.nan})  # fmt: skip
     expo = {}
-    for meth, setting in (("ensemble", "eta=0.01"), ("numpy RK4 (fixed dt)", "dt=0.03"),
+    for meth, setting in (("ensemble", "eta=0.0125"), ("numpy RK4 (fixed dt)", "dt=0.03"),
                           ("solve_ivp RK45 + events", "rtol=1e-06")):  # fmt: skip
         rr = [r for r in rows if r["method"] == meth and r["setting"] == setting]
         if meth == "ensemble" and sum(r["N"] >= 100_000 for r in rr) >= 2:
@@ -449,6 +450,14 @@ def bench(quick: bool, out_dir: Path) -> dict:
         prev = out_dir / "bench_scaling.json"
         data = json.loads(prev.read_text()) if prev.exists() else {}
         data["detection"] = detection_study(quick, out_dir)
+        return data
+    if os.environ.get("BENCH_SCALING_PART") == "ensemble":
+        import json
+
+        prev = out_dir / "bench_scaling.json"
+        data = json.loads(prev.read_text()) if prev.exists() else {}
+        data["ensemble"] = ensemble_study(quick)
+        _ensemble_figure(data["ensemble"], out_dir)
         return data
     load0 = os.getloadavg()
     budget = 1e6 if quick else 5e6  # marker-steps per stepper timing
