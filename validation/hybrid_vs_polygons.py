@@ -353,10 +353,14 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                     details=det + f"; max on grid {c['err_ng_excess_max_grid']:.3g}"),
         Claim.check("auto vs polygons: KS distance of final radii", c["ks_final"], 0.0, 0.1,
                     figures=figs, details=det),
-        Claim.within("wall-time ratio polygons/auto", c["speedup"], 10.0 if not quick else 2.0,
-                     math.inf, figures=figs, details=det),
-        Claim.within("CPU-time ratio polygons/auto", c["speedup_cpu"],
-                     10.0 if not quick else 2.0, math.inf, figures=figs, details=det),
+    ] + ([] if quick else [
+        # speed is a benchmark, not a test: the quick mode (run by the test suite) reports the
+        # ratios in the details only; the full run claims the goal
+        Claim.within("wall-time ratio polygons/auto", c["speedup"], 10.0, math.inf,
+                     figures=figs, details=det),
+        Claim.within("CPU-time ratio polygons/auto", c["speedup_cpu"], 10.0, math.inf,
+                     figures=figs, details=det),
+    ]) + [
         Claim.within("smallest circle gap at any check (contact distance 1)",
                      aut["min_circle_gap"], 1.0, math.inf, details=det),
         Claim.check("area conservation (both models)", max(ref["area_dev"], aut["area_dev"]),
