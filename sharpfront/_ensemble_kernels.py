@@ -37,10 +37,11 @@ def _closure_g(closure, n, sum_r, sum_s, ga, gb):
     return ga - gb * sum_s
 
 
-# Block length of the passes over all clusters. The blocks are fixed by the index alone, and the
+# Block length of the passes over all clusters (2048: 16 KB per array, L1-sized; 1024–32768
+# measured within run-to-run noise of each other). The blocks are fixed by the index alone, and the
 # partial results are combined in block order, so every result is independent of the number of
 # threads (``prange`` runs the blocks; one thread gives the same bits as many).
-BLOCK = 8192
+BLOCK = 2048
 
 
 # No fastmath in the canonical sums: ``reassoc`` would let LLVM regroup the additions differently

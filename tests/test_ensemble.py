@@ -338,7 +338,7 @@ def test_doomed_path_area_linear_count_matches_reference(R0):
 
 
 # ---------------------------------------------------------------------- blocked passes
-@pytest.mark.parametrize("n", [0, 1, 7, 8192, 8193, 40000])
+@pytest.mark.parametrize("n", [0, 1, 7, 2048, 2049, 40000])
 def test_canonical_sums_match_fsum_and_projection(n, rng):
     from sharpfront._ensemble_kernels import _project_and_sums, _sums
 
