@@ -691,6 +691,35 @@ def _merge_pairs(S, xy, ids, L, pairs, next_id, ev_parents, ev_child, ev_xy):
     return k
 
 
+@njit
+def _mid_stage(S, K, acc, lo, hi, g, h, c_next):
+    """RK4 stage 2 or 3 on ``S[lo:hi]``: ``K`` holds sqrt of this stage's value on entry and of
+    the next one (``S + c_next k``) on exit; returns the block's ``sum y`` and ``sum sqrt(y)``."""
+    ss = 0.0
+    sr = 0.0
+    for i in range(lo, hi):
+        s = S[i]
+        k = 2.0 * (g * K[i] - 1.0)
+        acc[i] += h / 3.0 * k
+        y = s + c_next * k
+        q = math.sqrt(max(y, 0.0))
+        K[i] = q
+        ss += y
+        sr += q
+    return ss, sr
+
+
+@njit
+def _add_parts(part, nb, s0, r0):
+    """``s0 + sum part[:nb, 0]`` and ``r0 + sum part[:nb, 1]``, in block order."""
+    ss = s0
+    sr = r0
+    for b in range(nb):
+        ss += part[b, 0]
+        sr += part[b, 1]
+    return ss, sr
+
+
 @njit(parallel=True)
 def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv, acc, K, gdd=0.0):
     """:func:`_t_step` for S sorted ascending (no coalescence: radii never cross).
@@ -780,54 +809,18 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
             sr += q
         part[b, 0] = ss
         part[b, 1] = sr
-    sr = vr_half
-    ss = vs_half
-    for b in range(nb):
-        ss += part[b, 0]
-        sr += part[b, 1]
+    ss, sr = _add_parts(part, nb, vs_half, vr_half)
     g2 = _closure_g(closure, c_half, sr, ss, ga, gb)
     for b in prange(nb):
         lo = nd + b * BLOCK
-        ss = 0.0
-        sr = 0.0
-        for i in range(lo, min(n, lo + BLOCK)):
-            s = S[i]
-            k = 2.0 * (g2 * K[i] - 1.0)
-            acc[i] += h / 3.0 * k
-            y = s + 0.5 * h * k
-            q = math.sqrt(max(y, 0.0))
-            K[i] = q
-            ss += y
-            sr += q
-        part[b, 0] = ss
-        part[b, 1] = sr
-    sr = vr_half
-    ss = vs_half
-    for b in range(nb):
-        ss += part[b, 0]
-        sr += part[b, 1]
+        part[b, 0], part[b, 1] = _mid_stage(S, K, acc, lo, min(n, lo + BLOCK), g2, h, 0.5 * h)
+    ss, sr = _add_parts(part, nb, vs_half, vr_half)
     g3 = _closure_g(closure, c_half, sr, ss, ga, gb)
     g3t = _closure_g(closure, n_big + vn_half, sr, ss, ga, gb)
     for b in prange(nb):
         lo = nd + b * BLOCK
-        ss = 0.0
-        sr = 0.0
-        for i in range(lo, min(n, lo + BLOCK)):
-            s = S[i]
-            k = 2.0 * (g3 * K[i] - 1.0)
-            acc[i] += h / 3.0 * k
-            y = s + h * k
-            q = math.sqrt(max(y, 0.0))
-            K[i] = q
-            ss += y
-            sr += q
-        part[b, 0] = ss
-        part[b, 1] = sr
-    sr = vr_end
-    ss = vs_end
-    for b in range(nb):
-        ss += part[b, 0]
-        sr += part[b, 1]
+        part[b, 0], part[b, 1] = _mid_stage(S, K, acc, lo, min(n, lo + BLOCK), g3, h, h)
+    ss, sr = _add_parts(part, nb, vs_end, vr_end)
     g4 = _closure_g(closure, c_end, sr, ss, ga, gb)
     g4t = _closure_g(closure, n_big + vn_end, sr, ss, ga, gb)
     smin = np.empty(max(nb, 1))
