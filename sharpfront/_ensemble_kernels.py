@@ -42,6 +42,8 @@ def _closure_g(closure, n, sum_r, sum_s, ga, gb):
 # partial results are combined in block order, so every result is independent of the number of
 # threads (``prange`` runs the blocks; one thread gives the same bits as many).
 BLOCK = 2048
+# Interleaved lanes of the per-cluster path loops (fixed: independent of the thread count).
+LANES = 16
 
 
 # No fastmath in the canonical sums: ``reassoc`` would let LLVM regroup the additions differently
@@ -744,11 +746,12 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
     lim = theta * h
     nd = np.searchsorted(S, lim)
     # doomed prefix: own paths, in blocks
-    dblk = 256
-    ndb = (nd + dblk - 1) // dblk
-    dp = np.zeros((max(ndb, 1), 10))
+    # doomed prefix in LANES interleaved lanes (lane b: i = b, b + LANES, ...): the path cost
+    # grows with S along the sorted prefix, so contiguous blocks would load one thread more
+    ndb = LANES
+    dp = np.zeros((ndb, 10))
     for b in prange(ndb):
-        for i in range(b * dblk, min(nd, (b + 1) * dblk)):
+        for i in range(b, nd, ndb):
             t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
             if t == np.inf:
                 dp[b, 9] = 1.0
@@ -861,34 +864,36 @@ def _correct_doomed(tv, acc, m, h, g0, gdot, gdd, n_sub, S):
     vanished); a path that turns supercritical keeps its predicted values. Returns the number
     of clusters that vanish within the step.
     """
-    nv = 0
-    for i in prange(m):  # independent paths; the integer count is exact in any order
-        if tv[i] == np.inf:
-            continue
-        t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
-        if t < np.inf:
-            if t > h and re == 0.0:
-                t = h
-            tv[i] = t
-            acc[i] = 0.0 if t <= h else re * re
-        if tv[i] <= h:
-            nv += 1
-    return nv
+    cnt = np.zeros(LANES, np.int64)
+    for b in prange(LANES):  # interleaved lanes (see _t_step_sorted); counts are exact
+        for i in range(b, m, LANES):
+            if tv[i] == np.inf:
+                continue
+            t, rh, re = _doomed_path(math.sqrt(S[i]), g0, gdot, n_sub, h, gdd)
+            if t < np.inf:
+                if t > h and re == 0.0:
+                    t = h
+                tv[i] = t
+                acc[i] = 0.0 if t <= h else re * re
+            if tv[i] <= h:
+                cnt[b] += 1
+    return int(cnt.sum())
 
 
 @njit(parallel=True)
 def _correct_doomed_area(tv, acc, m, h, n0, tvs, d0, d1, d2, n_sub, S, cb=0.0):
     """:func:`_correct_doomed` for the area closure, with g from :func:`_g_area`."""
-    nv = 0
-    for i in prange(m):  # independent paths; the integer count is exact in any order
-        if tv[i] == np.inf:
-            continue
-        t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h, cb)
-        if t < np.inf:
-            if t > h and re == 0.0:
-                t = h
-            tv[i] = t
-            acc[i] = 0.0 if t <= h else re * re
-        if tv[i] <= h:
-            nv += 1
-    return nv
+    cnt = np.zeros(LANES, np.int64)
+    for b in prange(LANES):  # interleaved lanes (see _t_step_sorted); counts are exact
+        for i in range(b, m, LANES):
+            if tv[i] == np.inf:
+                continue
+            t, rh, re = _doomed_path_area(math.sqrt(S[i]), n0, tvs, d0, d1, d2, n_sub, h, cb)
+            if t < np.inf:
+                if t > h and re == 0.0:
+                    t = h
+                tv[i] = t
+                acc[i] = 0.0 if t <= h else re * re
+            if tv[i] <= h:
+                cnt[b] += 1
+    return int(cnt.sum())
