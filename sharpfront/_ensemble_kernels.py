@@ -737,7 +737,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
     (h^2 - t_k^2)/2``): sampling the staircase at the stage nodes is a first-order error per
     vanishing (docs/ensemble.md §3). The returned ``g_end, g_half`` are the true-count values.
 
-    Returns ``(status, n_vanished, g_start, g_end, nd, g_half, sum_v, sum_rv)``; ``sum_v``,
+    Returns ``(status, n_vanished, g_start, g_end, nd, g_half, sum_v, sum_rv, ca, cb)``; ``sum_v``,
     ``sum_rv`` are ``sum acc`` and ``sum sqrt(acc)`` over the bulk ``acc[nd:]`` (plain block
     sums). Status 3 means a prefix cluster is not subcritical (use :func:`_t_step` instead).
     """
@@ -780,7 +780,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
             v[j] += dp[b, j]
     nv = int(v[0])
     if v[9] > 0.0:
-        return 3, 0, g0, g0, nd, g0, 0.0, 0.0
+        return 3, 0, g0, g0, nd, g0, 0.0, 0.0, float(n), 0.0
     vr_half, vs_half, vn_half = v[1], v[2], v[3]
     vr_end, vs_end, vn_end = v[4], v[5], v[6]
     n_big = n - nd
@@ -850,7 +850,7 @@ def _t_step_sorted(S, sum_s0, sum_r0, h, closure, ga, gb, gdot, theta, n_sub, tv
             status = 1
         sv += part[b, 0]
         rv += part[b, 1]
-    return status, nv, g0, g4t, nd, g3t, sv, rv
+    return status, nv, g0, g4t, nd, g3t, sv, rv, ca, cb
 
 
 @njit(parallel=True)

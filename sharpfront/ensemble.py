@@ -723,7 +723,7 @@ class CircleEnsemble:
         for _ in range(60):
             status = 3
             if self._sorted:
-                status, nv, g0, g1, nd, g3, sv, rv = _t_step_sorted(S, ss0, sr0, h, *args)
+                status, nv, g0, g1, nd, g3, sv, rv, ca, cb = _t_step_sorted(S, ss0, sr0, h, *args)
                 bulk_sums = (sv, rv)
             if status == 3:
                 nd = -1
@@ -747,19 +747,16 @@ class CircleEnsemble:
                     D0, D1, D2 = sr0, n_half / g3, (n - tvs.size) / g1
                     c1 = (4.0 * D1 - 3.0 * D0 - D2) / h
                     c2 = 2.0 * (D2 - 2.0 * D1 + D0) / (h * h)
-                    cb = 0.0
-                    n_count = float(n)
-                    if tvs.size:
-                        # the same moment-matched linear count as the bulk's stages
-                        # (_t_step_sorted): a staircase makes each RK4 substep that crosses a
-                        # jump first order; the linear count keeps the paths smooth
-                        i0 = n * h - float(np.sum(h - tvs))
-                        i1 = 0.5 * n * h * h - 0.5 * float(np.sum((h - tvs) * (h + tvs)))
-                        cb = 12.0 * (i1 - 0.5 * h * i0) / h**3
-                        n_count = (i0 - 0.5 * cb * h * h) / h
-                    nv = _correct_doomed_area(
-                        tv, acc, m, h, n_count, tvs[:0], D0, c1, c2, st.n_sub_vanish, S, cb
-                    )
+                    if nd < 0:  # unsorted path: the staircase itself
+                        nv = _correct_doomed_area(
+                            tv, acc, m, h, float(n), tvs, D0, c1, c2, st.n_sub_vanish, S
+                        )
+                    else:
+                        # the bulk's moment-matched linear count c(tau) = ca + cb tau: a
+                        # staircase makes each RK4 substep that crosses a jump first order
+                        nv = _correct_doomed_area(
+                            tv, acc, m, h, ca, tvs[:0], D0, c1, c2, st.n_sub_vanish, S, cb
+                        )
                 else:
                     nv = _correct_doomed(tv, acc, m, h, g0, gdot, gdd, st.n_sub_vanish, S)
             if status == 0 and n_stop is not None and n - nv < n_stop:
