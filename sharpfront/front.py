@@ -110,6 +110,21 @@ class FrontState:
         return cls(points, offsets, L, winding, ids, background)
 
     @classmethod
+    def _trusted(cls, points, offsets, L, winding, ids, background, next_id) -> FrontState:
+        """Wrap arrays that already satisfy the contract (no validation, no copies).
+
+        For library-internal fronts built from a valid state (the simulation's own arrays,
+        curves kept by a surgery): ``points`` (M, 2) float64 C-contiguous, ``offsets``
+        (n + 1,) int64, ``winding`` (n, 2) int64, ``ids`` (n,) int64 unique, ``next_id`` set.
+        The O(M) checks of the public constructor are skipped; the caller guarantees them.
+        """
+        obj = cls.__new__(cls)
+        obj.points, obj.offsets, obj.L = points, offsets, float(L)
+        obj.winding, obj.ids = winding, ids
+        obj.background, obj.next_id = int(background), int(next_id)
+        return obj
+
+    @classmethod
     def empty(cls, L, background=0) -> FrontState:
         """A box with no interface (all empty plate, or all precipitate)."""
         return cls(np.zeros((0, 2)), np.zeros(1, np.int64), L, background=background)

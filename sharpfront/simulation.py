@@ -377,16 +377,32 @@ class Simulation:
     @property
     def front(self) -> FrontState:
         """The current polygon front (a new :class:`FrontState`, copied arrays)."""
-        fr = FrontState(
+        return self._front_view(copy=True)
+
+    def _front_view(self, copy: bool = False) -> FrontState:
+        """The current front without re-validation (the state is valid by construction);
+        ``copy=False`` shares the stepper's arrays (for read-only use between chunks)."""
+        ids = self._ids
+        nid = max(int(ids.max()) + 1 if ids.size else 0, self._next_id)
+        if not copy:
+            return FrontState._trusted(
+                self.state.X,
+                self.state.offsets,
+                self._L,
+                self._winding,
+                ids,
+                self._background,
+                nid,
+            )
+        return FrontState._trusted(
             self.state.X.copy(),
             self.state.offsets.copy(),
             self._L,
             self._winding.copy(),
-            self._ids.copy(),
+            ids.copy(),
             self._background,
+            nid,
         )
-        fr.next_id = max(fr.next_id, self._next_id)
-        return fr
 
     @property
     def circles(self) -> dict:
@@ -596,7 +612,9 @@ class Simulation:
         _restore_areas(pts, off, st.shift, before, changed)
         _restore_areas(prev, off, st.shift, before_p, changed)
         has_prev = st.has_prev.copy()
-        front = FrontState(pts, off, self._L, self._winding, self._ids, self._background)
+        front = FrontState._trusted(
+            pts, off, self._L, self._winding, self._ids, self._background, self._next_id
+        )
         self._set_front(front, keep_prev=None)
         self.state.Xp = prev
         self.state.has_prev = has_prev
@@ -673,18 +691,26 @@ class Simulation:
         from .topology import Topology
 
         A = self.area
-        fr = self.front
+        keep = None
         if isinstance(self.topology, Topology):
-            # contacts=False after a small-loop stop: the check that follows finds contacts
+            # contacts=False after a small-loop stop: the check that follows finds contacts.
+            # The hook only reads the front (no copy); it reports which input curve each
+            # output curve is, unchanged (``kept``), so no marker comparison is needed.
+            fr = self._front_view()
             new_front, new_circles = self.topology.apply(
                 fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts
             )
+            keep = self.topology.kept
+            if keep is None or keep.shape != (new_front.n_curves,):
+                keep = None
         else:
+            fr = self.front
             self.topology.needs_surgery(fr, self.spacing)  # also tells the hook the spacing
             new_front, new_circles = self.topology.apply(fr, self.t, self.event_log)
-        keep = _unchanged_curves(
-            self.state.X, self.state.offsets, self._ids, self._winding, new_front
-        )
+        if keep is None:
+            keep = _unchanged_curves(
+                self.state.X, self.state.offsets, self._ids, self._winding, new_front
+            )
         self._set_front(new_front, keep_prev=keep)
         self._next_id = max(self._next_id, new_front.next_id)
         if new_circles:
@@ -1063,7 +1089,7 @@ class Simulation:
         if self.state.X.shape[0] == 0:
             return None
         if self.topology is not None:
-            if self.topology.needs_surgery(self.front, self.spacing):
+            if self.topology.needs_surgery(self._front_view(), self.spacing):
                 self._apply_topology()
             return None
         from .geometry import segment_intersections

@@ -206,6 +206,7 @@ class Topology:
         self._escape_prev = {}  # smallest gap per pair of loop ids (hole escapes), last check
         self._escape_out = np.zeros(0)  # the approaching gaps found at the last check
         self._last = None  # the last detection, reused by apply on the same front
+        self.kept = None  # after apply: input curve of each output curve (-1: new), (n_out,)
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
         if max_events < 1:
@@ -307,13 +308,18 @@ class Topology:
         self._spacing = float(spacing)
         # a re-check of the very front seen last (e.g. after a rejected step) keeps the
         # hole-escape approach state as it was
-        same_front = self.escape_fraction is not None and self._recall(front, d) is not None
+        if self.escape_fraction is not None:
+            seen = self._recall(front, d)
+            same_front = seen is not None and seen[1] is not None
+        else:
+            same_front = False
         self._budget = None
         if front.n_curves == 0:
             return False
         table = _spatial.segment_table(front)
         areas = _curve_areas(front, table)
         if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
+            self._remember(front, d, table, None)  # apply reuses the table
             return True
         frac = self.approach_fraction
         escape_only = False
@@ -437,6 +443,9 @@ class Topology:
         -------
         new_front : FrontState
             The front after surgery; untouched curves keep their ids and markers bit for bit.
+            Which ones: afterwards ``self.kept`` (n_out,) int64 holds, for each curve of
+            ``new_front``, the index of the unchanged input curve it is, or -1 for a curve the
+            surgery made.
         circles : dict
             New signed circles ``{"centers": (k, 2), "radii": (k,), "ids": (k,), "sign": (k,)}``
             (loops handed to the circle law; same ids as the loops they replace).
@@ -456,7 +465,13 @@ class Topology:
         next_id = [int(front.next_id)]
         n_events = 0
         failed: set = set()
-        known = self._recall(front, d) if contacts else None
+        known = self._recall(front, d)
+        # the segment table of the current `front` while it is known (reused for the
+        # vanishing stage when no contact pass changed the front)
+        table_now = known[0] if known is not None else None
+        if not contacts or (known is not None and known[1] is None):
+            known = None
+        kept = np.arange(front.n_curves, dtype=np.int64)  # input curve of each curve, -1: new
         fresh = None  # curves made by the last pass (None: query all)
         while contacts:
             # ---- contacts: one pass handles every disjoint contact, then re-detect
@@ -468,7 +483,8 @@ class Topology:
             else:
                 # after a pass every contact left involves a curve it created (the others
                 # were reconnected or refused): query only from those
-                table = _spatial.segment_table(front)
+                table = table_now if table_now is not None else _spatial.segment_table(front)
+                table_now = table
                 ci, cj, cs, cd = _spatial.close_segment_pairs(
                     front,
                     d,
@@ -519,12 +535,14 @@ class Topology:
             if did == 0:
                 break
             front = self._drop(front, ~touched, next_id[0], new_curves)
+            kept = np.concatenate([kept[~touched], np.full(len(new_curves), -1, np.int64)])
+            table_now = None
             fresh = np.arange(front.n_curves - len(new_curves), front.n_curves)
             if n_events >= self.max_events:
                 break
         # ---- vanishing loops -> circles
         if front.n_curves:
-            table = _spatial.segment_table(front)
+            table = table_now if table_now is not None else _spatial.segment_table(front)
             areas = _curve_areas(front, table)
             due = self._vanish_candidates(front, areas, table, r_round, r_forced)
             if due.size:
@@ -550,6 +568,7 @@ class Topology:
                 keepmask = np.ones(front.n_curves, bool)
                 keepmask[due] = False
                 front = self._drop(front, keepmask, next_id[0])
+                kept = kept[keepmask]
         # ---- background after a change of wrapping state
         if wraps0 and not front.wraps:
             raw = float(np.sum(_curve_areas(front, _spatial.segment_table(front))))
@@ -567,6 +586,7 @@ class Topology:
                 "ids": np.asarray(circ["ids"], np.int64),
                 "sign": np.asarray(circ["sign"], np.int64),
             }
+        self.kept = kept
         if self.validate:
             from sharpfront.validity import check_front
 

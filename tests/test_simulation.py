@@ -24,7 +24,7 @@ def test_circle_reservoir_against_ode():
     """Single cluster, reservoir closure: R(t) within 1e-4 relative of the ODE
     dR/dt = mu (eps - ng_eq - pi R^2/L^2) - 1/R (default step rule)."""
     fr = _circle_front(20.0, 0.5)
-    sim = Simulation(fr, P, closure="reservoir", spacing=0.5)
+    sim = Simulation(fr, P, closure="reservoir", spacing=0.5, model="polygons")
     T = [25.0, 50.0, 100.0, 200.0]
     res = sim.run(200.0, snapshot_times=T)
     assert res.success and res.status == "finished"
@@ -52,7 +52,7 @@ def test_cluster_with_concentric_hole_area_closure():
     outer = naive.loop((50.0, 50.0), R0, int(2 * np.pi * R0 / h))
     hole = naive.loop((50.0, 50.0), r0, int(2 * np.pi * r0 / h), cw=True)
     fr = FrontState.from_curves([outer, hole], P.L)
-    sim = Simulation(fr, P, closure="area", spacing=h)
+    sim = Simulation(fr, P, closure="area", spacing=h, model="polygons")
     a0 = fr.signed_areas()
     res = sim.run(8.0, snapshot_times=[8.0])
     a = res.snapshots[8.0].signed_areas()
@@ -64,7 +64,7 @@ def test_cluster_with_concentric_hole_area_closure():
 
 def test_single_circle_area_closure_gibbs_thomson():
     fr = _circle_front(10.0, 0.3)
-    sim = Simulation(fr, P, closure="area", spacing=0.3)
+    sim = Simulation(fr, P, closure="area", spacing=0.3, model="polygons")
     res = sim.run(20.0)
     R = math.sqrt(res.area[-1] / math.pi)
     assert res.ng[-1] == pytest.approx(P.ng_eq + 1.0 / (P.mu * R), rel=1e-4)
@@ -77,8 +77,12 @@ def test_circle_across_boundary_same_as_centred():
     m = int(round(2 * np.pi * R / h))
     a = FrontState.from_curves([naive.loop((50.0, 50.0), R, m, modes=[(3, 0.1, 0.0)])], P.L)
     b = FrontState.from_curves([naive.loop((1.0, 2.0), R, m, modes=[(3, 0.1, 0.0)])], P.L)
-    ra = Simulation(a, P, closure="reservoir", spacing=h).run(30.0, snapshot_times=[30.0])
-    rb = Simulation(b, P, closure="reservoir", spacing=h).run(30.0, snapshot_times=[30.0])
+    ra = Simulation(a, P, closure="reservoir", spacing=h, model="polygons").run(
+        30.0, snapshot_times=[30.0]
+    )
+    rb = Simulation(b, P, closure="reservoir", spacing=h, model="polygons").run(
+        30.0, snapshot_times=[30.0]
+    )
     np.testing.assert_allclose(rb.ng, ra.ng, rtol=1e-12)
     pa = ra.snapshots[30.0].points
     pb = rb.snapshots[30.0].points + np.array([49.0, 48.0])
@@ -92,7 +96,7 @@ def test_two_competing_circles_vanishing_time():
     a = naive.loop((25.0, 50.0), 8.0, int(2 * np.pi * 8 / h))
     b = naive.loop((70.0, 50.0), 14.0, int(2 * np.pi * 14 / h))
     fr = FrontState.from_curves([a, b], P.L)
-    sim = Simulation(fr, P, closure="area", spacing=h, small_loops="demote")
+    sim = Simulation(fr, P, closure="area", spacing=h, small_loops="demote", model="polygons")
     res = sim.run(80.0)
     assert res.success
     r0 = np.sqrt(np.abs(fr.signed_areas()) / np.pi)
@@ -118,7 +122,7 @@ def test_small_loop_without_topology_stops_cleanly():
     fr = FrontState.from_curves(
         [naive.loop((20.0, 20.0), 3.0, 40), naive.loop((60.0, 60.0), 15.0, 200)], P.L
     )
-    sim = Simulation(fr, P, closure="area")
+    sim = Simulation(fr, P, closure="area", model="polygons")
     res = sim.run(100.0)
     assert res.status == "topology" and not res.success
     assert "loop id 0" in res.message
@@ -131,7 +135,7 @@ def test_touching_clusters_without_topology_stop():
     fr = FrontState.from_curves(
         [naive.loop((40.0, 50.0), 9.0, 120), naive.loop((60.5, 50.0), 9.0, 120)], P.L
     )
-    sim = Simulation(fr, P, closure="reservoir")
+    sim = Simulation(fr, P, closure="reservoir", model="polygons")
     res = sim.run(200.0)
     assert res.status == "topology" and "touch or cross" in res.message
     assert np.all(np.isfinite(sim.front.points))
@@ -140,7 +144,7 @@ def test_touching_clusters_without_topology_stop():
 def test_trackers_snapshots_and_restart_bit_for_bit():
     h = 0.5
     fr = FrontState.from_curves([naive.ellipse_arclength((50.0, 50.0), 12.0, 6.0, 113)], P.L)
-    opts = dict(closure="reservoir", spacing=h)
+    opts = dict(closure="reservoir", spacing=h, model="polygons")
     sim = Simulation(fr, P, **opts)
     tr = SeriesTracker(2.0)
     saved = {}
@@ -153,7 +157,7 @@ def test_trackers_snapshots_and_restart_bit_for_bit():
     # restart from the state saved at t = 4 (same interrupts after it): same state at t = 10,
     # bit for bit
     arrays = {k: np.array(v) for k, v in saved.items()}
-    sim3 = Simulation.from_snapshot_arrays(arrays, P, closure="reservoir")
+    sim3 = Simulation.from_snapshot_arrays(arrays, P, closure="reservoir", model="polygons")
     sim3.run(10.0, trackers=[SeriesTracker(2.0)])
     np.testing.assert_array_equal(sim3.front.points, sim.front.points)
     assert sim3.ng == sim.ng and sim3.t == sim.t and sim3.step_count == sim.step_count
@@ -169,7 +173,7 @@ def test_circles_only_and_mixed():
         "ids": [0, 1],
         "sign": [-1, -1],
     }
-    sim = Simulation(fr, P, closure="area", circles=circles, dt=0.01)
+    sim = Simulation(fr, P, closure="area", circles=circles, dt=0.01, model="polygons")
     res = sim.run(5.0)
     r = sim.circles["radii"]
 
@@ -186,7 +190,7 @@ def test_stripe_wrapping_conserves_and_decays():
     L = P.L
     curves, w = naive.stripe_rims(L, 30.0, 70.0, 200, amp_lo=2.0, q=1)
     fr = FrontState.from_curves(curves, L, winding=w)
-    sim = Simulation(fr, P, closure="area")
+    sim = Simulation(fr, P, closure="area", model="polygons")
     res = sim.run(50.0, snapshot_times=[50.0])
     assert res.success
     assert res.area[-1] == pytest.approx(4000.0, rel=1e-13)
@@ -204,42 +208,47 @@ def test_bad_inputs():
     t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
     eight = FrontState.from_curves([np.c_[50 + 5 * np.sin(2 * t), 50 + 5 * np.sin(t)]], P.L)
     with pytest.raises(ValueError, match="self-intersecting or overlapping"):
-        Simulation(eight, P)
+        Simulation(eight, P, model="polygons")
     overlap = FrontState.from_curves(
         [naive.loop((50, 50), 5.0, 60), naive.loop((55, 50), 5.0, 60)], P.L
     )
     with pytest.raises(ValueError, match="self-intersecting or overlapping"):
-        Simulation(overlap, P)
+        Simulation(overlap, P, model="polygons")
     nested_wrong = FrontState.from_curves(
         [naive.loop((50, 50), 10.0, 100), naive.loop((50, 50), 4.0, 40)], P.L
     )  # a "hole" running CCW inside a cluster
     with pytest.raises(ValueError, match="not a valid initial state"):
-        Simulation(nested_wrong, P)
+        Simulation(nested_wrong, P, model="polygons")
     with pytest.raises(ValueError, match="dt"):
-        Simulation(good, P, dt=0.0)
+        Simulation(good, P, dt=0.0, model="polygons")
     with pytest.raises(ValueError, match="dt"):
-        Simulation(good, P, dt=-1.0)
+        Simulation(good, P, dt=-1.0, model="polygons")
     with pytest.raises(ValueError, match="closure"):
-        Simulation(good, P, closure="volume")
+        Simulation(good, P, closure="volume", model="polygons")
     with pytest.raises(ValueError, match="params.L"):
-        Simulation(good, P.replace(L=50.0))
+        Simulation(good, P.replace(L=50.0), model="polygons")
     with pytest.raises(TypeError, match="params"):
-        Simulation(good, {"L": 100.0})
+        Simulation(good, {"L": 100.0}, model="polygons")
     with pytest.raises(ValueError, match="spacing"):
-        Simulation(good, P, spacing=-1.0)
-    sim = Simulation(good, P)
+        Simulation(good, P, spacing=-1.0, model="polygons")
+    sim = Simulation(good, P, model="polygons")
     sim.run(1.0)
     with pytest.raises(ValueError, match="t_end"):
         sim.run(0.5)
     with pytest.raises(ValueError, match="radii"):
-        Simulation(good, P, circles={"centers": [[1, 1]], "radii": [-1.0], "ids": [7], "sign": [1]})
+        Simulation(
+            good,
+            P,
+            circles={"centers": [[1, 1]], "radii": [-1.0], "ids": [7], "sign": [1]},
+            model="polygons",
+        )
 
 
 def test_huge_step_never_nan():
     """A step 10^5 x the explicit limit: the run finishes or reports 'unstable', never NaN."""
     fr = FrontState.from_curves([naive.flower((50.0, 50.0), 10.0, 6, 0.4, 200)], P.L)
     h = fr.perimeters()[0] / 200
-    sim = Simulation(fr, P, closure="area", dt=1e5 * h * h / 2)
+    sim = Simulation(fr, P, closure="area", dt=1e5 * h * h / 2, model="polygons")
     res = sim.run(5e5 * h * h)
     assert res.status in ("finished", "unstable")
     assert np.all(np.isfinite(sim.front.points)) and np.isfinite(sim.ng)
@@ -266,7 +275,7 @@ def test_circle_mode_decay_rate(closure):
     fr = FrontState.from_curves([naive.arclength_resample(pts, m)], P.L)
     lam = (k * k - 1) / R**2
     ts = np.linspace(0, 2 / lam, 9)
-    res = Simulation(fr, P, closure=closure, spacing=h, dt=0.02 / lam).run(
+    res = Simulation(fr, P, closure=closure, spacing=h, dt=0.02 / lam, model="polygons").run(
         ts[-1], snapshot_times=ts
     )
     fits = [_fit_mode(res.snapshots[t].points, k, res.snapshots[t].points.mean(0)) for t in ts]
@@ -283,7 +292,9 @@ def test_stripe_mode_decay_rate_reservoir():
     fr = FrontState.from_curves(curves, L, winding=wnd)
     lam = (2 * np.pi * q / L) ** 2
     ts = np.linspace(0, 2 / lam, 9)
-    res = Simulation(fr, P, closure="reservoir", dt=0.02 / lam).run(ts[-1], snapshot_times=ts)
+    res = Simulation(fr, P, closure="reservoir", dt=0.02 / lam, model="polygons").run(
+        ts[-1], snapshot_times=ts
+    )
     amps = []
     for t in ts:
         p = res.snapshots[t].curve(0)
@@ -301,7 +312,9 @@ def test_flower_relaxes_at_large_steps(bdf2):
     perimeter monotone (strictly for backward Euler, the energy-stable variant)."""
     h = 0.5
     fr = FrontState.from_curves([naive.flower((50.0, 50.0), 12.0, 6, 0.4, 200)], P.L)
-    sim = Simulation(fr, P, closure="area", spacing=h, dt=100 * h * h / 2, bdf2=bdf2)
+    sim = Simulation(
+        fr, P, closure="area", spacing=h, dt=100 * h * h / 2, bdf2=bdf2, model="polygons"
+    )
     rec = []
 
     def cb(m, t):
@@ -328,7 +341,7 @@ def test_growing_cluster_is_refined():
     the band [h/2, 2h] and the ratio <= 2."""
     h = 0.5
     fr = _circle_front(8.0, h)
-    sim = Simulation(fr, P, closure="reservoir", spacing=h)
+    sim = Simulation(fr, P, closure="reservoir", spacing=h, model="polygons")
     res = sim.run(600.0)
     p = sim.front.points
     s = np.hypot(*(np.roll(p, -1, axis=0) - p).T)
@@ -351,7 +364,7 @@ def test_with_topology_hook_merge_and_vanish():
         ],
         P.L,
     )
-    sim = Simulation(fr, P, closure="reservoir", topology=Topology(validate=True))
+    sim = Simulation(fr, P, closure="reservoir", topology=Topology(validate=True), model="polygons")
     res = sim.run(60.0)
     assert res.success
     kinds = sim.event_log.kind
@@ -370,7 +383,7 @@ def test_polygon_holes_in_box_filling_precipitate():
     ]
     fr = FrontState.from_curves(holes, P.L, background=1)
     r0 = np.sqrt(np.abs(fr.signed_areas()) / np.pi)
-    sim = Simulation(fr, P, closure="area", spacing=h)
+    sim = Simulation(fr, P, closure="area", spacing=h, model="polygons")
     res = sim.run(5.0, snapshot_times=[5.0])
     assert res.success and res.holes[-1] == 2 and res.clusters[-1] == 0
     assert res.area[0] == pytest.approx(P.L**2 - np.pi * np.sum(r0**2), rel=1e-13)

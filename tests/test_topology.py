@@ -286,7 +286,16 @@ def test_random_scenes_through_simulation(seed, closure, vanish):
     A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
     eps = min(0.9, A / Lb**2 + 0.05 + rng.uniform(0.0, 0.15))
     p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
-    sim = Simulation(f, p, closure=closure, spacing=H, topology=top, circles=circ, vanish=vanish)
+    sim = Simulation(
+        f,
+        p,
+        closure=closure,
+        spacing=H,
+        topology=top,
+        circles=circ,
+        vanish=vanish,
+        model="polygons",
+    )
     r = sim.run(300.0)
     assert r.status == "finished", r.message
     cons = r.area + (r.ng * Lb**2 if closure == "reservoir" else 0.0)
@@ -312,7 +321,9 @@ def test_vanishing_follows_circle_law():
     assert float(log.info[0].split()[0].split("=")[1]) == a  # exact area in the log
     # default settings (vanish="ode", default step): measured 1.2e-9; the linearised circle
     # step of vanish="exact" needed dt = 1e-3 for this
-    sim = Simulation(g, p, closure="reservoir", spacing=H, topology=top, circles=circ)
+    sim = Simulation(
+        g, p, closure="reservoir", spacing=H, topology=top, circles=circ, model="polygons"
+    )
     t_ode = reference.single_circle_vanish_time(p, r_h)
     res = sim.run(1.5 * t_ode)
     t_sim = [t for k, t in zip(res.events.kind, res.events.time) if k == "vanish"]
@@ -388,7 +399,7 @@ def test_circle_vanishing_modes_against_ode(vanish, tol):
             "sign": np.ones(k, np.int64)}  # fmt: skip
     ref = _circle_ode_vanish_times(R0, 80.0)
     sim = Simulation(FrontState.empty(L), p, closure="area", spacing=0.5, circles=circ,
-                     vanish=vanish)  # fmt: skip
+                     vanish=vanish, model="polygons")  # fmt: skip
     res = sim.run(80.0)
     assert res.success
     ev = sim.event_log
@@ -416,7 +427,15 @@ def test_vanish_step_mode_with_polygons_and_topology():
         p = Params(n_star=0.2, C=0.3125, eps=f.precipitate_area() / L**2 + 0.04, L=L)
         out = {}
         for vanish in ("exact", "step", "ode"):
-            sim = Simulation(f, p, closure=closure, spacing=H, topology=Topology(), vanish=vanish)
+            sim = Simulation(
+                f,
+                p,
+                closure=closure,
+                spacing=H,
+                topology=Topology(),
+                vanish=vanish,
+                model="polygons",
+            )
             r = sim.run(150.0)
             assert r.success, r.message
             cons = r.area + (r.ng * L**2 if closure == "reservoir" else 0.0)
@@ -469,7 +488,9 @@ def test_vanish_mode_validated():
 
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
     with pytest.raises(ValueError, match="vanish"):
-        Simulation(FrontState.from_curves([circle((50, 50), 10)], L), p, vanish="later")
+        Simulation(
+            FrontState.from_curves([circle((50, 50), 10)], L), p, vanish="later", model="polygons"
+        )
 
 
 def test_approach_fraction_locates_hole_escape():
@@ -493,7 +514,7 @@ def test_approach_fraction_locates_hole_escape():
 
     t_d = brentq(lambda t: gap(t) - h, 0.0, sol.t_event, xtol=1e-12)
     top = Topology(approach_fraction=af)
-    sim = Simulation(f, p, closure="reservoir", spacing=h, topology=top)
+    sim = Simulation(f, p, closure="reservoir", spacing=h, topology=top, model="polygons")
     r = sim.run(55.0)
     assert r.success
     k = sim.event_log.kind.index("hole_escape")
@@ -531,7 +552,9 @@ def test_growing_circle_is_promoted_and_merges():
     f = FrontState.from_curves([circle((40.0, 50.0), 10.0)], L)
     circ = {"centers": [[53.2, 50.0]], "radii": [1.9], "ids": [7], "sign": [1]}
     p = Params(n_star=0.2, C=0.3125, eps=0.9, L=L)  # f = mu (n_g - ng_eq) ~ 0.66: f R > 1
-    sim = Simulation(f, p, closure="reservoir", spacing=H, topology=Topology(), circles=circ)
+    sim = Simulation(
+        f, p, closure="reservoir", spacing=H, topology=Topology(), circles=circ, model="polygons"
+    )
     r = sim.run(40.0)
     assert r.success, r.message
     kinds = sim.event_log.kind
