@@ -25,7 +25,9 @@ and thread CPU, the Simulation construction included). Orders: *spatial* = slope
 against log(h) at the smallest fixed dt; *time* = slope of log|Q(h_min, dt) - Q(h_min, dt_min)|
 against log(dt) (Q the case's signed scalar: equivalent radius, vanishing time, rate, escape
 time), so that the spatial floor does not enter. The scenes' default spacing h = 1 with the
-default step rule is marked on each curve.
+default step rule is marked on each curve. A separate time-order study
+(:func:`time_order_study`, JSON key ``time_order_study``) gives local orders from successive
+differences at each spacing, for fixed dt = 2 ... 2/128.
 
 Usage: ``python validation/workprecision_tracker.py [--quick] [--out DIR]``.
 """
@@ -85,7 +87,7 @@ def case_circle_reservoir(h, dt):
 
     def go():
         fr = scenes.circle(P.L, R0, center=c0, spacing=h)
-        sim = Simulation(fr, P, closure="reservoir", spacing=h, dt=dt)
+        sim = Simulation(fr, P, closure="reservoir", spacing=h, dt=dt, model="polygons")
         res = sim.run(t_end, snapshot_times=[t_end])
         return sim, res
 
@@ -104,7 +106,7 @@ def case_hole_area(h, dt):
 
     def go():
         fr = scenes.cluster_with_hole(P.L, 12.0, 6.0, center=c0, spacing=h)
-        sim = Simulation(fr, P, closure="area", spacing=h, dt=dt)
+        sim = Simulation(fr, P, closure="area", spacing=h, dt=dt, model="polygons")
         res = sim.run(t_end, snapshot_times=[t_end])
         return sim, res
 
@@ -125,7 +127,9 @@ def case_two_circles(h, dt):
     def go():
         fr = scenes.two_circles(P.L, R1, R2, 10.0, spacing=h)
         small = int(fr.ids[1])
-        sim = Simulation(fr, P, closure="area", spacing=h, dt=dt, small_loops="demote")
+        sim = Simulation(
+            fr, P, closure="area", spacing=h, dt=dt, small_loops="demote", model="polygons"
+        )
         t, tv = 0.0, math.nan
         while t < 2 * t_ref and not math.isfinite(tv):
             t += CHUNK
@@ -152,7 +156,7 @@ def case_fourier_mode(h, dt):
 
     def go():
         fr = scenes.circle_mode(P.L, R, k, 1e-3 * R, center=(50.0, 50.0), spacing=h)
-        sim = Simulation(fr, P, closure="area", spacing=h, dt=dt)
+        sim = Simulation(fr, P, closure="area", spacing=h, dt=dt, model="polygons")
         res = sim.run(t_end, snapshot_times=ts)
         return sim, res
 
@@ -204,7 +208,9 @@ def case_hole_escape(h, dt, check_fraction=0.25):
         fr = scenes.cluster_with_hole(P.L, H["R0"], r0, offset=(H["d"], 0.0), spacing=h)
         hole = int(fr.ids[1])
         topo = Topology(contact_distance=H["contact"], check_fraction=check_fraction)
-        sim = Simulation(fr, P, closure="reservoir", spacing=h, dt=dt, topology=topo)
+        sim = Simulation(
+            fr, P, closure="reservoir", spacing=h, dt=dt, topology=topo, model="polygons"
+        )
         t, te = 0.0, math.nan
         while t < 2 * t_ref and not math.isfinite(te):
             t += CHUNK
@@ -311,6 +317,44 @@ def figure(rows, summary, load0, out_dir) -> None:
     plt.close(fig)
 
 
+#: Time-order study: cases, spacings, and the fixed steps dt = 2 / 2^i, i = 0 .. n - 1.
+ORDER_CASES = ("two_circles", "fourier_mode")
+ORDER_HS = (1.0, 0.5, 0.25, 0.125)
+ORDER_NDT = 8
+
+
+def time_order_study(hs=ORDER_HS, ndt=ORDER_NDT) -> dict:
+    r"""Local time orders from successive differences, at each spacing separately.
+
+    For the fixed steps :math:`\Delta t_i = 2/2^i` the local order between the steps
+    :math:`\Delta t_i` and :math:`\Delta t_{i+1}` is
+    :math:`\log_2 |(Q_i - Q_{i+1}) / (Q_{i+1} - Q_{i+2})|`; it needs no reference run and no
+    exact solution, so neither the spatial error nor the choice of the finest step enters.
+
+    Returns
+    -------
+    dict
+        ``{"<case> h=<h>": {"dt": [...], "Q": [...], "local_orders": [...]}}``; the orders
+        are listed at the middle step of each triple.
+    """
+    out = {}
+    for name in ORDER_CASES:
+        fn = CASES[name][0]
+        for h in hs:
+            dts = [2.0 / 2**i for i in range(ndt)]
+            qs = [fn(h, dt)["Q"] for dt in dts]
+            d = np.diff(qs)
+            orders = [
+                float(math.log2(abs(d[i] / d[i + 1]))) if d[i + 1] != 0 else math.nan
+                for i in range(len(d) - 1)
+            ]
+            out[f"{name} h={h:g}"] = {"dt": dts, "Q": qs, "local_orders": orders}
+            print(f"time order {name:13s} h = {h:5.3f}: "
+                  + " ".join(f"dt {dt:g}: {o:.2f}" for dt, o in zip(dts[1:], orders)),
+                  flush=True)  # fmt: skip
+    return out
+
+
 def bench(quick: bool, out_dir: Path) -> dict:
     load0 = os.getloadavg()
     rows, summary = [], {}
@@ -366,10 +410,12 @@ def bench(quick: bool, out_dir: Path) -> dict:
               f"{summary[name]['default_error']:.2e} in {summary[name]['default_wall_s']:.2f} s",
               flush=True)  # fmt: skip
 
+    orders = time_order_study(ORDER_HS[:2], 6) if quick else time_order_study()
     figure(rows, summary, load0, out_dir)
     return {
         "rows": rows,
         "summary": summary,
+        "time_order_study": orders,
         "default_spacing": DEFAULT_H,
         "hole_escape_scene": _HOLE,
         "load_average_start": load0,
