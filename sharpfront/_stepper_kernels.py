@@ -666,166 +666,176 @@ def _dS(S, sg, g):
 
 
 @njit
-def _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, slot, psl):
-    """The closure's instantaneous g (see the block comment above). Circles with
-    ``slot >= 0`` follow a prescribed S(t) of slope ``psl`` (area closure: g keeps the total
-    area rate zero with those slopes)."""
+def _closure_g(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp):
+    """The closure's instantaneous g (see the block comment above) with the living circles
+    ``act[:na]``."""
     if lin > 0.0:
         a = 0.0
-        for j in range(S.shape[0]):
-            if alive[j]:
-                a += csign[j] * S[j]
+        for q in range(na):
+            j = act[q]
+            a += csign[j] * S[j]
         return (target - Ap - np.pi * a) / lin
     num = Kp
     den = P0 + P1 * s
-    for j in range(S.shape[0]):
-        if alive[j]:
-            if slot[j] >= 0:
-                num -= np.pi * csign[j] * psl[j]
-                continue
-            num += 2.0 * np.pi * csign[j]
-            den += 2.0 * np.pi * (np.sqrt(S[j]) if S[j] > 0.0 else 0.0)
+    for q in range(na):
+        j = act[q]
+        num += 2.0 * np.pi * csign[j]
+        den += 2.0 * np.pi * (np.sqrt(S[j]) if S[j] > 0.0 else 0.0)
     return num / den if den > 0.0 else 0.0
 
 
 @njit
-def _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, out, slot, psl):
-    """Fills ``out`` (k,) with dS/ds (the prescribed slope for slotted circles); returns
-    (g, dAp/ds)."""
-    g = _closure_g(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, slot, psl)
-    for j in range(S.shape[0]):
-        if not alive[j]:
-            out[j] = 0.0
-        elif slot[j] >= 0:
-            out[j] = psl[j]
-        else:
-            out[j] = _dS(S[j], csign[j], g)
+def _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, out):
+    """Fills ``out[act[:na]]`` with dS/ds; returns (g, dAp/ds)."""
+    g = _closure_g(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp)
+    for q in range(na):
+        j = act[q]
+        out[j] = _dS(S[j], csign[j], g)
     return g, g * (P0 + P1 * s) - Kp
 
 
+#: the r-form's scalar state: t, Ap, then for the slow circles G = int g, G1 = int G,
+#: G2 = int G1, H = int G^2, J = int (t - s0) G (from the start of the final approach) and
+#: As = pi sum sign S
+NY = 8
+#: moments of the slow circles at the start: Ns = sum sign, Rs = sum r, U1 = sum 1/r,
+#: W2 = sum sign/r^2, U3 = sum 1/r^3, W4 = sum sign/r^4, U5 = sum 1/r^5, As = pi sum sign S
+NMOM = 8
+
+
 @njit
-def _coupled_rform(S, csign, alive, Ap0, s0, v, target, lin, P0, P1, Kp, Sw, kk, Y, nos, nos_sl):
-    """Final approach of circle ``v`` to r = 0: RK4 in r_v on (t, S_i, Ap). ``Sw`` (k,)
-    receives the state at r_v = 0 (``Sw[v] = 0``); returns (elapsed time, Ap), elapsed -1 when
-    circle ``v`` is not clearly shrinking on the way."""
-    k = S.shape[0]
+def _slow_dr(r0, sg, tau, G, G1, G2, H, J):
+    """Displacement of a slow circle over ``tau``: r(t) = r0 + sg G - int dt / r expanded to
+    third order in the displacement (u = 1 / r0), from the integrals of g carried by
+    ``_rform``:
+    dr = sg G - u tau + u^2 (sg G1 - u tau^2/2) + u^4 (sg G2 - u tau^3/6)
+         - u^3 (H - 2 sg u J + u^2 tau^3/3)."""
+    u = 1.0 / r0
+    u2 = u * u
+    t2 = tau * tau
+    return (
+        sg * G
+        - u * tau
+        + u2 * (sg * G1 - 0.5 * u * t2)
+        + u2 * u2 * (sg * G2 - u * t2 * tau / 6.0)
+        - u2 * u * (H - 2.0 * sg * u * J + u2 * t2 * tau / 3.0)
+    )
+
+
+@njit
+def _slow_sum_r(mom, tau, G, G1, G2, H, J):
+    """Sum of the slow circles' radii after ``tau``: ``_slow_dr`` summed with the moments."""
+    t2 = tau * tau
+    return (
+        mom[1]
+        + mom[0] * G
+        - mom[2] * tau
+        + mom[3] * G1
+        - 0.5 * mom[4] * t2
+        + mom[5] * G2
+        - 0.5 * mom[6] * t2 * tau
+        - mom[4] * H
+        + 2.0 * mom[5] * J
+    )
+
+
+@njit
+def _rform(S, csign, v, fi, m, mom, Ap0, s0, target, lin, P0, P1, Kp, Sw, kk, Y, ka, y):
+    """Final approach of circle ``v`` to r = 0: RK4 in r_v on the time, the polygon area, the
+    carried circles ``fi[:m]`` (S each; ``Sw[fi]`` receives their S at r_v = 0) and the slow
+    circles (all other living ones) through their moments ``mom`` (NMOM,) at the start: their
+    radii follow ``_slow_dr`` (sum: ``_slow_sum_r``; third order in the displacement, relative
+    error O((t / tau)^4) for a circle of time scale tau), their area dAs/dt = 2 pi (g Rs - Ns).
+    ``y`` (NY,) receives the end state (t, Ap, G, G1, G2, H, J, As). Returns the elapsed time,
+    -1 when ``v`` is not clearly shrinking on the way."""
     r0 = np.sqrt(S[v])
     hr = -r0 / NR
-    for j in range(k):
+    for q in range(m):
+        j = fi[q]
         Sw[j] = S[j]
-    t = s0
-    Ap = Ap0
-    wts = (1.0, 2.0, 2.0, 1.0)
+    sv = csign[v]
+    Ns = mom[0]
+    num = Kp + 2.0 * np.pi * (sv + Ns)
+    for q in range(m):
+        num += 2.0 * np.pi * csign[fi[q]]
+    ys = np.empty(NY)
+    y[0] = s0
+    y[1] = Ap0
+    for e in range(2, NY - 1):
+        y[e] = 0.0
+    y[NY - 1] = mom[7]
     for i in range(NR):
         r = r0 + i * hr
-        acc_t = 0.0
-        acc_a = 0.0
-        kt = 0.0
-        ka = 0.0
         for st in range(4):
             c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
             rr = r + c * hr
-            for j in range(k):
-                Y[j] = Sw[j] + c * hr * kk[st - 1, j] if st > 0 else Sw[j]
-            Y[v] = rr * rr
-            ts = t + c * hr * kt
-            As = Ap + c * hr * ka
-            g, dA = _coupled_rates(
-                Y, csign, alive, As, ts, target, lin, P0, P1, Kp, kk[st], nos, nos_sl
-            )
-            den = csign[v] * rr * g - 1.0
-            if den > -0.05:
-                return -1.0, Ap0
-            T = rr / den
-            for j in range(k):
-                kk[st, j] *= T
-            kt = T
-            ka = dA * T
-            acc_t += wts[st] * kt
-            acc_a += wts[st] * ka
-        t += hr * acc_t / 6.0
-        Ap += hr * acc_a / 6.0
-        for j in range(k):
-            if alive[j]:
-                Sw[j] += hr * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
-        Sw[v] = (r + hr) * (r + hr)
-    Sw[v] = 0.0
-    return t - s0, Ap
-
-
-@njit
-def _single_rform(r0, s0, sg, A0, A1, num, target, lin, pt, pS):
-    """Final approach of one circle to r = 0 with the other interfaces' aggregate linear in
-    time: area ``g = num / (A0 + A1 (t - s0) + 2 pi r)``, reservoir ``g = (target - A0 - A1
-    (t - s0) - pi sg r^2) / lin``. RK4 in r; ``pt``, ``pS`` (NR + 1,) receive the node times and
-    S = r^2. Returns the elapsed time, or -1 when the circle is not clearly shrinking."""
-    hr = -r0 / NR
-    t = s0
-    pt[0] = s0
-    pS[0] = r0 * r0
-    for i in range(NR):
-        r = r0 + i * hr
-        kt = 0.0
-        acc = 0.0
-        for st in range(4):
-            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-            rr = r + c * hr
-            ts = t + c * hr * kt
-            if lin > 0.0:
-                g = (target - A0 - A1 * (ts - s0) - np.pi * sg * rr * rr) / lin
+            if st == 0:
+                for q in range(m):
+                    Y[fi[q]] = Sw[fi[q]]
+                for e in range(NY):
+                    ys[e] = y[e]
             else:
-                g = num / (A0 + A1 * (ts - s0) + 2.0 * np.pi * rr)
-            den = sg * rr * g - 1.0
-            if den > -0.05:
+                for q in range(m):
+                    j = fi[q]
+                    Y[j] = Sw[j] + c * hr * kk[st - 1, j]
+                for e in range(NY):
+                    ys[e] = y[e] + c * hr * ka[st - 1, e]
+            ts = ys[0]
+            tau = ts - s0
+            Rs = _slow_sum_r(mom, tau, ys[2], ys[3], ys[4], ys[5], ys[6])
+            if lin > 0.0:
+                a = sv * rr * rr
+                for q in range(m):
+                    j = fi[q]
+                    a += csign[j] * Y[j]
+                g = (target - ys[1] - np.pi * a - ys[7]) / lin
+            else:
+                den = rr + Rs
+                for q in range(m):
+                    j = fi[q]
+                    den += np.sqrt(Y[j]) if Y[j] > 0.0 else 0.0
+                den = P0 + P1 * ts + 2.0 * np.pi * den
+                g = num / den if den > 0.0 else 0.0
+            dv = sv * rr * g - 1.0
+            if dv > -0.05:
                 return -1.0
-            kt = rr / den
-            acc += (1.0 if (st == 0 or st == 3) else 2.0) * kt
-        t += hr * acc / 6.0
-        pt[i + 1] = t
-        pS[i + 1] = (r + hr) * (r + hr)
-    pS[NR] = 0.0
-    return t - s0
+            T = rr / dv
+            for q in range(m):
+                j = fi[q]
+                kk[st, j] = _dS(Y[j], csign[j], g) * T
+            ka[st, 0] = T
+            ka[st, 1] = (g * (P0 + P1 * ts) - Kp) * T
+            ka[st, 2] = g * T
+            ka[st, 3] = ys[2] * T
+            ka[st, 4] = ys[3] * T
+            ka[st, 5] = ys[2] * ys[2] * T
+            ka[st, 6] = tau * ys[2] * T
+            ka[st, 7] = 2.0 * np.pi * (g * Rs - Ns) * T
+        for e in range(NY):
+            y[e] += hr * (ka[0, e] + 2.0 * ka[1, e] + 2.0 * ka[2, e] + ka[3, e]) / 6.0
+        for q in range(m):
+            j = fi[q]
+            Sw[j] += hr * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
+    return y[0] - s0
 
 
-@njit
-def _node_S(t, pt, pS):
-    """S of a circle on its final approach at time ``t``: linear between the r-form nodes."""
-    if t <= pt[0]:
-        return pS[0]
-    for m in range(NR):
-        if t <= pt[m + 1]:
-            w = (t - pt[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 1.0
-            return pS[m] + w * (pS[m + 1] - pS[m])
-    return 0.0
-
-
-@njit
-def _node_slope(t, pt, pS):
-    """dS/dt of the prescribed final approach at ``t`` (the node segment containing it)."""
-    eps = 1e-12 * (pt[NR] - pt[0])
-    for m in range(NR):
-        if t + eps < pt[m + 1]:
-            return (pS[m + 1] - pS[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 0.0
-    m = NR - 1
-    return (pS[m + 1] - pS[m]) / (pt[m + 1] - pt[m]) if pt[m + 1] > pt[m] else 0.0
-
-
-@njit
-def _next_node(t, pt):
-    """The first r-form node time clearly after ``t`` (round-off of a substep ending on a node
-    is skipped); the last node if none."""
-    eps = 1e-12 * (pt[NR] - pt[0])
-    for m in range(NR + 1):
-        if pt[m] > t + eps:
-            return pt[m]
-    return pt[NR]
-
-
-#: above this many living circles a vanishing circle's final approach is integrated on its own
-#: (O(NR) work, the other interfaces' aggregate linear in time; they follow with its S(t)
-#: interpolated on the r-form nodes) instead of with all circles (O(NR k) work per vanishing)
+#: up to this many living circles a vanishing circle's final approach (r-form) carries all
+#: circles; above, only those with a time scale S / |dS/dt| below Q_FAST times the vanishing
+#: one's, the others (slow) by their moments (``_rform``)
 K_COUPLED = 64
-NSLOT = 256  # circles on a decoupled final approach at once
+Q_FAST = 100.0
+
+
+@njit
+def _compact(act, na, cvan):
+    """Drop the vanished circles (``cvan >= 0``) from ``act[:na]`` keeping the order."""
+    n = 0
+    for q in range(na):
+        j = act[q]
+        if cvan[j] < 0.0:
+            act[n] = j
+            n += 1
+    return n
 
 
 @njit
@@ -834,185 +844,149 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
     closure's instantaneous g; a circle that vanishes gets ``S = 0`` and ``cvan = t0 + tv``.
     Returns g at the end.
 
-    Up to ``K_COUPLED`` living circles, a vanishing circle's final approach (r-form) carries
-    all circles along. Above, each circle about to vanish gets its own r-form with the other
-    interfaces' aggregate linear in time (O(NR) work), and then follows its r-form nodes
-    (S linear between them) while the others go on with RK4 substeps; any number of circles
-    can be on such a final approach at once (``NSLOT``)."""
+    RK4 substeps in S over the living circles (a compact list); a circle about to vanish is
+    taken to r = 0 by the r-form ``_rform``, which carries all circles up to ``K_COUPLED``
+    living ones and above only the fast ones (time scale < ``Q_FAST`` times the vanishing
+    circle's) plus the moments of the slow rest; the slow circles are then updated by
+    ``_slow_dr`` (third order in their displacement). For circles alone under the area
+    closure the total area is projected back after such a vanishing (a uniform normal
+    displacement, a correction of the order of that expansion's error)."""
     k = S.shape[0]
-    alive = cvan < 0.0
-    tried = np.zeros(k, np.bool_)
-    d = np.empty(k)
-    kk = np.empty((4, k))
-    Y = np.empty(k)
-    Sw = np.empty(k)
-    ka = np.zeros(4)
-    slot = np.full(k, -1, np.int64)  # slot of a circle on its decoupled final approach
-    psl = np.zeros(k)  # its prescribed slope
-    nos = np.full(k, -1, np.int64)  # no slots (the coupled path)
-    pt = np.empty((NSLOT, NR + 1))
-    pS = np.empty((NSLOT, NR + 1))
-    pj = np.full(NSLOT, -1, np.int64)  # circle in each slot
-    n_slot = 0
-    s = 0.0
-    Ap = Ap0
+    act = np.empty(k, np.int64)
+    na = 0
     smax = 0.0
-    n_alive = 0
     a_start = 0.0  # sum sign S: the circles-alone area invariant
     for j in range(k):
-        if alive[j]:
+        if cvan[j] < 0.0:
+            act[na] = j
+            na += 1
             smax = max(smax, S[j])
-            n_alive += 1
             a_start += csign[j] * S[j]
+    tried = np.zeros(k, np.bool_)
+    d = np.zeros(k)
+    kk = np.zeros((4, k))
+    Y = np.zeros(k)
+    Sw = np.zeros(k)
+    fi = np.empty(k, np.int64)
+    ka = np.zeros((4, NY))
+    ka4 = np.zeros(4)
+    mom = np.zeros(NMOM)
+    yend = np.zeros(NY)
+    s = 0.0
+    Ap = Ap0
     tiny = S_TINY * smax
     alone = lin == 0.0 and P0 == 0.0 and P1 == 0.0 and Kp == 0.0
     for _ in range(10000000):
         rem = dt - s
-        if rem <= 0.0:
+        if rem <= 0.0 or na == 0:
             break
         hmax = rem
-        for q in range(NSLOT):
-            j = pj[q]
-            if j >= 0:
-                S[j] = _node_S(s, pt[q], pS[q])
-                psl[j] = _node_slope(s, pt[q], pS[q])
-                hmax = min(hmax, pt[q, NR] - s)
-        g0, dA0 = _coupled_rates(S, csign, alive, Ap, s, target, lin, P0, P1, Kp, d, slot, psl)
+        _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d)
         v = -1
         tau_v = np.inf
         gone = False
-        new_slot = False
-        for j in range(k):
-            if not alive[j] or d[j] == 0.0 or slot[j] >= 0:
+        for q in range(na):
+            j = act[q]
+            if d[j] == 0.0:
                 continue
             if d[j] < 0.0 and S[j] <= tiny:
                 # below round-off (1e-15 of the largest area): gone now
-                alive[j] = False
                 cvan[j] = t0 + s + S[j] / (-d[j])
                 S[j] = 0.0
-                n_alive -= 1
                 gone = True
                 continue
             tau = S[j] / abs(d[j])
-            if d[j] < 0.0 and not tried[j] and tau < 2.0 * rem:
-                if n_alive <= K_COUPLED and n_slot == 0:
-                    if tau < tau_v:
-                        v = j
-                        tau_v = tau
-                elif n_slot < NSLOT:
-                    # decoupled final approach: the others' aggregate, linear in time
-                    A0 = 0.0
-                    A1 = 0.0
-                    num = Kp
-                    if lin > 0.0:
-                        A0 = Ap
-                        A1 = dA0
-                        for i in range(k):
-                            if alive[i] and i != j:
-                                A0 += np.pi * csign[i] * S[i]
-                                A1 += np.pi * csign[i] * d[i]
-                    else:
-                        A0 = P0 + P1 * s
-                        A1 = P1
-                        for i in range(k):
-                            if not alive[i]:
-                                continue
-                            if slot[i] >= 0:
-                                num -= np.pi * csign[i] * psl[i]
-                            elif i != j:
-                                num += 2.0 * np.pi * csign[i]
-                                if S[i] > 0.0:
-                                    ri = np.sqrt(S[i])
-                                    A0 += 2.0 * np.pi * ri
-                                    A1 += np.pi * d[i] / ri
-                            else:
-                                num += 2.0 * np.pi * csign[i]
-                    q = 0
-                    while pj[q] >= 0:
-                        q += 1
-                    tv = _single_rform(
-                        np.sqrt(S[j]), s, csign[j], A0, A1, num, target, lin, pt[q], pS[q]
-                    )
-                    tried[j] = True
-                    if tv >= 0.0 and tv <= rem:
-                        pj[q] = j
-                        slot[j] = q
-                        n_slot += 1
-                        new_slot = True
-                        break  # the rates change: re-evaluate before the next one
-                    continue
+            if d[j] < 0.0 and not tried[j] and tau < 2.0 * rem and tau < tau_v:
+                v = j
+                tau_v = tau
             hmax = min(hmax, CSUB * tau)
-        if gone or new_slot:
+        if gone:
+            na = _compact(act, na, cvan)
             continue
         if v >= 0:
-            tv, Apv = _coupled_rform(
-                S, csign, alive, Ap, s, v, target, lin, P0, P1, Kp, Sw, kk, Y, nos, psl
+            m = 0
+            for e in range(NMOM):
+                mom[e] = 0.0
+            for q in range(na):
+                j = act[q]
+                if j == v:
+                    continue
+                if na <= K_COUPLED or S[j] < Q_FAST * tau_v * abs(d[j]):
+                    fi[m] = j
+                    m += 1
+                else:
+                    rj = np.sqrt(S[j])
+                    uj = 1.0 / rj
+                    u2 = uj * uj
+                    mom[0] += csign[j]
+                    mom[1] += rj
+                    mom[2] += uj
+                    mom[3] += csign[j] * u2
+                    mom[4] += u2 * uj
+                    mom[5] += csign[j] * u2 * u2
+                    mom[6] += u2 * u2 * uj
+                    mom[7] += np.pi * csign[j] * S[j]
+            tv = _rform(
+                S, csign, v, fi, m, mom, Ap, s, target, lin, P0, P1, Kp, Sw, kk, Y, ka, yend
             )
             if tv >= 0.0 and tv <= rem:
-                for j in range(k):
+                n_slow = na - 1 - m
+                if n_slow > 0:  # (the same test as the selection above, before S changes)
+                    for q in range(na):
+                        j = act[q]
+                        if j != v and not (S[j] < Q_FAST * tau_v * abs(d[j])):
+                            rj = np.sqrt(S[j])
+                            rj += _slow_dr(
+                                rj, csign[j], tv, yend[2], yend[3], yend[4], yend[5], yend[6]
+                            )
+                            S[j] = rj * rj if rj > 0.0 else 0.0
+                for q in range(m):
+                    j = fi[q]
                     S[j] = Sw[j]
-                alive[v] = False
-                n_alive -= 1
+                S[v] = 0.0
                 cvan[v] = t0 + s + tv
-                Ap = Apv
+                Ap = yend[1]
                 s = s + tv
+                na = _compact(act, na, cvan)
+                if alone and n_slow > 0:
+                    a_now = 0.0
+                    rs = 0.0
+                    for q in range(na):
+                        j = act[q]
+                        a_now += csign[j] * S[j]
+                        if S[j] > 0.0:
+                            rs += np.sqrt(S[j])
+                    if rs > 0.0:
+                        dI = a_start - a_now
+                        for q in range(na):
+                            j = act[q]
+                            if S[j] > 0.0:
+                                S[j] += csign[j] * dI * np.sqrt(S[j]) / rs
                 continue
             tried[v] = True
             continue
         h = hmax
         for st in range(4):
             c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-            for j in range(k):
-                Y[j] = S[j] + c * h * kk[st - 1, j] if st > 0 else S[j]
-            for q in range(NSLOT):
-                j = pj[q]
-                if j >= 0:
-                    Y[j] = _node_S(s + c * h, pt[q], pS[q])
-                    psl[j] = _node_slope(s + c * h, pt[q], pS[q])
-            As = Ap + c * h * ka[st - 1] if st > 0 else Ap
-            _, ka[st] = _coupled_rates(
-                Y, csign, alive, As, s + c * h, target, lin, P0, P1, Kp, kk[st], slot, psl
+            if st == 0:
+                for q in range(na):
+                    j = act[q]
+                    Y[j] = S[j]
+                As = Ap
+            else:
+                for q in range(na):
+                    j = act[q]
+                    Y[j] = S[j] + c * h * kk[st - 1, j]
+                As = Ap + c * h * ka4[st - 1]
+            _, ka4[st] = _coupled_rates(
+                Y, csign, act, na, As, s + c * h, target, lin, P0, P1, Kp, kk[st]
             )
-        for j in range(k):
-            if alive[j] and slot[j] < 0:
-                S[j] += h * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
-        Ap += h * (ka[0] + 2.0 * ka[1] + 2.0 * ka[2] + ka[3]) / 6.0
-        s_old = s
+        for q in range(na):
+            j = act[q]
+            S[j] += h * (kk[0, j] + 2.0 * kk[1, j] + 2.0 * kk[2, j] + kk[3, j]) / 6.0
+        Ap += h * (ka4[0] + 2.0 * ka4[1] + 2.0 * ka4[2] + ka4[3]) / 6.0
         s = dt if h >= rem else s + h
-        ended = False
-        for q in range(NSLOT):
-            j = pj[q]
-            if j >= 0 and s_old + h >= pt[q, NR] - 1e-12 * (pt[q, NR] - pt[q, 0]):
-                S[j] = 0.0
-                alive[j] = False
-                n_alive -= 1
-                cvan[j] = t0 + pt[q, NR]
-                s = min(pt[q, NR], dt) if pt[q, NR] < s else s
-                slot[j] = -1
-                pj[q] = -1
-                n_slot -= 1
-                ended = True
-        if ended and alone:
-            # circles alone, area closure: the prescribed final approaches keep the total area
-            # only to the RK4 quadrature of their slopes; project back onto it (a uniform
-            # normal displacement of the free living circles)
-            a_now = 0.0
-            rs = 0.0
-            for j in range(k):
-                if alive[j]:
-                    a_now += csign[j] * S[j]
-                    if slot[j] < 0 and S[j] > 0.0:
-                        rs += np.sqrt(S[j])
-            if rs > 0.0:
-                dI = a_start - a_now
-                for j in range(k):
-                    if alive[j] and slot[j] < 0 and S[j] > 0.0:
-                        S[j] += csign[j] * dI * np.sqrt(S[j]) / rs
-    for q in range(NSLOT):  # pragma: no cover - a slot always ends within the step
-        j = pj[q]
-        if j >= 0:
-            S[j] = _node_S(dt, pt[q], pS[q])
-    return _closure_g(S, csign, alive, Ap, dt, target, lin, P0, P1, Kp, slot, psl)
+    return _closure_g(S, csign, act, na, Ap, dt, target, lin, P0, P1, Kp)
 
 
 @njit

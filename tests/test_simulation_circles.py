@@ -49,7 +49,9 @@ def test_single_circle_after_handoff_reservoir_default_settings():
     ref, _ = naive.circle_ode_vanish_times(circ["radii"] ** 2, [1], 10.0, "reservoir", target, lin)
     t_ode = reference.single_circle_vanish_time(p, float(circ["radii"][0]))
     assert ref[0] == pytest.approx(t_ode, rel=1e-9)  # the two references agree
-    sim = Simulation(g, p, closure="reservoir", spacing=1.0, topology=top, circles=circ)
+    sim = Simulation(
+        g, p, closure="reservoir", spacing=1.0, topology=top, circles=circ, model="polygons"
+    )
     res = sim.run(1.5 * ref[0])
     tv = _vanish_times(res.events)
     assert list(tv) == [int(circ["ids"][0])]
@@ -75,7 +77,9 @@ def test_forty_circles_default_settings(closure):
     circ = {"centers": rng.uniform(0, L, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
     target, lin = _reservoir(p)
     ref, _ = naive.circle_ode_vanish_times(R0**2, sign, 80.0, closure, target, lin)
-    sim = Simulation(FrontState.empty(L), p, closure=closure, spacing=0.5, circles=circ)
+    sim = Simulation(
+        FrontState.empty(L), p, closure=closure, spacing=0.5, circles=circ, model="polygons"
+    )
     res = sim.run(80.0)
     assert res.success
     tv = _vanish_times(sim.event_log)
@@ -117,7 +121,7 @@ def test_circle_beside_polygon_cluster(closure):
         if closure == "area":
             # the polygon as a circle of its own perimeter: P = kap 2 pi R, same total turning
             ref_k = _two_circle_area_ref(S0, kap)
-        sim = Simulation(fr, p, closure=closure, spacing=h, circles=circ)
+        sim = Simulation(fr, p, closure=closure, spacing=h, circles=circ, model="polygons")
         res = sim.run(1.3 * ref[1])
         tv = _vanish_times(res.events)[7]
         errs[h] = abs(tv / ref[1] - 1.0)
@@ -165,7 +169,7 @@ def test_closure_exact_every_step_with_polygons_and_vanishings(closure):
     ]
     f = FrontState.from_curves(loops, L)
     p = Params(n_star=0.2, C=0.3125, eps=f.precipitate_area() / L**2 + 0.03, L=L)
-    sim = Simulation(f, p, closure=closure, spacing=1.0, topology=Topology())
+    sim = Simulation(f, p, closure=closure, spacing=1.0, topology=Topology(), model="polygons")
     vals = []
 
     def cons(m):
@@ -226,7 +230,7 @@ def test_restart_bit_for_bit_through_vanishings():
     fr, p, circ = _beside_polygon(1.0, "area")
     circ = {"centers": [[10.0, 10.0], [80.0, 20.0], [20.0, 80.0]], "radii": [1.4, 2.0, 2.5],
             "ids": [7, 8, 9], "sign": [1, 1, 1]}  # fmt: skip
-    opts = dict(closure="area", spacing=1.0)
+    opts = dict(closure="area", spacing=1.0, model="polygons")
     sim = Simulation(fr, p, topology=Topology(), circles=circ, **opts)
     saved = {}
     grab = CallbackTracker(lambda m, t: saved.update(m.snapshot_arrays()), [1.5])
@@ -248,18 +252,8 @@ def test_circle_scheme_validated():
         st.advance(0.1, 1, target=0.0, lin=0.0, circle_scheme=2, **KW)
 
 
-@pytest.mark.parametrize("closure", ["area", "reservoir"])
-def test_many_circles_decoupled_final_approach(closure):
-    """Above K_COUPLED (64) living circles each final approach is integrated on its own (the
-    others' aggregate linear in time) and several can run at once: 100 circles against DOP853
-    (measured 1.4e-5 area, 1.5e-7 reservoir: a final approach does not see the jump of g when
-    another circle vanishes during it; the coupled path below 64 circles: 1e-8); closure exact
-    (area: projected back after each decoupled vanishing)."""
-    from sharpfront._stepper_kernels import K_COUPLED
-
-    rng = np.random.default_rng(3)
-    k, Lb = 100, 150.0
-    assert k > K_COUPLED
+def _many_circles(k, closure, Lb, seed=3):
+    rng = np.random.default_rng(seed)
     R0 = rng.uniform(2.0, 6.0, k)
     sign = np.ones(k, np.int64)
     eps = 0.3
@@ -268,15 +262,72 @@ def test_many_circles_decoupled_final_approach(closure):
         eps = 0.02 + np.pi * np.sum(sign * R0**2) / Lb**2
     p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
     circ = {"centers": rng.uniform(0, Lb, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
+    return R0, sign, p, circ
+
+
+@pytest.mark.parametrize(
+    "closure, k, t_end, dt",
+    [("area", 100, 30.0, None), ("reservoir", 100, 30.0, None),
+     ("area", 600, 20.0, None), ("reservoir", 600, 20.0, None), ("area", 600, 20.0, 2.0)],
+)  # fmt: skip
+def test_many_circles_final_approach(closure, k, t_end, dt):
+    """Above K_COUPLED (64) living circles a final approach carries only the fast circles
+    (time scale < Q_FAST times the vanishing one's) and the slow rest by moments (third order
+    in their displacement): every vanishing time against DOP853 within 1e-6 at default
+    settings (measured at 100 circles 7.5e-9 area / 4.9e-9 reservoir, at 1000 1.8e-8 /
+    8.4e-9; the second session's decoupled final approaches: 1.4e-5 / 1.5e-7), and with
+    dt = 2 (tens of vanishings in one step); closure exact throughout."""
+    from naive_topology_circles import vanish_times_min_event
+
+    from sharpfront._stepper_kernels import K_COUPLED
+
+    Lb = 15.0 * math.sqrt(k)
+    R0, sign, p, circ = _many_circles(k, closure, Lb)
+    assert k > K_COUPLED
     target, lin = _reservoir(p)
-    ref, _ = naive.circle_ode_vanish_times(R0**2, sign, 30.0, closure, target, lin)
-    sim = Simulation(FrontState.empty(Lb), p, closure=closure, spacing=0.5, circles=circ)
-    res = sim.run(30.0)
+    ref = vanish_times_min_event(R0**2, sign, t_end, closure, target, lin)
+    kw = {} if dt is None else {"dt": dt}
+    sim = Simulation(
+        FrontState.empty(Lb), p, closure=closure, spacing=0.5, circles=circ, model="polygons", **kw
+    )
+    res = sim.run(t_end)
     tv = _vanish_times(sim.event_log)
-    assert set(tv) == set(ref) and len(tv) >= 30
+    assert set(tv) == set(ref) and len(tv) >= 0.4 * k
+    if dt is not None:  # many vanishings inside one step
+        steps = np.floor(np.array(list(tv.values())) / dt)
+        assert np.max(np.unique(steps, return_counts=True)[1]) >= 20
     err = max(abs(tv[i] / ref[i] - 1.0) for i in tv)
-    assert err <= (3e-5 if closure == "area" else 1e-6), err
+    assert err <= 1e-6, err
     if closure == "area":
         assert np.max(np.abs(res.area / res.area[0] - 1.0)) <= 1e-13
     else:
         assert np.max(np.abs((res.area / p.box_area + res.ng) / p.eps - 1.0)) <= 1e-12
+
+
+@pytest.mark.parametrize("sg", [1.0, -1.0])
+def test_slow_circle_expansion_against_dop853(sg):
+    """``_slow_dr`` (a slow circle's displacement over a final approach, third order) against
+    DOP853 under a varying g(t): the error falls as tau^4 (relative 2.9e-9 / 4.4e-8 for a
+    cluster / hole of radius 2 at tau = 0.05, i.e. tau |v| / r ~ 1/160 / 1/50), and its sum
+    over circles (``_slow_sum_r``) is the sum of the parts."""
+    from naive_topology_circles import radius_under_g
+
+    from sharpfront._stepper_kernels import _slow_dr, _slow_sum_r
+
+    def g(t):
+        return 0.25 + 0.3 * np.sin(3.0 * t)
+
+    errs = []
+    for tau in (0.2, 0.1, 0.05):
+        r, G, G1, G2, H, J = radius_under_g(2.0, sg, g, tau)
+        dr = _slow_dr(2.0, sg, tau, G, G1, G2, H, J)
+        errs.append(abs(2.0 + dr - r) / 2.0)
+    assert errs[2] <= (6e-9 if sg > 0 else 1e-7)
+    assert errs[0] / errs[1] >= 10.0 and errs[1] / errs[2] >= 10.0  # ~ 16: fourth order
+    rs = np.array([1.5, 3.0, 7.0])
+    sgs = np.array([1.0, -1.0, 1.0])
+    ints = (0.3, 0.04, 0.003, 0.02, 0.001)
+    mom = np.array([sgs.sum(), rs.sum(), np.sum(1 / rs), np.sum(sgs / rs**2), np.sum(rs**-3.0),
+                    np.sum(sgs / rs**4), np.sum(rs**-5.0), np.pi * np.sum(sgs * rs**2)])  # fmt: skip
+    want = sum(r0 + _slow_dr(r0, s0, 0.2, *ints) for r0, s0 in zip(rs, sgs))
+    assert _slow_sum_r(mom, 0.2, *ints) == pytest.approx(want, rel=1e-14)

@@ -40,7 +40,7 @@ def test_escape_time_matches_ode_at_gap_d_by_default():
 
     t_d = brentq(lambda t: gap(t) - h, 0.0, sol.t_event, xtol=1e-12)
     f = scenes.cluster_with_hole(p.L, R0, r0, offset=(off, 0.0), spacing=h)
-    sim = Simulation(f, p, closure="reservoir", spacing=h, topology=Topology())
+    sim = Simulation(f, p, closure="reservoir", spacing=h, topology=Topology(), model="polygons")
     assert sim.run(52.0).success
     k = sim.event_log.kind.index("hole_escape")
     g = float(sim.event_log.info[k].split("gap=")[1].split()[0])

@@ -71,7 +71,7 @@ def _dynamics(seed, h=1.0, t_end=300.0):
     closure = "area" if rng.uniform() < 0.5 else "reservoir"
     eps = min(0.9, A / Lb**2 + 0.05 + rng.uniform(0.0, 0.15))
     p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
-    sim = Simulation(f, p, closure=closure, spacing=h, topology=top, circles=circ)
+    sim = Simulation(f, p, closure=closure, spacing=h, topology=top, circles=circ, model="polygons")
     r = sim.run(t_end)
     if r.status != "finished":
         return f"status {r.status}: {r.message}", r.events.kind

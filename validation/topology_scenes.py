@@ -31,7 +31,15 @@ def _run(front, params, closure, spacing, t_end, snaps=(), circles=None, **topo)
     from sharpfront.topology import Topology
 
     top = Topology(validate=True, **topo)
-    sim = Simulation(front, params, closure=closure, spacing=spacing, topology=top, circles=circles)
+    sim = Simulation(
+        front,
+        params,
+        closure=closure,
+        spacing=spacing,
+        topology=top,
+        circles=circles,
+        model="polygons",
+    )
     t0 = time.perf_counter()
     res = sim.run(t_end, snapshot_times=sorted(set(snaps) | {t_end}) if snaps else None)
     wall = time.perf_counter() - t0
