@@ -3,6 +3,8 @@
 * :func:`_shape_errors` — per closed loop: signed area, centroid, and the exact area of the
   intersection of the polygon with the equal-area disc centred at the centroid (sum over the
   edges of the signed area of triangle (centre, p_i, p_{i+1}) intersected with the disc).
+* :func:`_gap_targets` — the target arrays of :func:`_boundary_gaps` (circles, then one
+  segment per marker) in one pass.
 * :func:`_boundary_gaps` — for query circles, the smallest distance between the query circle's
   boundary and any other interface (circles and polygon segments, minimum image on the torus),
   found with a uniform cell list; also the smallest *effective* gap, the distance less the
@@ -252,3 +254,54 @@ def _boundary_gaps(
         partner[q] = bi
         egap[q] = ebest
         epartner[q] = ebi
+
+
+@njit
+def _gap_targets(
+    cx, cy, cr, cgas, cprec, cids, P, offsets, shift, pgas, pprec, pids, L,
+    tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, tid,
+):  # fmt: skip
+    r"""Fill the target arrays of :func:`_boundary_gaps` (size ``k + M``): the ``k`` circles
+    first (centres ``(cx, cy)``, radii ``cr``, speeds ``cgas``/``cprec``, ids ``cids``; owner
+    code ``-1 - j``), then one segment per marker of the curves ``P`` (M, 2) / ``offsets``
+    (n + 1,) (segment ``i`` from ``P[i]`` to the next marker of its curve, the last one shifted
+    by ``shift[c]`` = ``L * winding[c]``): midpoint wrapped into ``[0, L)``, half-length, half-
+    vector, owner code ``c``, the curve's speeds ``pgas[c]``/``pprec[c]`` and id ``pids[c]``."""
+    k = cx.size
+    for j in range(k):
+        tx[j] = cx[j] % L
+        ty[j] = cy[j] % L
+        te[j] = cr[j]
+        tkind[j] = 0
+        tdx[j] = 0.0
+        tdy[j] = 0.0
+        town[j] = -1 - j
+        tgas[j] = cgas[j]
+        tprec[j] = cprec[j]
+        tid[j] = cids[j]
+    n = offsets.size - 1
+    for c in range(n):
+        a = offsets[c]
+        b = offsets[c + 1]
+        for i in range(a, b):
+            px = P[i, 0]
+            py = P[i, 1]
+            if i + 1 < b:
+                qx = P[i + 1, 0]
+                qy = P[i + 1, 1]
+            else:
+                qx = P[a, 0] + shift[c, 0]
+                qy = P[a, 1] + shift[c, 1]
+            hx = 0.5 * (qx - px)
+            hy = 0.5 * (qy - py)
+            t = k + i
+            tx[t] = (0.5 * (px + qx)) % L
+            ty[t] = (0.5 * (py + qy)) % L
+            te[t] = math.hypot(hx, hy)
+            tkind[t] = 1
+            tdx[t] = hx
+            tdy[t] = hy
+            town[t] = c
+            tgas[t] = pgas[c]
+            tprec[t] = pprec[c]
+            tid[t] = pids[c]

@@ -51,7 +51,9 @@ __all__ = [
     "closing_speeds",
     "demote_curves",
     "promote_circles",
+    "resolve_model",
     "shape_errors",
+    "shape_floor",
 ]
 
 #: The allowed values of ``model``.
@@ -112,6 +114,25 @@ def shape_errors(front: FrontState) -> dict[str, np.ndarray]:
     shift = np.ascontiguousarray(front.L * front.winding.astype(np.float64))
     _shape_errors(front.points, front.offsets, shift, area, cen, rad, inter, err)
     return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
+
+
+def shape_floor(m) -> np.ndarray:
+    r"""Shape error of the equal-area regular m-gon against its disc (the discretisation floor).
+
+    Parameters
+    ----------
+    m : array_like of int, shape (n,)
+        Marker counts, ``>= 3``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        :math:`e_{floor} = 4\pi^2/(9\sqrt3\,m^2)` (leading order; 0.0025 at m = 32).
+    """
+    m = np.asarray(m, dtype=np.float64)
+    if not np.all(m >= 3):
+        raise ValueError("m must be marker counts >= 3")
+    return 4.0 * math.pi**2 / (9.0 * math.sqrt(3.0) * m * m)
 
 
 def circle_polygon(center, radius, spacing, sign=1, n_min=8) -> np.ndarray:
@@ -196,7 +217,7 @@ def boundary_gaps(
     precipitate for a hole, sign -1): the smallest gap the pair can have after ``w`` if no
     interface moves faster than its speed; ``effective_partner`` (q,) — its id.
     """
-    from ._hybrid_kernels import _boundary_gaps
+    from ._hybrid_kernels import _boundary_gaps, _gap_targets
 
     if not isinstance(front, FrontState):
         raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
@@ -214,39 +235,32 @@ def boundary_gaps(
     w = _real("horizon", horizon, "horizon >= 0")
     if not w >= 0:
         raise ValueError(f"horizon = {horizon!r}; allowed range: horizon >= 0")
-    # segment targets
+    # targets: the circles, then one segment per marker (compiled assembly)
     P = front.points
-    off = front.offsets
     n = front.n_curves
     M = P.shape[0]
-    if M:
-        nxt = np.arange(1, M + 1)
-        nxt[off[1:] - 1] = off[:-1]
-        Q = P[nxt].copy()
-        sizes = np.diff(off)
-        cur = np.repeat(np.arange(n), sizes)
-        last = off[1:] - 1
-        Q[last] += front.L * front.winding
-        mid = 0.5 * (P + Q)
-        half = 0.5 * (Q - P)
-    else:
-        cur = np.zeros(0, np.int64)
-        mid = np.zeros((0, 2))
-        half = np.zeros((0, 2))
     sp = {} if speeds is None else speeds
     cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
     pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
-    tx = np.concatenate([cc[:, 0], mid[:, 0]]) % L
-    ty = np.concatenate([cc[:, 1], mid[:, 1]]) % L
-    te = np.concatenate([cr, np.hypot(half[:, 0], half[:, 1])])
-    tkind = np.concatenate([np.zeros(k, np.int64), np.ones(M, np.int64)])
-    tdx = np.concatenate([np.zeros(k), half[:, 0]])
-    tdy = np.concatenate([np.zeros(k), half[:, 1]])
-    tgas = np.concatenate([cu[:, 0], pu[cur, 0]])
-    tprec = np.concatenate([cu[:, 1], pu[cur, 1]])
-    # owner codes: curve c -> c, circle j -> -1 - j
-    town = np.concatenate([-1 - np.arange(k, dtype=np.int64), cur.astype(np.int64)])
-    tid = np.concatenate([cids, front.ids[cur] if M else np.zeros(0, np.int64)])
+    nt = k + M
+    tx, ty, te, tdx, tdy, tgas, tprec = (np.empty(nt) for _ in range(7))
+    tkind, town, tid = (np.empty(nt, np.int64) for _ in range(3))
+    _gap_targets(
+        np.ascontiguousarray(cc[:, 0]),
+        np.ascontiguousarray(cc[:, 1]),
+        np.ascontiguousarray(cr),
+        np.ascontiguousarray(cu[:, 0]),
+        np.ascontiguousarray(cu[:, 1]),
+        np.ascontiguousarray(cids),
+        P,
+        front.offsets,
+        np.ascontiguousarray(L * front.winding.astype(np.float64)),
+        np.ascontiguousarray(pu[:, 0]),
+        np.ascontiguousarray(pu[:, 1]),
+        np.ascontiguousarray(front.ids, dtype=np.int64),
+        float(L),
+        tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, tid,
+    )  # fmt: skip
     if queries is None:
         qc, qr, qown, qsign = cc, cr, -1 - np.arange(k, dtype=np.int64), csign
         qdef = cu[np.arange(k), (qsign < 0).astype(np.int64)] if k else np.zeros(0)
@@ -518,6 +532,21 @@ class ModelSwitcher(Tracker):
     protect : sequence of int
         Curve ids never demoted (clusters a scene wants kept as polygons, e.g. an imposed
         perturbation that decays below the tolerance).
+    keep_shaped : float or None
+        A scene that *imposes* a shape asks for polygons: every closed loop present at the
+        switcher's first check (of a fresh run, not a restart) whose shape error exceeds
+        ``keep_shaped`` times the discretisation floor of its marker count m,
+        :math:`e_{floor}(m) = 4\pi^2/(9\sqrt3\,m^2)` (:func:`shape_floor`), is never demoted
+        while it keeps its id (an imposed Fourier mode, an ellipse, a flower, a contour); a
+        merger's product has a new id and may be demoted once round. A loop built as a regular
+        polygon (``scenes.circle``, ``random_circles``, ...) sits at the floor and is not kept.
+        ``>= 1``, default 3 (a mode-2 amplitude of 0.1 % of R on R = 20 at h = 1 is 8 floors);
+        None: off (all loops may be demoted, e.g. the many irregular clusters of a continuum
+        contour whose shapes are not the point).
+    demote_holes : bool
+        Whether hole rims (clockwise loops) may be demoted to hole circles (default False:
+        a hole's fate — opening, escape through the rim, closing — is a shape event, so holes
+        stay polygons; hole circles passed in are still promoted before contact).
 
     Attributes
     ----------
@@ -545,6 +574,8 @@ class ModelSwitcher(Tracker):
         demote: bool = True,
         promote: bool = True,
         protect=(),
+        keep_shaped: float | None = 3.0,
+        demote_holes: bool = False,
     ):
         tol = _real("tolerance", tolerance, "0 <= tolerance < 2")
         if not 0.0 <= tol < 2.0:
@@ -567,15 +598,26 @@ class ModelSwitcher(Tracker):
             if min_promote_radius is None
             else _positive("min_promote_radius", min_promote_radius)
         )
-        for name, v in (("demote", demote), ("promote", promote)):
+        for name, v in (("demote", demote), ("promote", promote), ("demote_holes", demote_holes)):
             if not isinstance(v, (bool, np.bool_)):
                 raise TypeError(f"{name} must be a bool, got {type(v).__name__}")
         self.demote = bool(demote)
         self.promote = bool(promote)
+        self.demote_holes = bool(demote_holes)
         try:
             self.protect = frozenset(int(i) for i in protect)
         except (TypeError, ValueError) as exc:
             raise TypeError(f"protect must be a sequence of int ids, got {protect!r}") from exc
+        if keep_shaped is None:
+            self.keep_shaped = None
+        else:
+            ks = _real("keep_shaped", keep_shaped, "keep_shaped >= 1 or None")
+            if not ks >= 1.0:
+                raise ValueError(
+                    f"keep_shaped = {keep_shaped!r}; allowed range: keep_shaped >= 1 or None"
+                )
+            self.keep_shaped = ks
+        self._shaped = None  # ids kept by keep_shaped (None: not decided yet)
         self.interrupts = _Adaptive(self)
         self._next_check = None  # time of the next scheduled check (None: none yet)
         self._f_range = None  # (f_lo, f_hi) assumed at the last check
@@ -590,7 +632,8 @@ class ModelSwitcher(Tracker):
         return (
             f"ModelSwitcher(tolerance={self.tolerance!r}, margin={self.margin!r}, "
             f"check_every={self.check_every!r}, margin_factor={self.margin_factor!r}, "
-            f"hysteresis={self.hysteresis!r}, safety={self.safety!r}, f_slack={self.f_slack!r})"
+            f"hysteresis={self.hysteresis!r}, safety={self.safety!r}, f_slack={self.f_slack!r}, "
+            f"keep_shaped={self.keep_shaped!r}, demote_holes={self.demote_holes!r})"
         )
 
     def resolved_margin(self, spacing: float) -> float:
@@ -603,10 +646,13 @@ class ModelSwitcher(Tracker):
         scheduled check (NaN when none) and the ``f`` range assumed at the last check."""
         fl, fh = self._f_range if self._f_range is not None else (math.nan, math.nan)
         nc = math.nan if self._next_check is None else float(self._next_check)
-        return {
+        out = {
             "switcher_next_check": np.float64(nc),
             "switcher_f_range": np.array([fl, fh], np.float64),
         }
+        if self._shaped is not None:
+            out["switcher_shaped"] = np.array(sorted(self._shaped), np.int64)
+        return out
 
     def restore_state(self, arrays) -> None:
         """Continue the schedule stored by :meth:`state_arrays` (keys missing: start afresh)."""
@@ -616,6 +662,11 @@ class ModelSwitcher(Tracker):
         if "switcher_f_range" in arrays:
             fl, fh = (float(x) for x in np.asarray(arrays["switcher_f_range"]).reshape(2))
             self._f_range = None if math.isnan(fl) else (fl, fh)
+        if "switcher_shaped" in arrays:
+            self._shaped = frozenset(int(i) for i in np.asarray(arrays["switcher_shaped"]))
+        elif "switcher_next_check" in arrays:
+            # a snapshot from before keep_shaped: the first check is long past
+            self._shaped = frozenset()
 
     # ------------------------------------------------------------------ tracker protocol
     def initialize(self, model) -> float:
@@ -714,11 +765,22 @@ class ModelSwitcher(Tracker):
                 if due.size:
                     promoted = promote_circles(sim, due, gaps=g["gap"][due])
                     sp = closing_speeds(sim, self.f_slack)
+        se = None
+        if self._shaped is None:
+            # the first check of a fresh run: loops whose shape the scene imposed stay polygons
+            self._shaped = frozenset()
+            if self.keep_shaped is not None and sim.state.X.shape[0]:
+                fr = sim.front
+                se = shape_errors(fr)
+                m = np.diff(fr.offsets)
+                lim = self.keep_shaped * shape_floor(m)
+                self._shaped = frozenset(int(i) for i in fr.ids[se["error"] > lim])
         if self.demote and sim.state.X.shape[0]:
             fr = sim.front
-            se = shape_errors(fr)
-            cand = np.flatnonzero(se["error"] <= self.tolerance)
-            blocked = set(promoted) | self.protect
+            se = shape_errors(fr) if se is None else se
+            ok_kind = se["area"] > 0 if not self.demote_holes else np.ones(se["area"].size, bool)
+            cand = np.flatnonzero((se["error"] <= self.tolerance) & ok_kind)
+            blocked = set(promoted) | self.protect | self._shaped
             if blocked:
                 cand = cand[~np.isin(fr.ids[cand], list(blocked))]
             if cand.size:
@@ -745,6 +807,18 @@ class ModelSwitcher(Tracker):
             self._f_range = (sp["f_lo"], sp["f_hi"])
         self.check_time += time.perf_counter() - w0
         return promoted, demoted
+
+
+def resolve_model(model, topology=None, switcher=None) -> str:
+    """The model a :class:`~sharpfront.Simulation` runs: ``model`` itself when given (one of
+    :data:`MODELS`), else the default — ``"auto"`` where it is safe, i.e. with a topology hook
+    (mergers are what needs polygons; without a hook a promoted circle would stop the run at
+    its first contact) or an explicit ``switcher``; otherwise ``"polygons"``."""
+    if model is None:
+        return "auto" if (topology is not None or switcher is not None) else "polygons"
+    if not isinstance(model, str) or model not in MODELS:
+        raise ValueError(f"model = {model!r}; allowed values: 'polygons', 'circles', 'auto'")
+    return model
 
 
 def attach_model(sim, model: str = "polygons", switcher=None, restored: bool = False):

@@ -251,6 +251,12 @@ def _model_options(scene: dict, kind: str) -> dict:
     opts = {"closure": m["closure"], "spacing": m["spacing"], "dt": m["dt"]}
     opts["topology"] = _make_topology(scene)
     opts["model"] = simulation_model(scene)  # per-cluster switching where safe (hybrid.md)
+    if opts["model"] == "auto":
+        from .hybrid import ModelSwitcher
+
+        # a contour's clusters are irregular from the start and their shapes are not the
+        # point: keep_shaped off (docs/hybrid.md, "Where auto is the default")
+        opts["switcher"] = ModelSwitcher(keep_shaped=None)
     return opts
 
 
@@ -444,6 +450,8 @@ def run_scene(
         "machine": _machine(),
         "seed": scene["run"]["seed"],
         "model": kind,
+        # per-cluster switching (docs/hybrid.md): "auto" or "polygons" for a Simulation
+        "switching": getattr(model, "model", None),
         "closure": scene["model"]["closure"],
         "topology": kind == "polygons" and _model_options(scene, kind)["topology"] is not None,
         "params": dataclasses.asdict(params),

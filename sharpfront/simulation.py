@@ -203,11 +203,19 @@ class Simulation:
         What to do with a small loop when ``topology`` is None: stop, or replace it by the
         signed circle of the same area (logged as ``"demote"``; needs an isoperimetric ratio
         :math:`4\pi|a|/P^2 \ge 0.9`, else the run stops).
-    model : {"polygons", "circles", "auto"}
+    model : {"polygons", "circles", "auto"}, optional
         Which model each cluster uses (:mod:`sharpfront.hybrid`): ``"polygons"``: no switching
         (circles passed in stay circles); ``"circles"`` demotes every closed loop to its equal-area
         circle (no coalescence afterwards); ``"auto"`` switches per cluster between chunks
-        with ``switcher``. Default ``"polygons"`` (the behaviour without switching).
+        with ``switcher``. Default (None): ``"auto"`` where it is safe — with a ``topology``
+        hook (or a ``switcher`` given) — else ``"polygons"`` (without a hook nothing can merge,
+        and a promoted circle would stop the run at its first contact). Under ``"auto"`` round,
+        isolated clusters are circles and whatever needs shape stays or becomes a polygon (a
+        near neighbour, a merger, a loop holding another, a hole rim, a loop whose initial
+        shape was imposed: ``ModelSwitcher.keep_shaped``); docs/hybrid.md gives what it costs
+        in accuracy. Pass ``"polygons"`` where the polygons' own accuracy on round shapes is
+        the point (a circle against its ODE, convergence studies). ``self.model`` holds the
+        resolved name.
     switcher : sharpfront.hybrid.ModelSwitcher, optional
         The ``"auto"`` policy (default ``ModelSwitcher()``); runs as the first tracker.
     vanish : {"ode", "exact", "step"}
@@ -247,13 +255,14 @@ class Simulation:
         ratio_max: float = 2.0,
         vanish_radius: float | None = None,
         small_loops: str = "stop",
-        model: str = "polygons",
+        model: str | None = None,
         switcher=None,
         vanish: str = "ode",
         _restore: dict | None = None,
     ):
         from .geometry import segment_intersections
         from .hybrid import attach_model as _attach_model
+        from .hybrid import resolve_model as _resolve_model
 
         if not isinstance(front, FrontState):
             raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
@@ -333,7 +342,8 @@ class Simulation:
         )
         if _restore is not None:
             self._restore_state(_restore)
-            self.model, self.switcher = model, _attach_model(self, model, switcher, True)
+            self.model = _resolve_model(model, topology, switcher)
+            self.switcher = _attach_model(self, self.model, switcher, True)
             if self.switcher is not None:
                 self.switcher.restore_state(_restore)
             return
@@ -344,7 +354,8 @@ class Simulation:
         self._A_target = raw + self._kA * self.params.box_area
         self._f = self._initial_f()
         # model switching (sharpfront.hybrid): start-of-run conversions, the "auto" switcher
-        self.model, self.switcher = model, _attach_model(self, model, switcher, False)
+        self.model = _resolve_model(model, topology, switcher)
+        self.switcher = _attach_model(self, self.model, switcher, False)
         if len(self.event_log):
             self._f = self._initial_f()
 

@@ -235,8 +235,16 @@ def test_circles_model_demotes_every_loop_and_auto_default():
     assert sim.event_log.count("demote") == 2 and sim.switcher is None
     sim2 = Simulation(fr, P, spacing=1.0, model="auto")
     assert isinstance(sim2.switcher, ModelSwitcher)
+    # the default: "auto" with a topology hook (or a switcher), "polygons" without
     sim3 = Simulation(fr, P, spacing=1.0)
     assert sim3.model == "polygons" and sim3.switcher is None and len(sim3.event_log) == 0
+    sim4 = Simulation(fr, P, spacing=1.0, topology=Topology())
+    assert sim4.model == "auto" and isinstance(sim4.switcher, ModelSwitcher)
+    sw = ModelSwitcher()
+    sim5 = Simulation(fr, P, spacing=1.0, switcher=sw)
+    assert sim5.model == "auto" and sim5.switcher is sw
+    sim6 = Simulation(fr, P, spacing=1.0, topology=Topology(), model="polygons")
+    assert sim6.model == "polygons" and sim6.switcher is None
 
 
 def _demotion_threshold(sw, sim):
@@ -280,10 +288,13 @@ def test_no_demotion_when_a_neighbour_is_within_the_margin():
         sim = Simulation(fr, P, spacing=1.0, topology=Topology(), circles=circ)
         promoted, demoted = sw.check(sim)
         assert len(promoted) == expect and demoted == []
-    # a cluster holding a hole is not demoted (the round hole, far from the rim, is)
+    # a cluster holding a hole is not demoted; the round hole, far from the rim, only with
+    # demote_holes=True (by default hole rims stay polygons)
     fr = scenes.cluster_with_hole(P.L, 15.0, 4.0, spacing=1.0)
     sim = Simulation(fr, P, spacing=1.0, topology=Topology())
-    _, demoted = sw.check(sim)
+    assert sw.check(sim) == ([], [])
+    swh = ModelSwitcher(tolerance=0.02, margin=2.0, hysteresis=2.0, demote_holes=True)
+    _, demoted = swh.check(sim)
     assert len(demoted) == 1
     assert sim.circles["sign"].tolist() == [-1] and sim.front.n_curves == 1
     # the next check comes after safety * margin / v, capped by check_every
@@ -567,3 +578,52 @@ def test_scene_auto_runs_hybrid_and_resumes_bitwise(tmp_path):
         run_scene(scene, out_dir=tmp_path / "b", progress=False, trackers=[Crash(270.0)])
     resume(tmp_path / "b", progress=False)
     assert_same_folders(tmp_path / "a", tmp_path / "b")
+
+
+def _shaped_scene():
+    """A circle carrying an imposed mode-3 perturbation (amplitude 2.5 % of R: shape error
+    ~0.03, below the tolerance, ~60 floors), a plain round circle, and a cluster holding a
+    round hole, all far apart."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=200.0)
+    parts = [
+        scenes.circle_mode(p.L, 12.0, 3, 0.3, center=(50.0, 50.0), spacing=1.0),
+        scenes.circles(p.L, [(150.0, 150.0)], [10.0], spacing=1.0),
+        scenes.cluster_with_hole(p.L, 15.0, 5.0, center=(50.0, 150.0), spacing=1.0),
+    ]
+    curves = [f.curve(c) for f in parts for c in range(f.n_curves)]
+    return p, FrontState.from_curves(curves, p.L)
+
+
+def test_default_auto_keeps_imposed_shapes_and_holes_as_polygons():
+    """The default ("auto" with a hook): the imposed perturbation and the hole rim stay
+    polygons, the round circle becomes a circle; with keep_shaped=None and demote_holes=True
+    all three round-enough loops are demoted. The kept ids travel in the snapshot."""
+    p, fr = _shaped_scene()
+    se = shape_errors(fr)
+    m = np.diff(fr.offsets)
+    floor = 4 * math.pi**2 / (9 * math.sqrt(3) * m**2)
+    assert 0.01 < se["error"][0] < 0.2 and se["error"][0] > 10 * floor[0]
+    assert np.all(se["error"][1:] < 1.5 * floor[1:])  # the regular polygons sit at the floor
+    sim = Simulation(fr, p, spacing=1.0, topology=Topology())
+    assert sim.model == "auto"
+    snap = _Snapshot([2.0])
+    assert sim.run(4.0, trackers=[snap]).success
+    ids = fr.ids
+    assert sorted(sim.front.ids.tolist()) == sorted([ids[0], ids[2], ids[3]])
+    assert sim.circles["ids"].tolist() == [ids[1]]
+    assert snap.arrays[2.0]["switcher_shaped"].tolist() == [ids[0]]
+    sim2 = Simulation.from_snapshot_arrays(snap.arrays[2.0], p, topology=Topology())
+    assert sim2.model == "auto" and sim2.switcher._shaped == frozenset([int(ids[0])])
+    sim2.run(4.0)
+    for k, v in sim.snapshot_arrays().items():
+        np.testing.assert_array_equal(v, sim2.snapshot_arrays()[k], err_msg=k)
+    # everything round enough demoted when asked
+    sw = ModelSwitcher(keep_shaped=None, demote_holes=True)
+    sim3 = Simulation(fr, p, spacing=1.0, topology=Topology(), switcher=sw)
+    assert sim3.run(1.0).success
+    assert sim3.front.ids.tolist() == [ids[2]]  # the rim holds the hole circle: a polygon
+    assert sorted(sim3.circles["sign"].tolist()) == [-1, 1, 1]
+    with pytest.raises(ValueError, match="keep_shaped"):
+        ModelSwitcher(keep_shaped=0.5)
+    with pytest.raises(TypeError, match="demote_holes"):
+        ModelSwitcher(demote_holes=1)

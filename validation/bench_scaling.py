@@ -202,7 +202,7 @@ def simulation_cost(front: FrontState, n_steps: int) -> dict:
     from sharpfront.topology import Topology
 
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=front.L)
-    sim = Simulation(front, p, closure="area", spacing=H, topology=Topology())
+    sim = Simulation(front, p, closure="area", spacing=H, topology=Topology(), model="polygons")
     dt = sim.dt
     sim.run(2 * dt)  # warm-up
     s0 = sim.step_count
@@ -235,7 +235,7 @@ _STARTUP = textwrap.dedent(
     t_import = time.perf_counter() - t0
     p = Params(n_star=0.2, C=0.3125, eps=0.3, L=60.0)
     fr = scenes.two_circles(60.0, 10.0, 4.0, 6.0, spacing=0.5)
-    sim = Simulation(fr, p, closure="area", spacing=0.5, topology=Topology())
+    sim = Simulation(fr, p, closure="area", spacing=0.5, topology=Topology(), model="polygons")
     res = sim.run(20.0)  # the small circle vanishes at t = 13.9 (ODE)
     kinds = sorted({r[1] for r in sim.event_log.rows()})
     print("RESULT", time.perf_counter() - t0, t_import, res.status, ",".join(kinds))

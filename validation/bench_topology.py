@@ -88,7 +88,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     StepperState.advance = counted  # count marker-steps (restored below)
     t0 = time.perf_counter()
-    sim = Simulation(front, p, closure="area", spacing=h, topology=top, vanish=vanish)
+    sim = Simulation(front, p, closure="area", spacing=h, topology=top, vanish=vanish,
+                     model="polygons")
     t_init = time.perf_counter() - t0
     rows = []
     load0 = os.getloadavg()

@@ -197,7 +197,8 @@ def _run_pair(L, centers, radii, spacing, t_end, times):
     t_ens = time.perf_counter() - t0
     t0 = time.perf_counter()
     sim = Simulation(circles(L, centers, radii, spacing=spacing), p, closure="area",
-                     spacing=spacing, topology=Topology(contact_distance=spacing))  # fmt: skip
+                     spacing=spacing, topology=Topology(contact_distance=spacing),
+                     model="polygons")  # fmt: skip
     ser_p = SeriesTracker(times)
     pr = sim.run(t_end, trackers=[ser_p], snapshot_times=[0.0] + snaps)
     t_pol = time.perf_counter() - t0

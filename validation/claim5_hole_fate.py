@@ -84,7 +84,8 @@ def tracker_fate(p, r0, d, spacing, t_end=5000.0):
     front = cluster_with_hole(p.L, R0, r0, offset=(d, 0.0), spacing=spacing)
     hole_id = int(front.ids[1])
     topo = _topology(spacing)
-    sim = Simulation(front, p, closure="reservoir", spacing=spacing, topology=topo)
+    sim = Simulation(front, p, closure="reservoir", spacing=spacing, topology=topo,
+                     model="polygons")
     t = 0.0
     chunk = max(5.0, 0.05 * r0 * r0)
     while t < t_end:
