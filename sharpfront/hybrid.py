@@ -383,9 +383,30 @@ def closing_speeds(sim, f_slack: float = 0.5) -> dict:
 
 
 # ---------------------------------------------------------------------------- switches
-def demote_curves(sim, curves, errors=None, gaps=None) -> list[int]:
+def _subfront(fr: FrontState, keep: np.ndarray) -> FrontState:
+    """The curves ``keep`` (sorted indices) of a valid front, by array slicing (no
+    re-validation: a subset of a valid front is valid; ``next_id`` kept)."""
+    off = fr.offsets
+    size = off[keep + 1] - off[keep]
+    first = np.cumsum(size) - size
+    idx = np.repeat(off[keep] - first, size) + np.arange(int(size.sum()), dtype=np.int64)
+    new_off = np.zeros(keep.size + 1, np.int64)
+    np.cumsum(size, out=new_off[1:])
+    return FrontState._trusted(
+        np.ascontiguousarray(fr.points[idx]),
+        new_off,
+        fr.L,
+        np.ascontiguousarray(fr.winding[keep]),
+        np.ascontiguousarray(fr.ids[keep]),
+        fr.background,
+        fr.next_id,
+    )
+
+
+def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]:
     """Replace closed loops ``curves`` of ``sim`` by signed circles of equal area (same ids,
-    centred at the centroids) and log one ``"demote"`` event each. Returns the ids."""
+    centred at the centroids) and log one ``"demote"`` event each. Returns the ids.
+    ``shapes``: the :func:`shape_errors` of ``sim.front`` if already computed."""
     curves = np.unique(np.asarray(curves, dtype=np.int64).reshape(-1))
     if curves.size == 0:
         return []
@@ -394,17 +415,10 @@ def demote_curves(sim, curves, errors=None, gaps=None) -> list[int]:
         raise ValueError(f"curves must be curve indices in 0..{fr.n_curves - 1}")
     if np.any(fr.winding[curves] != 0):
         raise ValueError("a wrapping curve cannot become a circle")
-    se = shape_errors(fr)
+    se = shape_errors(fr) if shapes is None else shapes
     L = fr.L
     keep = np.setdiff1d(np.arange(fr.n_curves), curves)
-    new = (
-        FrontState.from_curves(
-            [fr.curve(c) for c in keep], L, fr.winding[keep], fr.ids[keep], fr.background
-        )
-        if keep.size
-        else FrontState.empty(L, fr.background)
-    )
-    new.next_id = fr.next_id
+    new = _subfront(fr, keep)
     a = se["area"][curves]
     cen = se["centroid"][curves] % L
     circ = {
@@ -440,12 +454,18 @@ def promote_circles(sim, index, gaps=None) -> list[int]:
         circle_polygon(c["centers"][j], c["radii"][j], sim.spacing, int(c["sign"][j]))
         for j in index
     ]
-    # shape error of the new polygon against its circle (the discretisation floor)
-    curves = [fr.curve(q) for q in range(fr.n_curves)] + new_curves
+    # the old curves as they are, the new polygons appended
+    pts = np.concatenate([fr.points, *new_curves])
+    sizes = np.array([q.shape[0] for q in new_curves], np.int64)
+    off = np.concatenate([fr.offsets, fr.offsets[-1] + np.cumsum(sizes)]).astype(np.int64)
     winding = np.vstack([fr.winding, np.zeros((index.size, 2), np.int64)])
-    ids = np.concatenate([fr.ids, c["ids"][index]])
-    new = FrontState.from_curves(curves, fr.L, winding, ids, fr.background)
-    new.next_id = max(fr.next_id, int(ids.max()) + 1)
+    ids = np.concatenate([fr.ids, c["ids"][index]]).astype(np.int64)
+    if np.unique(ids).size != ids.size:
+        raise ValueError("a promoted circle's id clashes with a curve id")
+    new = FrontState._trusted(
+        pts, off, fr.L, winding, ids, fr.background, max(fr.next_id, int(ids.max()) + 1)
+    )
+    # shape error of the new polygon against its circle (the discretisation floor)
     se = shape_errors(
         FrontState.from_curves(new_curves, fr.L, ids=c["ids"][index], background=fr.background)
     )
@@ -799,7 +819,7 @@ class ModelSwitcher(Tracker):
                 ok = (g["effective_gap"] >= dm) & (g["inside"] == 0)
                 sel = cand[ok]
                 if sel.size:
-                    demoted = demote_curves(sim, sel, se["error"][sel], g["gap"][ok])
+                    demoted = demote_curves(sim, sel, se["error"][sel], g["gap"][ok], shapes=se)
         self.n_promoted += len(promoted)
         self.n_demoted += len(demoted)
         if horizon is None:
