@@ -263,3 +263,25 @@ def test_guide_documents_every_scene_key():
         assert f"`{key}`" in guide, f"continuum argument {key}"
     for name in builtin_scenes():
         assert f"`{name}`" in guide, name
+
+
+def test_builtin_scene_models_default_auto_only_where_safe():
+    """The default scene (the up-quench's contour hand-over) switches per cluster; every
+    built-in polygon scene with an imposed shape runs pure polygons; the runner gives the
+    contour's switcher keep_shaped=None (irregular clusters whose shapes are not the point)."""
+    from sharpfront.hybrid import ModelSwitcher
+    from sharpfront.runner import _model_options
+    from sharpfront.scenefile import HYBRID_GENERATORS, simulation_model
+
+    d = load_scene(None)
+    assert d["model"]["kind"] == "auto" and d["initial"]["generator"] in HYBRID_GENERATORS
+    assert simulation_model(d) == "auto"
+    opts = _model_options(d, "polygons")
+    assert opts["model"] == "auto" and isinstance(opts["switcher"], ModelSwitcher)
+    assert opts["switcher"].keep_shaped is None
+    for name in ("single_cluster", "hole_escape", "dissolving"):
+        s = load_scene(name)
+        assert simulation_model(s) == "polygons", name
+        assert "switcher" not in _model_options(s, "polygons")
+    # kind = "auto" on a shape-imposing generator: polygons
+    assert simulation_model(validate_scene(minimal(model__kind="auto"))) == "polygons"
