@@ -311,6 +311,14 @@ def _close_pairs_kernel(
                             else:
                                 i = t
                                 j = p
+                            # the cheap conjunctive tests first (same results, fewer exact
+                            # distances); the direction test needs no period shift: first
+                            if antiparallel_only:
+                                dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
+                                    b[i, 1] - a[i, 1]
+                                ) * (b[j, 1] - a[j, 1])
+                                if dot > 0.0:
+                                    continue
                             sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
                             sy = int(math.floor((my[i] - my[j]) / L + 0.5))
                             ox = sx * L
@@ -320,13 +328,6 @@ def _close_pairs_kernel(
                             rr = hl[i] + hl[j] + dist
                             if ex * ex + ey * ey >= rr * rr:
                                 continue
-                            # the cheap conjunctive tests first (same results, fewer exact distances)
-                            if antiparallel_only:
-                                dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
-                                    b[i, 1] - a[i, 1]
-                                ) * (b[j, 1] - a[j, 1])
-                                if dot > 0.0:
-                                    continue
                             if seg_curve[i] == seg_curve[j]:
                                 g = _same_curve_gap(
                                     i, j, sx, sy, seg_curve[i], s0, s1, perim, winding
@@ -362,6 +363,14 @@ def _close_pairs_kernel(
                     j = order[q]
                     if j <= i or cell[j] != key:
                         continue
+                    # the cheap conjunctive tests first (same results, fewer exact distances);
+                    # the direction test needs no period shift: first
+                    if antiparallel_only:
+                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
+                            b[j, 1] - a[j, 1]
+                        )
+                        if dot > 0.0:
+                            continue
                     sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
                     sy = int(math.floor((my[i] - my[j]) / L + 0.5))
                     ox = sx * L
@@ -371,13 +380,6 @@ def _close_pairs_kernel(
                     rr = hl[i] + hl[j] + dist
                     if ex * ex + ey * ey >= rr * rr:
                         continue
-                    # the cheap conjunctive tests first (same results, fewer exact distances)
-                    if antiparallel_only:
-                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
-                            b[j, 1] - a[j, 1]
-                        )
-                        if dot > 0.0:
-                            continue
                     if seg_curve[i] == seg_curve[j]:
                         g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
                         if g < arc_min:
@@ -575,6 +577,36 @@ def _seg_dist_many(a, b, c, d):
     return out
 
 
+@njit
+def _segment_table_kernel(pts, off, shift, b, length, s0, s1, curve, perim):
+    """Fill the segment table of :func:`segment_table` in one pass: ``b`` (M, 2) segment ends,
+    ``length``/``s0``/``s1`` (M,) length and arc interval along its curve, ``curve`` (M,),
+    ``perim`` (n,); ``shift`` (n, 2) is ``L * winding``."""
+    n = off.shape[0] - 1
+    for c in range(n):
+        o0 = off[c]
+        o1 = off[c + 1]
+        s = 0.0
+        for k in range(o0, o1):
+            if k == o1 - 1:
+                bx = pts[o0, 0] + shift[c, 0]
+                by = pts[o0, 1] + shift[c, 1]
+            else:
+                bx = pts[k + 1, 0]
+                by = pts[k + 1, 1]
+            b[k, 0] = bx
+            b[k, 1] = by
+            dx = bx - pts[k, 0]
+            dy = by - pts[k, 1]
+            ell = math.hypot(dx, dy)
+            length[k] = ell
+            s0[k] = s
+            s += ell
+            s1[k] = s
+            curve[k] = c
+        perim[c] = s
+
+
 # ---------------------------------------------------------------------- public wrappers
 def segment_table(front):
     """Endpoints, curve index and arc-length interval of every segment of a front.
@@ -592,37 +624,25 @@ def segment_table(front):
         ``perimeter`` : ndarray, shape (n,) — length of every curve;
         ``length`` : ndarray, shape (M,) — segment lengths.
     """
-    pts = front.points
-    off = front.offsets
-    n = front.n_curves
+    pts = np.ascontiguousarray(front.points, dtype=np.float64)
+    off = np.ascontiguousarray(front.offsets, dtype=np.int64)
+    n = off.size - 1
     m = pts.shape[0]
-    sizes = np.diff(off)
-    curve = np.repeat(np.arange(n, dtype=np.int64), sizes)
-    b = np.empty_like(pts)
-    if m:
-        b[:-1] = pts[1:]
-        last = off[1:] - 1
-        b[last] = pts[off[:-1]] + front.L * front.winding
-    d = b - pts
-    length = np.hypot(d[:, 0], d[:, 1])
-    cs = np.cumsum(length)
-    # arc length at segment start, restarted per curve
-    first_cs = np.zeros(n)
-    if n:
-        before = np.concatenate([[0.0], cs])[off[:-1]]
-        first_cs = before
-    s0 = np.concatenate([[0.0], cs[:-1]]) - np.repeat(first_cs, sizes) if m else np.zeros(0)
-    s1 = s0 + length
+    shift = np.ascontiguousarray(front.L * front.winding, dtype=np.float64).reshape(n, 2)
+    b = np.empty((m, 2))
+    length = np.empty(m)
+    s0 = np.empty(m)
+    s1 = np.empty(m)
+    curve = np.empty(m, np.int64)
     perimeter = np.zeros(n)
-    if n:
-        perimeter = s1[off[1:] - 1]
+    _segment_table_kernel(pts, off, shift, b, length, s0, s1, curve, perimeter)
     return {
-        "a": np.ascontiguousarray(pts),
-        "b": np.ascontiguousarray(b),
+        "a": pts,
+        "b": b,
         "curve": curve,
-        "s0": np.ascontiguousarray(s0),
-        "s1": np.ascontiguousarray(s1),
-        "perimeter": np.ascontiguousarray(perimeter),
+        "s0": s0,
+        "s1": s1,
+        "perimeter": perimeter,
         "length": length,
     }
 

@@ -45,7 +45,10 @@ O_F = 2
 O_DISP = 3
 O_CURVE = 4
 O_DT_PREV = 5
-N_OUT = 6
+O_DISP_DONE = 6  # displacement of the committed steps (also when the last one was rejected)
+O_NEAR = 7  # 1 when one more step like the last committed one would exceed the budget
+O_RATE = 8  # the last committed step's displacement per unit time (0 if none)
+N_OUT = 9
 
 # flags
 F_DONE = 0
@@ -398,6 +401,9 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     out[O_DISP] = 0.0
     out[O_CURVE] = -1.0
     out[O_DT_PREV] = dt_prev
+    out[O_DISP_DONE] = 0.0
+    out[O_NEAR] = 0.0
+    out[O_RATE] = 0.0
     disp_used = 0.0
     for step in range(n_steps):
         if scheme == 1 and n == 0:
@@ -589,6 +595,14 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             out[O_FLAG] = F_TOO_FAR
             out[O_DISP] = dnmax
             break
+        # with a proximity budget the displacement is counted along the normals (tangential
+        # sliding cannot cause contact) and never exceeds the budget: a step that would is
+        # not committed (the caller checks, then goes on with a fresh budget)
+        inc = dnmax if check_far else np.sqrt(dmax)
+        if check_far and disp_used + inc > budget:
+            out[O_FLAG] = F_BUDGET
+            out[O_NEAR] = 1.0
+            break
         # commit
         for i in range(M):
             Xp[i, 0] = X[i, 0]
@@ -609,11 +623,15 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             S[j] = snew
             chas_prev[j] = 1
         dt_prev = dt
-        disp_used += np.sqrt(dmax)
+        disp_used += inc
         out[O_STEPS] = step + 1.0
         out[O_F] = f
         out[O_DISP] = disp_used
+        out[O_DISP_DONE] = disp_used
+        out[O_RATE] = inc / dt
         out[O_DT_PREV] = dt_prev
+        near = check_far and disp_used + inc > budget
+        out[O_NEAR] = 1.0 if near else 0.0
         if neg:
             out[O_FLAG] = F_CIRCLE_VANISH
             break
@@ -633,7 +651,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         if flag != F_DONE:
             out[O_FLAG] = flag
             break
-        if disp_used >= budget:
+        if disp_used >= budget or near:
             out[O_FLAG] = F_BUDGET
             break
 

@@ -214,6 +214,30 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
 
 
 @njit
+def _gather_curves(dst, dst_off, src, src_off, which):
+    """Copy whole curves between marker arrays (in place): for every ``c`` with
+    ``which[c] >= 0``, the markers of curve ``which[c]`` of ``src`` (Ms, 2) (offsets
+    ``src_off``) become those of curve ``c`` of ``dst`` (Md, 2) (offsets ``dst_off``); both
+    curves must have the same size. Returns the number of markers copied (-1 on a size
+    mismatch, nothing copied from that curve on)."""
+    done = 0
+    for c in range(which.shape[0]):
+        k = which[c]
+        if k < 0:
+            continue
+        o = dst_off[c]
+        m = dst_off[c + 1] - o
+        p = src_off[k]
+        if src_off[k + 1] - p != m:
+            return -1
+        for q in range(m):
+            dst[o + q, 0] = src[p + q, 0]
+            dst[o + q, 1] = src[p + q, 1]
+        done += m
+    return done
+
+
+@njit
 def _restore_areas(points, offsets, shift, targets, changed):
     """Displace each changed curve along its vertex normals so its signed area equals
     ``targets[c]`` (in place). Returns the largest |lambda| * |n_j| used (a displacement)."""

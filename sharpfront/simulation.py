@@ -337,6 +337,7 @@ class Simulation:
         self._n_remesh = 0
         self._dt_scale = 1.0
         self._ok_chunks = 0  # good chunks since the step scale was last cut (restart state)
+        self._disp_rate = 0.0  # the last step's marker displacement per unit time (restart)
         self._next_id = int(
             max(front.next_id, int(circles["ids"].max()) + 1 if circles["ids"].size else 0)
         )
@@ -374,10 +375,11 @@ class Simulation:
                 keep_prev = np.asarray(keep_prev, np.int64)
                 c = np.flatnonzero(keep_prev >= 0)
                 if c.size:
+                    from .remesh import _gather_curves
+
                     oc = keep_prev[c]
-                    dst = _marker_index(st.offsets, c)
-                    src = _marker_index(old.offsets, oc)
-                    st.Xp[dst] = old.Xp[src]
+                    if _gather_curves(st.Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
+                        raise RuntimeError("keep_prev maps curves of different sizes")
                     st.has_prev[c] = old.has_prev[oc]
         self.state = st
         self._winding = front.winding.copy()
@@ -556,6 +558,7 @@ class Simulation:
             "dt_prev": np.float64(st.dt_prev),
             "dt_scale": np.float64(self._dt_scale),
             "ok_chunks": np.int64(self._ok_chunks),
+            "disp_rate": np.float64(self._disp_rate),
             "step_count": np.int64(self.step_count),
             "kA": np.int64(self._kA),
             "A_target": np.float64(self._A_target),
@@ -597,6 +600,7 @@ class Simulation:
         self._f = float(a["f"])
         self._dt_scale = float(a["dt_scale"])
         self._ok_chunks = int(a["ok_chunks"]) if "ok_chunks" in a else 0
+        self._disp_rate = float(a["disp_rate"]) if "disp_rate" in a else 0.0
         self.step_count = int(a["step_count"])
         self._kA = int(a["kA"])
         self._A_target = float(a["A_target"])
@@ -724,6 +728,21 @@ class Simulation:
             )
         self._set_front(new_front, keep_prev=keep)
         self._next_id = max(self._next_id, new_front.next_id)
+        made = np.flatnonzero(keep < 0)
+        if made.size and self._disp_rate > 0.0:
+            # a reconnection's junctions (a neck, a cut) move at about their curvature: that
+            # bounds the next step's displacement rate better than the last step did
+            from ._geometry_kernels import _vertex_geometry
+
+            st = self.state
+            idx = _marker_index(st.offsets, made)
+            sizes = np.diff(st.offsets)[made]
+            off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+            m = idx.size
+            nrm, curv, w = np.empty((m, 2)), np.empty(m), np.empty(m)
+            _vertex_geometry(np.ascontiguousarray(st.X[idx]), off, st.shift[made], nrm, curv, w)
+            f = abs(self._f) if math.isfinite(self._f) else 0.0
+            self._disp_rate = max(self._disp_rate, float(np.abs(curv).max()) + f)
         if new_circles:
             self._add_circles(new_circles)
         self._kA = self._compute_kA(A)
@@ -929,6 +948,11 @@ class Simulation:
                 due_now()
                 continue
             dt = self.dt * self._dt_scale
+            if self.topology is not None and self._disp_rate > 0.0:
+                # one step may use at most 0.9 of the hook's displacement budget at the last
+                # step's rate: steps are not wasted on TOO_FAR rejections
+                b_full = float(self.topology.max_step_displacement(self.spacing))
+                dt = min(dt, 0.9 * b_full / self._disp_rate)
             span = t_next - self.t
             # start-up / recovery ramp: dt/8 (backward Euler) then doubling steps (BDF2 with
             # step ratio 2) after a fresh start or a very short step (e.g. a circle vanishing)
@@ -961,10 +985,14 @@ class Simulation:
                 steps, flag, f, disp, curve = self.state.advance(dt_eff, n, circle_scheme=1, **kw)
             else:
                 steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
-            if flag in (Flag.TOO_FAR,):
-                force = True  # disp is the rejected step's; the committed ones are unknown
-            elif steps:
-                carried += disp
+            carried += (
+                self.state.disp_done
+            )  # the committed steps (TOO_FAR: before the rejected one)
+            near = self.state.near_budget
+            if steps:
+                self._disp_rate = self.state.disp_rate
+            if flag == Flag.TOO_FAR:  # the rejected step's rate bounds the next step
+                self._disp_rate = max(self._disp_rate, disp / dt_eff)
             if steps:
                 self._f = f
                 self.step_count += steps
@@ -985,7 +1013,8 @@ class Simulation:
                         self._dt_scale *= 0.5  # no step could be committed: retry smaller
                     else:
                         steps = max(steps, 1)
-                        carried += r2[3]
+                        carried += self.state.disp_done
+                        near = near or self.state.near_budget
                         if r2[1] == Flag.REMESH:
                             self._remesh()
                         elif r2[1] == Flag.SMALL_LOOP:
@@ -1023,6 +1052,7 @@ class Simulation:
             if status == "finished" and (
                 self.topology is None
                 or force
+                or near
                 or carried >= budget * (1.0 - 1e-9)
                 or self.t >= t_next
             ):

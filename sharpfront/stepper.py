@@ -148,7 +148,11 @@ class StepperState:
         area_min : float
             A closed loop with :math:`|a_c|` below this stops the chunk (``SMALL_LOOP``).
         budget : float
-            Sum of per-step maximal marker displacements after which the chunk returns.
+            Sum of per-step maximal marker displacements after which the chunk returns
+            (``BUDGET``). With a finite ``step_max`` the displacement of a step is the largest
+            *normal* marker displacement (tangential sliding cannot cause contact), the sum of
+            the committed steps never exceeds ``budget`` (a step that would is not committed),
+            and the chunk also returns when one more step like the last would exceed it.
         bdf2 : bool
             Variable-step BDF2 (second order) where a previous step exists, else backward Euler.
         alpha : float
@@ -200,7 +204,11 @@ class StepperState:
         -------
         steps, flag, f, displacement, curve : int, int, float, float, int
             Steps committed, :class:`Flag` value, last :math:`f = \mu(n_g - n_g^{eq})`
-            (NaN if no step), displacement used, curve index that raised the flag (or -1).
+            (NaN if no step), displacement used (with ``TOO_FAR``: the rejected step's),
+            curve index that raised the flag (or -1). Also sets the attributes
+            ``disp_done`` (displacement of the committed steps), ``near_budget`` (one more
+            step like the last committed one would exceed ``budget``) and ``disp_rate`` (the
+            last committed step's displacement per unit time, 0.0 if none).
         """
         from . import _stepper_kernels as K
 
@@ -247,6 +255,12 @@ class StepperState:
             self.vanished_at,
         )
         self.dt_prev = float(out[K.O_DT_PREV])
+        #: displacement of the committed steps of this call (with TOO_FAR too)
+        self.disp_done = float(out[K.O_DISP_DONE])
+        #: whether one more step like the last committed one would exceed ``budget``
+        self.near_budget = bool(out[K.O_NEAR] != 0.0)
+        #: the last committed step's displacement per unit time (0.0 if none)
+        self.disp_rate = float(out[K.O_RATE])
         return (
             int(out[K.O_STEPS]),
             int(out[K.O_FLAG]),

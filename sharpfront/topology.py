@@ -619,12 +619,21 @@ class Topology:
     def _drop(front, keepmask, next_id, extra=()) -> FrontState:
         """The front without the curves where ``keepmask`` (n,) is False, followed by the
         curves ``extra`` (list of :class:`_Curve`); vectorised over the kept curves."""
+        from sharpfront.remesh import _gather_curves
+
         sizes = front.curve_sizes()
-        mk = np.repeat(keepmask, sizes)
         all_sizes = np.concatenate([sizes[keepmask], [c.p.shape[0] for c in extra]])
         offsets = np.concatenate([[0], np.cumsum(all_sizes)]).astype(np.int64)
+        pts = np.empty((int(offsets[-1]), 2))
+        which = np.flatnonzero(keepmask).astype(np.int64)
+        src = np.ascontiguousarray(front.points, dtype=np.float64)
+        _gather_curves(pts, offsets, src, front.offsets, which)
+        k = int(offsets[which.size])
+        for c in extra:
+            pts[k : k + c.p.shape[0]] = c.p
+            k += c.p.shape[0]
         return FrontState(
-            np.concatenate([front.points[mk], *(c.p for c in extra)]).reshape(-1, 2),
+            pts,
             offsets,
             front.L,
             np.concatenate(

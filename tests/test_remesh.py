@@ -109,3 +109,29 @@ def test_ratio_trigger(rng):
     assert s2.max() / s2.min() < 1.3
     _, ch2 = remesh(fr, h, lo=1 / big, hi=big)
     assert not ch2.any()
+
+
+def test_gather_curves_matches_numpy_reference(rng):
+    """Whole-curve copies between marker arrays (used for the BDF2 history of curves a surgery
+    kept, and for the kept curves of a surgery) equal the numpy slicing reference; a size
+    mismatch is reported, not copied."""
+    import naive_speed
+
+    from sharpfront.remesh import _gather_curves
+
+    src_sizes = rng.integers(3, 12, 40)
+    src_off = np.concatenate([[0], np.cumsum(src_sizes)]).astype(np.int64)
+    src = rng.normal(size=(int(src_off[-1]), 2))
+    which = rng.permutation(40)[:25].astype(np.int64)
+    which[rng.random(25) < 0.3] = -1  # curves that are new (not copied)
+    dst_sizes = np.where(which >= 0, src_sizes[np.maximum(which, 0)], rng.integers(3, 9, 25))
+    dst_off = np.concatenate([[0], np.cumsum(dst_sizes)]).astype(np.int64)
+    dst = rng.normal(size=(int(dst_off[-1]), 2))
+    ref = naive_speed.gather_curves(dst, dst_off, src, src_off, which)
+    n = _gather_curves(dst, dst_off, src, src_off, which)
+    np.testing.assert_array_equal(dst, ref)
+    assert n == int(dst_sizes[which >= 0].sum()) > 0
+    bad = which.copy()
+    k = int(np.flatnonzero(bad >= 0)[0])
+    bad[k] = int(np.flatnonzero(src_sizes != dst_sizes[k])[0])
+    assert _gather_curves(dst.copy(), dst_off, src, src_off, bad) == -1

@@ -156,3 +156,26 @@ def test_close_pairs_buffer_overflow_path():
     assert set(got) == set(ref)
     for key, val in ref.items():
         assert got[key] == pytest.approx(val, rel=1e-10, abs=1e-12)
+
+
+def test_compiled_segment_table_matches_numpy_reference(rng):
+    """The compiled table equals the vectorised numpy one (naive_speed), wrapping curves and
+    many curves included: ends and lengths bit for bit, arc positions to round-off."""
+    import naive_speed
+
+    L = 40.0
+    x = np.linspace(0.0, L, 33)[:-1]
+    lower = np.c_[x, 10.0 + 0.5 * np.sin(2 * np.pi * x / L)]
+    upper = np.c_[x[::-1], 25.0 + 0.3 * np.cos(4 * np.pi * x[::-1] / L)]
+    wrap = FrontState.from_curves(
+        [lower, upper, circle((20, 18), 3, 19)], L, winding=[[1, 0], [-1, 0], [0, 0]]
+    )
+    for f in (wrap, _random_front(rng, 120.0, 60)):
+        t = _spatial.segment_table(f)
+        r = naive_speed.segment_table(f)
+        assert set(t) == set(r)
+        for k in ("a", "b", "curve", "length"):
+            np.testing.assert_array_equal(t[k], r[k])
+        for k in ("s0", "s1", "perimeter"):
+            np.testing.assert_allclose(t[k], r[k], rtol=0, atol=1e-12 * L)
+        np.testing.assert_allclose(t["perimeter"], f.perimeters(), rtol=1e-13)

@@ -227,3 +227,45 @@ def test_too_far_flag():
     t0 = float(fr.signed_areas()[0])
     steps, flag, *_ = st.advance(0.01, 3, target=t0, lin=0.0, step_max=0.1, **KW)
     assert steps == 3 and flag == Flag.DONE
+
+
+def test_displacement_budget_is_never_exceeded(rng):
+    """With a proximity budget (finite step_max) the committed steps' normal displacements
+    (numpy reference, naive_speed) sum to at most ``budget``; the chunk stops with BUDGET
+    either before a step that would exceed it (not committed) or when one more step like the
+    last would; the reported displacement and rate are those of the committed steps."""
+    import naive_speed
+
+    L, curves, windings = _scene(rng)
+    fr, st = _state(curves, windings, L)
+    target = float(np.sum(fr.signed_areas()))
+    for budget in (0.05, 0.13, 0.3):
+        ref = st.copy()
+        steps, flag, f, disp, _ = st.advance(
+            0.02, 400, target=target, lin=0.0, budget=budget, step_max=budget, **KW
+        )
+        assert flag == Flag.BUDGET and 2 <= steps < 400
+        # redo the committed steps one by one without a budget: the same states
+        incs = []
+        for _ in range(steps):
+            X0 = ref.X.copy()
+            ref.advance(0.02, 1, target=target, lin=0.0, **KW)
+            incs.append(naive_speed.normal_displacement(X0, ref.X, ref.offsets, ref.shift))
+        np.testing.assert_array_equal(ref.X, st.X)
+        assert sum(incs) <= budget
+        assert disp == pytest.approx(sum(incs), rel=1e-12) and st.disp_done == disp
+        assert st.disp_rate == pytest.approx(incs[-1] / 0.02, rel=1e-12)
+        assert st.near_budget and sum(incs) + incs[-1] > budget
+        # the next step (same dt) does exceed the budget or comes close to it: not vacuous
+        X0 = ref.X.copy()
+        ref.advance(0.02, 1, target=target, lin=0.0, **KW)
+        assert sum(incs) + naive_speed.normal_displacement(X0, ref.X, ref.offsets, ref.shift) > (
+            0.8 * budget
+        )
+    # a remaining budget smaller than the next step: nothing committed, flag BUDGET
+    X0 = st.X.copy()
+    steps, flag, f, disp, _ = st.advance(
+        0.02, 5, target=target, lin=0.0, budget=1e-9, step_max=0.3, **KW
+    )
+    assert steps == 0 and flag == Flag.BUDGET and st.near_budget and st.disp_done == 0.0
+    np.testing.assert_array_equal(st.X, X0)

@@ -482,6 +482,42 @@ def test_unchanged_curve_mapping_matches_loop(rng):
         np.testing.assert_array_equal(got, want)
 
 
+def test_kept_curves_of_apply_match_marker_comparison(rng):
+    """``Topology.kept`` (which input curve each output curve of ``apply`` is) equals the
+    bit-for-bit marker comparison of ``_unchanged_curves``, over random overlapping scenes
+    (merges, splits and hand-offs) and through a Simulation, where the run loop uses it for
+    the BDF2 history."""
+    from sharpfront import Params
+    from sharpfront.simulation import Simulation, _unchanged_curves
+
+    n_made = n_kept = 0
+    for _ in range(12):
+        f, _ = naive.random_scene(rng, L=60.0, h=H, max_overlap=0.2)
+        top = Topology()
+        g, _ = top.apply(f, 0.0, EventLog(), spacing=H)
+        want = _unchanged_curves(f.points, f.offsets, f.ids, f.winding, g)
+        np.testing.assert_array_equal(top.kept, want)
+        n_made += int(np.sum(want < 0))
+        n_kept += int(np.sum(want >= 0))
+    assert n_made > 0 and n_kept > 0  # both kinds occur
+    f, _ = naive.random_scene(rng, L=60.0, h=H, max_overlap=0.0)
+    top = Topology()
+    seen = []
+    orig = top.apply
+
+    def apply(front, *a, **k):
+        out = orig(front, *a, **k)
+        want = _unchanged_curves(front.points, front.offsets, front.ids, front.winding, out[0])
+        seen.append(np.array_equal(top.kept, want))
+        return out
+
+    top.apply = apply
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=60.0)
+    sim = Simulation(f, p, closure="area", spacing=H, topology=top, model="polygons")
+    assert sim.run(40.0).success
+    assert seen and all(seen)
+
+
 def test_vanish_mode_validated():
     from sharpfront import Params
     from sharpfront.simulation import Simulation
