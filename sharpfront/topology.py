@@ -632,17 +632,16 @@ class Topology:
         for c in extra:
             pts[k : k + c.p.shape[0]] = c.p
             k += c.p.shape[0]
-        return FrontState(
-            pts,
-            offsets,
-            front.L,
-            np.concatenate(
-                [front.winding[keepmask].reshape(-1, 2), *(c.w.reshape(1, 2) for c in extra)]
-            ),
-            np.concatenate([front.ids[keepmask], [c.id for c in extra]]).astype(np.int64),
-            front.background,
-            next_id,
-        )
+        winding = np.concatenate(
+            [front.winding[keepmask].reshape(-1, 2), *(c.w.reshape(1, 2) for c in extra)]
+        ).astype(np.int64)
+        ids = np.concatenate([front.ids[keepmask], [c.id for c in extra]]).astype(np.int64)
+        if not extra:
+            # a subset of a valid front is valid: no O(M) re-validation (ids stay unique)
+            return FrontState._trusted(
+                pts, offsets, front.L, winding, ids, front.background, next_id
+            )
+        return FrontState(pts, offsets, front.L, winding, ids, front.background, next_id)
 
     @staticmethod
     def _centroids(front, idx):
