@@ -112,7 +112,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
     P = Params(n_star=0.2, C=0.3125, eps=0.3, L=targets["1e3 curves x 64"].L)
     fr = targets["1e3 curves x 64"]
     dt = 0.025
-    sim = Simulation(fr, P, closure="area", spacing=0.5, dt=dt)
+    sim = Simulation(fr, P, closure="area", spacing=0.5, dt=dt, model="polygons")
     sim.run(2 * dt)
     t0 = time.perf_counter()
     res = sim.run(2 * dt + dt * (20 if quick else 100), trackers=())

@@ -49,7 +49,7 @@ def _make_sim(params, R0, spacing=SPACING):
     from sharpfront.scenes import circle
 
     front = circle(params.L, R0, spacing=spacing)
-    sim = Simulation(front, params, closure="reservoir", spacing=spacing)
+    sim = Simulation(front, params, closure="reservoir", spacing=spacing, model="polygons")
     return sim
 
 

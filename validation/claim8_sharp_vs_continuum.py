@@ -49,7 +49,9 @@ def tracker_vanish(p, scene, spacing=0.4):
     from sharpfront.scenes import circles
 
     front = circles(L, np.asarray(scene["centers"]), np.asarray(scene["radii"]), spacing=spacing)
-    sim = Simulation(front, p, closure="reservoir", spacing=spacing, small_loops="demote")
+    sim = Simulation(
+        front, p, closure="reservoir", spacing=spacing, small_loops="demote", model="polygons"
+    )
     target = int(front.ids[np.argmin(scene["radii"])])
     t = 0.0
     while t < 5000.0:

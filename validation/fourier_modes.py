@@ -49,7 +49,7 @@ def circle_rate(k, closure, R, h, n_t=25):
     t_end = 2.0 / lam0
     dt = 0.02 / lam0
     fr = scenes.circle_mode(P.L, R, k, 1e-3 * R, center=(50.0, 50.0), spacing=h)
-    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt)
+    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt, model="polygons")
     ts = np.linspace(0.0, t_end, n_t)
     res = sim.run(t_end, snapshot_times=ts)
     fits = [_fit_circle(res.snapshots[t], k) for t in ts]
@@ -82,7 +82,7 @@ def stripe_rate(q, closure, h, n_t=25):
     dt = 0.02 / lam0
     w = L * P.supersaturation  # reservoir equilibrium width: no drift of the mean position
     fr = scenes.stripe(L, w, amplitude=0.01, q=q, amplitude_lower=0.01, spacing=h)
-    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt)
+    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt, model="polygons")
     ts = np.linspace(0.0, t_end, n_t)
     res = sim.run(t_end, snapshot_times=ts)
     amp = np.array([_fit_stripe(res.snapshots[t], q, L)[1] for t in ts])

@@ -54,7 +54,7 @@ def run_case(closure, h, dt, t_end):
         fr = scenes.circle(P.L, 20.0, center=C0, spacing=h)
     else:
         fr = scenes.cluster_with_hole(P.L, 12.0, 6.0, center=C0, spacing=h)
-    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt)
+    sim = Simulation(fr, P, closure=closure, spacing=h, dt=dt, model="polygons")
     with timer() as el:
         res = sim.run(t_end, snapshot_times=[t_end])
     front = res.snapshots[t_end]

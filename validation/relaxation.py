@@ -59,7 +59,7 @@ def relax(shape, factor, h, t_end, bdf2=True, n_rec=200):
     else:
         fr = scenes.flower(P.L, 12.0, 0.4, 6, spacing=h)
     dt = factor * h * h / 2
-    sim = Simulation(fr, P, closure="area", spacing=h, dt=dt, bdf2=bdf2)
+    sim = Simulation(fr, P, closure="area", spacing=h, dt=dt, bdf2=bdf2, model="polygons")
     rec = {"t": [], "perimeter": [], "ratio": [], "area": [], "n_remesh": []}
 
     def cb(m, t):

@@ -74,7 +74,9 @@ def tracker_vanish(p, scene, spacing, t_ref):
 
     t0, c0 = time.perf_counter(), time.thread_time()
     front = circles(L, np.asarray(scene["centers"]), np.asarray(scene["radii"]), spacing=spacing)
-    sim = Simulation(front, p, closure="reservoir", spacing=spacing, small_loops="demote")
+    sim = Simulation(
+        front, p, closure="reservoir", spacing=spacing, small_loops="demote", model="polygons"
+    )
     target = int(front.ids[int(np.argmin(scene["radii"]))])
     t, tv = 0.0, math.nan
     while t < 2 * t_ref and not math.isfinite(tv):
