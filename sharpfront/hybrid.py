@@ -829,11 +829,17 @@ class ModelSwitcher(Tracker):
         return promoted, demoted
 
 
-def resolve_model(model, topology=None, switcher=None) -> str:
+def resolve_model(model, topology=None, switcher=None, snapshot=None) -> str:
     """The model a :class:`~sharpfront.Simulation` runs: ``model`` itself when given (one of
     :data:`MODELS`), else the default — ``"auto"`` where it is safe, i.e. with a topology hook
     (mergers are what needs polygons; without a hook a promoted circle would stop the run at
-    its first contact) or an explicit ``switcher``; otherwise ``"polygons"``."""
+    its first contact) or an explicit ``switcher``; otherwise ``"polygons"``. A restart
+    (``snapshot``: the arrays of ``Simulation.snapshot_arrays``) continues the model it was
+    taken from: ``"auto"`` when the snapshot holds a switcher's schedule
+    (``switcher_next_check``), else ``"polygons"`` (a ``"circles"`` run, once converted, is
+    one with circles only)."""
+    if model is None and snapshot is not None:
+        return "auto" if "switcher_next_check" in snapshot else "polygons"
     if model is None:
         return "auto" if (topology is not None or switcher is not None) else "polygons"
     if not isinstance(model, str) or model not in MODELS:

@@ -343,7 +343,7 @@ class Simulation:
         )
         if _restore is not None:
             self._restore_state(_restore)
-            self.model = _resolve_model(model, topology, switcher)
+            self.model = _resolve_model(model, topology, switcher, snapshot=_restore)
             self.switcher = _attach_model(self, self.model, switcher, True)
             if self.switcher is not None:
                 self.switcher.restore_state(_restore)

@@ -627,3 +627,26 @@ def test_default_auto_keeps_imposed_shapes_and_holes_as_polygons():
         ModelSwitcher(keep_shaped=0.5)
     with pytest.raises(TypeError, match="demote_holes"):
         ModelSwitcher(demote_holes=1)
+
+
+def test_restart_with_the_default_model_continues_the_snapshot_model(rng):
+    """``from_snapshot_arrays`` without ``model`` continues the model of the snapshot (a
+    polygons run stays polygons even with a hook; an auto run stays auto), bit for bit."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=120.0)
+    fr = scenes.random_circles(
+        p.L, area_fraction=0.15, radius_sampler=lambda r, n: r.uniform(3.0, 8.0, n), rng=rng,
+        min_gap=1.0, spacing=1.0,
+    )  # fmt: skip
+    for model in ("polygons", "auto"):
+        sim = Simulation(fr, p, spacing=1.0, topology=Topology(), model=model)
+        snap = _Snapshot([10.0])
+        assert sim.run(20.0, trackers=[snap]).success
+        a = snap.arrays[10.0]
+        assert ("switcher_next_check" in a) == (model == "auto")
+        sim2 = Simulation.from_snapshot_arrays(a, p, topology=Topology())
+        assert sim2.model == model
+        sim2.run(20.0)
+        b, c = sim.snapshot_arrays(), sim2.snapshot_arrays()
+        assert b.keys() == c.keys()
+        for k in b:
+            np.testing.assert_array_equal(b[k], c[k], err_msg=f"{model}: {k}")
