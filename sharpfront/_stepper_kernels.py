@@ -36,7 +36,8 @@ C_TURN = 15
 C_RMAX = 16
 C_STEP_MAX = 17
 C_CSCHEME = 18
-N_CFG = 19
+C_STRAIN_IN = 19  # 1: ``strain`` holds the per-curve step strain of the current X, Xp
+N_CFG = 20
 
 # out indices
 O_STEPS = 0
@@ -48,7 +49,8 @@ O_DT_PREV = 5
 O_DISP_DONE = 6  # displacement of the committed steps (also when the last one was rejected)
 O_NEAR = 7  # 1 when one more step like the last committed one would exceed the budget
 O_RATE = 8  # the last committed step's displacement per unit time (0 if none)
-N_OUT = 9
+O_STRAIN_OK = 9  # 1 when ``strain`` on return is that of the returned X, Xp
+N_OUT = 10
 
 # flags
 F_DONE = 0
@@ -336,7 +338,7 @@ def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
 
 
 @njit
-def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, out, cvan):
+def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, out, cvan, strain):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
     Arrays are updated in place: ``X`` (M, 2) current markers, ``Xp`` (M, 2) markers one step
@@ -346,6 +348,10 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     ng_eq)``, the displacement used, the curve that raised the flag and the last step size.
     ``cvan`` (k,) (circle scheme 1): -1 for a living circle; a circle that vanishes gets
     ``S = 0`` and ``cvan`` = its vanishing time since the chunk's start, and is skipped after.
+    ``strain`` (2, n): the per-curve step strain and segment ratio of (X, Xp) that switch
+    BDF2 on or off, read when ``cfg[C_STRAIN_IN]`` is 1 (else computed) and written on
+    return, valid for the returned X, Xp when ``out[O_STRAIN_OK]`` is 1; shape (2, 0)
+    disables both.
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -390,10 +396,18 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     cflag = np.zeros(n, np.int64)
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
+    # per-curve step strain and segment ratio of (X, Xp) (the BDF2 switch): from ``strain``
+    # (2, n) when the caller passes the values the previous chunk ended with, else computed
+    use_in = cfg[C_STRAIN_IN] != 0.0 and strain.shape[1] == n
     for c in range(n):
-        cdisp[c], cratio[c] = _step_strain(
-            X, Xp, offsets[c], offsets[c + 1] - offsets[c], shift[c, 0], shift[c, 1]
-        )
+        if use_in:
+            cdisp[c] = strain[0, c]
+            cratio[c] = strain[1, c]
+        else:
+            cdisp[c], cratio[c] = _step_strain(
+                X, Xp, offsets[c], offsets[c + 1] - offsets[c], shift[c, 0], shift[c, 1]
+            )
+    strain_ok = True  # cdisp/cratio are those of the current X, Xp
 
     out[O_STEPS] = 0.0
     out[O_FLAG] = F_DONE
@@ -531,6 +545,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             break
         dmax = 0.0
         dnmax = 0.0
+        strain_ok = False  # cdisp/cratio now describe the trial step U
         for c in range(n):
             o0 = offsets[c]
             o1 = offsets[c + 1]
@@ -611,6 +626,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             X[i, 1] = U[i, 1]
         for c in range(n):
             has_prev[c] = 1
+        strain_ok = True
         for j in range(k_circ):
             if scheme == 1:
                 if cvan[j] >= 0.0:
@@ -654,6 +670,11 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         if disp_used >= budget or near:
             out[O_FLAG] = F_BUDGET
             break
+    if strain.shape[1] == n:
+        for c in range(n):
+            strain[0, c] = cdisp[c]
+            strain[1, c] = cratio[c]
+    out[O_STRAIN_OK] = 1.0 if strain_ok else 0.0
 
 
 # ---------------------------------------------------------------------------------------------

@@ -981,10 +981,12 @@ class Simulation:
                 step_max=budget if self.topology is not None else math.inf,
             )
             t0 = self.t
-            if self.vanish == "ode":
-                steps, flag, f, disp, curve = self.state.advance(dt_eff, n, circle_scheme=1, **kw)
-            else:
-                steps, flag, f, disp, curve = self.state.advance(dt_eff, n, **kw)
+            # the run loop never writes into the stepper's X/Xp between chunks (it replaces
+            # the state), so the per-curve strain of the last chunk can be reused
+            scheme = 1 if self.vanish == "ode" else 0
+            steps, flag, f, disp, curve = self.state.advance(
+                dt_eff, n, circle_scheme=scheme, reuse_strain=True, **kw
+            )
             carried += (
                 self.state.disp_done
             )  # the committed steps (TOO_FAR: before the rejected one)

@@ -131,6 +131,7 @@ class StepperState:
         ratio_max: float = math.inf,
         step_max: float = math.inf,
         circle_scheme: int = 0,
+        reuse_strain: bool = False,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -199,6 +200,11 @@ class StepperState:
             with the circles' end areas. A circle that vanishes gets :math:`S = 0` and its time
             since the chunk's start in :attr:`vanished_at` (k,) (-1 for the others); it leaves
             the closure from then on.
+        reuse_strain : bool
+            Take the per-curve step strain (the BDF2 switch, O(M) to compute) from the end of
+            the previous call instead of recomputing it, when ``X`` and ``Xp`` are still the
+            arrays that call returned. Only for callers that never write into ``X``/``Xp``
+            between calls (replacing the arrays is fine); the results are identical.
 
         Returns
         -------
@@ -238,6 +244,19 @@ class StepperState:
         if circle_scheme not in (0, 1):
             raise ValueError(f"circle_scheme = {circle_scheme!r}; allowed values: 0, 1")
         cfg[K.C_CSCHEME] = circle_scheme
+        n = self.offsets.size - 1
+        cache = getattr(self, "_strain", None)
+        if (
+            reuse_strain
+            and cache is not None
+            and cache[1] is self.X
+            and cache[2] is self.Xp
+            and cache[0].shape == (2, n)
+        ):
+            strain = cache[0]
+            cfg[K.C_STRAIN_IN] = 1.0
+        else:
+            strain = np.empty((2, n))
         out = np.zeros(K.N_OUT)
         self.vanished_at = np.full(self.S.size, -1.0)
         K._run_chunk(
@@ -253,7 +272,9 @@ class StepperState:
             cfg,
             out,
             self.vanished_at,
+            strain,
         )
+        self._strain = (strain, self.X, self.Xp) if out[K.O_STRAIN_OK] != 0.0 else None
         self.dt_prev = float(out[K.O_DT_PREV])
         #: displacement of the committed steps of this call (with TOO_FAR too)
         self.disp_done = float(out[K.O_DISP_DONE])

@@ -269,3 +269,28 @@ def test_displacement_budget_is_never_exceeded(rng):
     )
     assert steps == 0 and flag == Flag.BUDGET and st.near_budget and st.disp_done == 0.0
     np.testing.assert_array_equal(st.X, X0)
+
+
+def test_reused_strain_gives_identical_steps(rng):
+    """``reuse_strain`` (the run loop's chunk-to-chunk reuse of the per-curve BDF2 switch data)
+    changes nothing: one-step chunks with and without it, and a multi-step chunk, give the
+    same markers bit for bit; after ``Xp`` is replaced the cache is not used."""
+    L, curves, windings = _scene(rng)
+    fr, a = _state(curves, windings, L)
+    target = float(np.sum(fr.signed_areas()))
+    b, c = a.copy(), a.copy()
+    kw = dict(target=target, lin=0.0, **KW)
+    for _ in range(12):
+        a.advance(0.05, 1, reuse_strain=True, **kw)
+        b.advance(0.05, 1, **kw)
+    c.advance(0.05, 12, **kw)
+    assert a._strain is not None and a._strain[1] is a.X  # the cache was live
+    np.testing.assert_array_equal(a.X, b.X)
+    np.testing.assert_array_equal(a.X, c.X)
+    # replacing Xp (as the Simulation's remesh does) invalidates the cache
+    a.Xp = a.X - 0.5 * (a.X - a.Xp)
+    b.Xp = b.X - 0.5 * (b.X - b.Xp)
+    assert a._strain[2] is not a.Xp  # stale: recomputed, not read
+    a.advance(0.05, 1, reuse_strain=True, **kw)
+    b.advance(0.05, 1, **kw)
+    np.testing.assert_array_equal(a.X, b.X)
