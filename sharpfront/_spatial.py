@@ -598,7 +598,7 @@ def _segment_table_kernel(pts, off, shift, b, length, s0, s1, curve, perim):
             b[k, 1] = by
             dx = bx - pts[k, 0]
             dy = by - pts[k, 1]
-            ell = math.hypot(dx, dy)
+            ell = math.sqrt(dx * dx + dy * dy)
             length[k] = ell
             s0[k] = s
             s += ell

@@ -62,6 +62,13 @@ F_BUDGET = 5
 F_TOO_FAR = 6
 
 
+@njit(inline="always")
+def _norm(x, y):
+    """sqrt(x^2 + y^2) (the library hypot guards against overflow at ~15 ns a call; marker
+    coordinates are far from that range)."""
+    return np.sqrt(x * x + y * y)
+
+
 @njit
 def _turn_angle(sn, cs):
     """atan2(sn, cs) for unit (cs, sn), via tan(phi/2) = sn/(1+cs) and its odd Taylor series
@@ -99,7 +106,7 @@ def _step_strain(P, Q, o0, m, wx, wy):
     e = o0 + m - 1
     ax = P[o0, 0] + wx - P[e, 0]
     ay = P[o0, 1] + wy - P[e, 1]
-    ha = np.hypot(ax, ay)
+    ha = _norm(ax, ay)
     for k in range(m):
         i = o0 + k
         j1 = i + 1 if k < m - 1 else o0
@@ -107,16 +114,16 @@ def _step_strain(P, Q, o0, m, wx, wy):
         ey = 0.0 if k < m - 1 else wy
         bx = P[j1, 0] + ex - P[i, 0]
         by = P[j1, 1] + ey - P[i, 1]
-        hb = np.hypot(bx, by)
+        hb = _norm(bx, by)
         smin = min(smin, hb)
         smax = max(smax, hb)
         dx = P[i, 0] - Q[i, 0]
         dy = P[i, 1] - Q[i, 1]
         sx = P[j1, 0] - Q[j1, 0] - dx
         sy = P[j1, 1] - Q[j1, 1] - dy
-        st = max(st, np.hypot(sx, sy) / hb)
+        st = max(st, _norm(sx, sy) / hb)
         sinphi = abs(ax * by - ay * bx) / (ha * hb)
-        st = max(st, np.hypot(dx, dy) * sinphi / (0.5 * (ha + hb)))
+        st = max(st, _norm(dx, dy) * sinphi / (0.5 * (ha + hb)))
         ax = bx
         ay = by
         ha = hb
@@ -168,7 +175,7 @@ def _assemble_forward(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, 
     wrap = wx != 0.0 or wy != 0.0
     _extrap(X, Xp, o0, m, 0, wx, wy, om, Xs)
     _extrap(X, Xp, o0, m, m - 1, wx, wy, om, Xs)
-    hm = np.hypot(Xs[o0, 0] + wx - Xs[o1 - 1, 0], Xs[o0, 1] + wy - Xs[o1 - 1, 1])
+    hm = _norm(Xs[o0, 0] + wx - Xs[o1 - 1, 0], Xs[o0, 1] + wy - Xs[o1 - 1, 1])
     c_end = -1.0 / hm
     gam = 1.0
     for k in range(m):
@@ -195,7 +202,7 @@ def _assemble_forward(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, 
             qys = Xs[i + 1, 1]
             qx = X[i + 1, 0]
             qy = X[i + 1, 1]
-        h = np.hypot(qxs - Xs[i, 0], qys - Xs[i, 1])
+        h = _norm(qxs - Xs[i, 0], qys - Xs[i, 1])
         cc[i] = -1.0 / h
         nx = 0.5 * (qys - pys)
         ny = -0.5 * (qxs - pxs)

@@ -43,6 +43,12 @@ def spacing_bounds(spacing: float, lo: float = DEFAULT_LO, hi: float = DEFAULT_H
     return lo * spacing, hi * spacing
 
 
+@njit(inline="always")
+def _norm(x, y):
+    """sqrt(x^2 + y^2) (cheaper than the library hypot; coordinates are far from overflow)."""
+    return np.sqrt(x * x + y * y)
+
+
 @njit
 def _area_coeffs(U, V, o0, o1, wx, wy):
     """Coefficients of the signed area of curve ``U + f V`` as a quadratic in ``f``."""
@@ -96,9 +102,9 @@ def _hermite(points, o0, m, wx, wy, k, u, out, row):
     else:
         p3x = points[o0 + k + 2 - m, 0] + wx
         p3y = points[o0 + k + 2 - m, 1] + wy
-    seg = np.hypot(p2x - p1x, p2y - p1y)
-    d0 = np.hypot(p2x - p0x, p2y - p0y)
-    d1 = np.hypot(p3x - p1x, p3y - p1y)
+    seg = _norm(p2x - p1x, p2y - p1y)
+    d0 = _norm(p2x - p0x, p2y - p0y)
+    d1 = _norm(p3x - p1x, p3y - p1y)
     t1x = (p2x - p0x) * seg / d0
     t1y = (p2y - p0y) * seg / d0
     t2x = (p3x - p1x) * seg / d1
@@ -138,7 +144,7 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
             else:
                 qx = points[o0, 0] + shift[c, 0]
                 qy = points[o0, 1] + shift[c, 1]
-            P += np.hypot(qx - points[i, 0], qy - points[i, 1])
+            P += _norm(qx - points[i, 0], qy - points[i, 1])
         total += max(o1 - o0, max(n_min, int(np.round(P / h))))
     out = np.empty((total, 2))
     outp = np.empty((total, 2))
@@ -163,7 +169,7 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
             else:
                 qx = points[i + 1, 0]
                 qy = points[i + 1, 1]
-            s = np.hypot(qx - points[i, 0], qy - points[i, 1])
+            s = _norm(qx - points[i, 0], qy - points[i, 1])
             P += s
             smin = min(smin, s)
             smax = max(smax, s)
@@ -186,7 +192,7 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
         k = 0
         s_k = 0.0  # chord length at the start of segment k
         if k + 1 < m:
-            len_k = np.hypot(points[o0 + 1, 0] - points[o0, 0], points[o0 + 1, 1] - points[o0, 1])
+            len_k = _norm(points[o0 + 1, 0] - points[o0, 0], points[o0 + 1, 1] - points[o0, 1])
         for r in range(m_new):
             target = r * ds
             while True:
@@ -196,7 +202,7 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
                 else:
                     qx = points[o0, 0] + wx
                     qy = points[o0, 1] + wy
-                len_k = np.hypot(qx - points[o0 + k, 0], qy - points[o0 + k, 1])
+                len_k = _norm(qx - points[o0 + k, 0], qy - points[o0 + k, 1])
                 if target < s_k + len_k or k == m - 1:
                     break
                 s_k += len_k
@@ -270,7 +276,7 @@ def _restore_areas(points, offsets, shift, targets, changed):
                 qy = points[i + 1, 1]
             nv[i, 0] = 0.5 * (qy - py)
             nv[i, 1] = -0.5 * (qx - px)
-            nmax = max(nmax, np.hypot(nv[i, 0], nv[i, 1]))
+            nmax = max(nmax, _norm(nv[i, 0], nv[i, 1]))
         a0, a1, a2 = _area_coeffs(points, nv, o0, o1, wx, wy)
         q0 = a0 - targets[c]
         disc = a1 * a1 - 4.0 * a2 * q0

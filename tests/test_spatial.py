@@ -160,7 +160,7 @@ def test_close_pairs_buffer_overflow_path():
 
 def test_compiled_segment_table_matches_numpy_reference(rng):
     """The compiled table equals the vectorised numpy one (naive_speed), wrapping curves and
-    many curves included: ends and lengths bit for bit, arc positions to round-off."""
+    many curves included: ends bit for bit, lengths and arc positions to round-off."""
     import naive_speed
 
     L = 40.0
@@ -174,8 +174,10 @@ def test_compiled_segment_table_matches_numpy_reference(rng):
         t = _spatial.segment_table(f)
         r = naive_speed.segment_table(f)
         assert set(t) == set(r)
-        for k in ("a", "b", "curve", "length"):
+        for k in ("a", "b", "curve"):
             np.testing.assert_array_equal(t[k], r[k])
+        # sqrt(dx^2 + dy^2) against numpy's hypot: one rounding apart
+        np.testing.assert_allclose(t["length"], r["length"], rtol=4e-16, atol=0)
         for k in ("s0", "s1", "perimeter"):
             np.testing.assert_allclose(t[k], r[k], rtol=0, atol=1e-12 * L)
         np.testing.assert_allclose(t["perimeter"], f.perimeters(), rtol=1e-13)
