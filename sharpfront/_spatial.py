@@ -288,6 +288,20 @@ def _close_pairs_kernel(
         my[k] = 0.5 * (a[k, 1] + b[k, 1])
     cnt = 0
     if T == n * n:
+        # cell-sorted copies of what the candidate test reads (midpoint, half length,
+        # direction): the inner loops walk contiguous memory
+        smx = np.empty(m)
+        smy = np.empty(m)
+        shl = np.empty(m)
+        stx = np.empty(m)
+        sty = np.empty(m)
+        for q in range(m):
+            p = order[q]
+            smx[q] = mx[p]
+            smy[q] = my[p]
+            shl[q] = hl[p]
+            stx[q] = b[p, 0] - a[p, 0]
+            sty[q] = b[p, 1] - a[p, 1]
         offx = np.array([0, 1, -1, 0, 1])
         offy = np.array([0, 0, 1, 1, 1])
         for cy in range(n):
@@ -302,30 +316,35 @@ def _close_pairs_kernel(
                     hi1 = start[c1 + 1]
                     for q in range(lo0, hi0):
                         p = order[q]
+                        qmx = smx[q]
+                        qmy = smy[q]
+                        qhl = shl[q] + dist
+                        qtx = stx[q]
+                        qty = sty[q]
                         r0 = q + 1 if kk == 0 else start[c1]
                         for r in range(r0, hi1):
+                            # the cheap conjunctive tests first (same results, fewer exact
+                            # distances); the direction test needs no period shift: first
+                            if antiparallel_only and qtx * stx[r] + qty * sty[r] > 0.0:
+                                continue
                             t = order[r]
                             if p < t:
                                 i = p
                                 j = t
+                                dxm = qmx - smx[r]
+                                dym = qmy - smy[r]
                             else:
                                 i = t
                                 j = p
-                            # the cheap conjunctive tests first (same results, fewer exact
-                            # distances); the direction test needs no period shift: first
-                            if antiparallel_only:
-                                dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (
-                                    b[i, 1] - a[i, 1]
-                                ) * (b[j, 1] - a[j, 1])
-                                if dot > 0.0:
-                                    continue
-                            sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
-                            sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                                dxm = smx[r] - qmx
+                                dym = smy[r] - qmy
+                            sx = int(math.floor(dxm / L + 0.5))
+                            sy = int(math.floor(dym / L + 0.5))
                             ox = sx * L
                             oy = sy * L
-                            ex = mx[i] - mx[j] - ox
-                            ey = my[i] - my[j] - oy
-                            rr = hl[i] + hl[j] + dist
+                            ex = dxm - ox
+                            ey = dym - oy
+                            rr = (qhl + shl[r]) * (1.0 + 1e-12)  # (a prefilter: never tighter)
                             if ex * ex + ey * ey >= rr * rr:
                                 continue
                             if seg_curve[i] == seg_curve[j]:
