@@ -684,8 +684,9 @@ class ModelSwitcher(Tracker):
             self._f_range = None if math.isnan(fl) else (fl, fh)
         if "switcher_shaped" in arrays:
             self._shaped = frozenset(int(i) for i in np.asarray(arrays["switcher_shaped"]))
-        elif "switcher_next_check" in arrays:
-            # a snapshot from before keep_shaped: the first check is long past
+        elif self._next_check is not None:
+            # a snapshot from before keep_shaped existed: its first check is long past (a
+            # snapshot taken before the first check has no schedule and decides at its own)
             self._shaped = frozenset()
 
     # ------------------------------------------------------------------ tracker protocol

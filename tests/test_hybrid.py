@@ -617,6 +617,16 @@ def test_default_auto_keeps_imposed_shapes_and_holes_as_polygons():
     sim2.run(4.0)
     for k, v in sim.snapshot_arrays().items():
         np.testing.assert_array_equal(v, sim2.snapshot_arrays()[k], err_msg=k)
+    # a snapshot taken before the first check (no schedule yet) decides at its own first check
+    ref = Simulation(fr, p, spacing=1.0, topology=Topology())
+    a0 = ref.snapshot_arrays()
+    assert "switcher_shaped" not in a0 and np.isnan(a0["switcher_next_check"])
+    sim0 = Simulation.from_snapshot_arrays(a0, p, topology=Topology())
+    ref.run(4.0)
+    sim0.run(4.0)
+    assert sim0.switcher._shaped == frozenset([int(ids[0])])
+    for k, v in ref.snapshot_arrays().items():
+        np.testing.assert_array_equal(v, sim0.snapshot_arrays()[k], err_msg=f"from t=0: {k}")
     # everything round enough demoted when asked
     sw = ModelSwitcher(keep_shaped=None, demote_holes=True)
     sim3 = Simulation(fr, p, spacing=1.0, topology=Topology(), switcher=sw)
