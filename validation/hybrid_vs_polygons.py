@@ -16,8 +16,7 @@ int |N_auto - N_poly| dt / int N_poly dt (pointwise, one vanishing straddling a 
 1/N); for <R> and n_g - ng_eq the mean relative deviation on the grid (max reported too). Wall times are those of
 ``Simulation.run`` (numba compiled and cached beforehand by a tiny warm-up run); the process
 CPU times are recorded too (the machine is shared, so wall times carry the load).
-Set ``HYBRID_SPARSE_HASH=1`` to measure with a proposed cap of the topology's hash grid
-(see ``_sparse_hash``). Both models run with the same circle-vanishing mode, ``VANISH``
+Both models run with the same circle-vanishing mode, ``VANISH``
 (env ``HYBRID_VANISH``, default ``"ode"``, the Simulation default).
 
 Trade-off sweeps (auto only, same reference): the demotion tolerance at the default margin,
@@ -52,32 +51,6 @@ DEFAULT_TOL = 0.2  # ModelSwitcher's default tolerance
 DEFAULT_MARGIN = 1.1  # ModelSwitcher's default margin_factor
 DEFAULT_SAFETY = 0.5  # ModelSwitcher's default safety (check cadence)
 VANISH = __import__("os").environ.get("HYBRID_VANISH", "ode")
-
-
-def _sparse_hash():
-    """Opt-in (env HYBRID_SPARSE_HASH=1): cap the topology's spatial-hash grid at ~sqrt(M) cells
-    per side (a *proposed* change to sharpfront._spatial._hash, measured here only; cells stay
-    >= the minimum size, so the pairs found are the same)."""
-    import os
-
-    from sharpfront import _spatial
-
-    if os.environ.get("HYBRID_SPARSE_HASH") != "1" or getattr(_spatial, "_hybrid_patched", 0):
-        return False
-    orig = _spatial.grid_size
-
-    def _hash(table, L, cell_min):
-        n = orig(L, cell_min)
-        if n >= 3:
-            n = max(3, min(n, math.isqrt(max(int(table["a"].shape[0]), 1)) + 1))
-        if n < 3:
-            raise ValueError(f"box L = {L!r} is too small for the spatial hash")
-        cell, start, order = _spatial._bin_segments(table["a"], table["b"], float(L), n)
-        return n, cell, start, order
-
-    _spatial._hash = _hash
-    _spatial._hybrid_patched = 1
-    return True
 
 
 def make_scene(n_clusters, seed):
@@ -232,7 +205,6 @@ def compare(ref, run, params, n_floor, t_end):
 def run(quick: bool, out_dir: Path) -> list[Claim]:
     import matplotlib.pyplot as plt
 
-    patched = _sparse_hash()
     n_clusters, t_end = (300, 300.0) if quick else (1000, 400.0)
     n_floor = 50 if quick else 100
     params, front = make_scene(n_clusters, seed=7)
@@ -323,7 +295,6 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             "n_clusters": n_clusters,
             "t_end": t_end,
             "n_floor": n_floor,
-            "sparse_hash_patch": patched,
             "reference": ref,
             "auto": {str(k): v for k, v in runs.items()},
             "auto_margin_sweep": {str(k): v for k, v in mruns.items()},
@@ -341,7 +312,6 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         f"tolerance {DEFAULT_TOL}, margin {DEFAULT_MARGIN} h; polygons {ref['wall_s']:.1f} s "
         f"wall / {ref['cpu_s']:.1f} s CPU, auto {aut['wall_s']:.1f} s / {aut['cpu_s']:.1f} s; "
         f"vanish={VANISH!r}"
-        f"{'; with the sparse-hash patch' if patched else ''}"
     )
     return [
         Claim.check("auto vs polygons: int |dN| dt / int N dt", c["err_N"], 0.0, 0.01,
