@@ -192,6 +192,66 @@ def _bin_segments_table(a, b, L, n, T):
 
 
 @njit
+def _cell_key(ax, ay, bx, by, L, inv, n):
+    """Flat cell key ``iy * n + ix`` of the wrapped midpoint of segment a-b (as binned by
+    :func:`_bin_segments_table`)."""
+    mx = 0.5 * (ax + bx)
+    my = 0.5 * (ay + by)
+    mx -= L * math.floor(mx / L)
+    my -= L * math.floor(my / L)
+    ix = int(mx * inv)
+    iy = int(my * inv)
+    if ix >= n:
+        ix = n - 1
+    if iy >= n:
+        iy = n - 1
+    if ix < 0:
+        ix = 0
+    if iy < 0:
+        iy = 0
+    return iy * n + ix
+
+
+@njit
+def _hot_segments(a, b, L, n, sub):
+    """Indices (increasing) of the segments whose cell lies in the periodic 3 x 3 block
+    around the cell of some segment of ``sub``: every segment a query from ``sub`` can meet.
+    O(M) arithmetic with a small open-addressing set of the hot cells (no table over all
+    cells)."""
+    m = a.shape[0]
+    inv = n / L
+    size = 64
+    while size < 36 * sub.shape[0]:
+        size *= 2
+    mask = size - 1
+    keys = np.full(size, -1, np.int64)
+    for q in range(sub.shape[0]):
+        p = sub[q]
+        c = _cell_key(a[p, 0], a[p, 1], b[p, 0], b[p, 1], L, inv, n)
+        cx = c % n
+        cy = c // n
+        for dy in range(-1, 2):
+            for dx in range(-1, 2):
+                key = ((cy + dy) % n) * n + (cx + dx) % n
+                h = (key * 0x9E3779B1) & mask
+                while keys[h] != -1 and keys[h] != key:
+                    h = (h + 1) & mask
+                keys[h] = key
+    out = np.empty(m, np.int64)
+    k = 0
+    for t in range(m):
+        key = _cell_key(a[t, 0], a[t, 1], b[t, 0], b[t, 1], L, inv, n)
+        h = (key * 0x9E3779B1) & mask
+        while keys[h] != -1:
+            if keys[h] == key:
+                out[k] = t
+                k += 1
+                break
+            h = (h + 1) & mask
+    return out[:k].copy()
+
+
+@njit
 def _bin_segments(a, b, L, n):
     """Dense-table :func:`_bin_segments_table` (``T = n * n`` slots, one per cell)."""
     return _bin_segments_table(a, b, L, n, n * n)
@@ -752,6 +812,10 @@ def close_segment_pairs(
     if m == 0:
         return empty
     cell_min = float(table["length"].max()) + d
+    if curves is not None:
+        local = _local_subset_query(front, table, curves, cell_min, d, am, antiparallel_only)
+        if local is not None:
+            return local
     n, cell, start, order = _hash(table, front.L, cell_min)
     args = (
         table["a"],
@@ -772,16 +836,7 @@ def close_segment_pairs(
     )
     kernel = _close_pairs_kernel
     if curves is not None:
-        cv = np.unique(np.asarray(curves, dtype=np.int64).ravel())
-        if cv.size and (cv[0] < 0 or cv[-1] >= front.n_curves):
-            raise ValueError(
-                f"curves must be curve indices in [0, {front.n_curves}); got {cv[[0, -1]]}"
-            )
-        in_sub = np.zeros(m, np.int64)
-        off = front.offsets
-        for c in cv:
-            in_sub[off[c] : off[c + 1]] = 1
-        sub = np.flatnonzero(in_sub).astype(np.int64)
+        sub, in_sub = _subset_segments(front, curves)
         if sub.size == 0:
             return empty
         args = args + (sub, in_sub)
@@ -799,6 +854,84 @@ def close_segment_pairs(
     out = tuple(x[:k] for x in bufs)
     srt = np.lexsort((out[2][:, 1], out[2][:, 0], out[1], out[0]))
     return tuple(np.ascontiguousarray(x[srt]) for x in out)
+
+
+def _subset_segments(front, curves):
+    """Validated curve subset -> (sorted segment indices (k,), in_sub (M,) int64)."""
+    m = front.n_markers
+    cv = np.unique(np.asarray(curves, dtype=np.int64).ravel())
+    if cv.size and (cv[0] < 0 or cv[-1] >= front.n_curves):
+        raise ValueError(
+            f"curves must be curve indices in [0, {front.n_curves}); got {cv[[0, -1]]}"
+        )
+    in_sub = np.zeros(m, np.int64)
+    off = front.offsets
+    for c in cv:
+        in_sub[off[c] : off[c + 1]] = 1
+    return np.flatnonzero(in_sub).astype(np.int64), in_sub
+
+
+def _local_subset_query(front, table, curves, cell_min, d, am, antiparallel_only):
+    """The subset query of :func:`close_segment_pairs` on the segments near the subset only:
+    the segments in the 3 x 3 cells around the subset's cells (:func:`_hot_segments`) are
+    binned into a small hashed table, so a query from a few curves costs O(M) arithmetic
+    instead of the O(M + cells) table of all segments. Same pairs as the full-table subset
+    query. None when the subset is not small (the caller uses the full table)."""
+    m = table["a"].shape[0]
+    sub, _ = _subset_segments(front, curves)
+    if sub.size == 0:
+        return (
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
+            np.zeros((0, 2), np.int64),
+            np.zeros(0),
+        )
+    if 8 * sub.size > m:
+        return None
+    L = float(front.L)
+    n = grid_size(L, cell_min)
+    if n < 3:
+        return None  # the caller raises the box-too-small error
+    near = _hot_segments(table["a"], table["b"], L, n, sub)
+    k = near.size
+    a = np.ascontiguousarray(table["a"][near])
+    b = np.ascontiguousarray(table["b"][near])
+    T = 1 << max(6, int(2 * k - 1).bit_length())
+    if T == n * n:
+        T *= 2  # keep the hashed layout (slots told apart by the true cell key)
+    cell, start, order = _bin_segments_table(a, b, L, n, T)
+    in_sub = np.zeros(k, np.int64)
+    in_sub[np.searchsorted(near, sub)] = 1
+    loc = np.flatnonzero(in_sub).astype(np.int64)
+    args = (
+        a,
+        b,
+        np.ascontiguousarray(table["curve"][near]),
+        np.ascontiguousarray(table["s0"][near]),
+        np.ascontiguousarray(table["s1"][near]),
+        table["perimeter"],
+        front.winding,
+        L,
+        n,
+        start,
+        order,
+        cell,
+        d,
+        am,
+        bool(antiparallel_only),
+        loc,
+        in_sub,
+    )
+    cap = max(256, k // 4)
+    bufs = _pair_buffers(cap)
+    cnt = _close_pairs_subset_kernel(*args, True, *bufs)
+    if cnt > cap:
+        bufs = _pair_buffers(cnt)
+        _close_pairs_subset_kernel(*args, True, *bufs)
+    oi, oj, osh, od = (x[:cnt] for x in bufs)
+    oi, oj = near[oi], near[oj]  # increasing map: i < j is kept
+    srt = np.lexsort((osh[:, 1], osh[:, 0], oj, oi))
+    return tuple(np.ascontiguousarray(x[srt]) for x in (oi, oj, osh, od))
 
 
 def _pair_buffers(k):

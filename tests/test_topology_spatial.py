@@ -111,3 +111,35 @@ def test_subset_query_equals_filtered_full_query(seed):
             assert np.all(np.diff(got[0]) >= 0)
     with pytest.raises(ValueError, match="curves"):
         _spatial.close_segment_pairs(f, 1.3, curves=[f.n_curves])
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_local_subset_query_equals_filtered_full_query(seed):
+    """The subset query on the segments near the subset only (``_local_subset_query``, used
+    for a few curves of a large front, e.g. the re-detection after a surgery) returns the
+    pairs of the full query that touch the subset: dense (L = 60) and sparse (L = 400) boxes,
+    loops across the periodic boundary, both direction modes."""
+    rng = np.random.default_rng(70 + seed)
+    for L, k in ((60.0, 40), (400.0, 60)):
+        f = sparse_front(rng, L, k)
+        t = _spatial.segment_table(f)
+        cell_min = float(t["length"].max()) + 1.3
+        for anti in (False, True):
+            full = _spatial.close_segment_pairs(f, 1.3, antiparallel_only=anti, table=t)
+            key = {(int(a), int(b), *map(int, c)) for a, b, c in zip(full[0], full[1], full[2])}
+            assert key
+            hits = 0
+            for S in ([0], [1, 3], [k - 1], list(rng.choice(k, 4, replace=False))):
+                got = _spatial._local_subset_query(f, t, S, cell_min, 1.3, 2.6, anti)
+                assert got is not None  # the local path was taken
+                gk = {(int(a), int(b), *map(int, c)) for a, b, c in zip(*got[:3])}
+                want = {q for q in key if t["curve"][q[0]] in S or t["curve"][q[1]] in S}
+                assert gk == want
+                hits += len(want)
+                assert np.all(np.diff(got[0]) >= 0)
+                same = _spatial.close_segment_pairs(
+                    f, 1.3, antiparallel_only=anti, table=t, curves=S
+                )
+                for x, y in zip(got, same):
+                    np.testing.assert_array_equal(x, y)
+            assert hits > 0  # some subsets do touch others
