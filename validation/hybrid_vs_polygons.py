@@ -27,6 +27,8 @@ seen at any check (must stay above the contact distance d = 1) and the number of
 which f had left the range the speed bounds assumed.
 
 Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 300 clusters to t = 300.
+``HYBRID_PROFILE=1``: also profile one default auto run (cProfile on the thread CPU clock;
+``profile_auto.txt`` in the output folder).
 """
 
 from __future__ import annotations
@@ -126,6 +128,30 @@ def run_model(
         "n_f_violations": sw.n_f_violations if sw else None,
     }
     return out
+
+
+def profile_auto(params, front, t_end, out_dir):
+    """cProfile (thread CPU clock) of one default auto run: ``profile_auto.txt`` in
+    ``out_dir`` (by internal and by cumulative time), the top lines printed."""
+    import cProfile
+    import io
+    import pstats
+
+    sim = Simulation(front, params, "area", spacing=H, topology=Topology(), vanish=VANISH)
+    pr = cProfile.Profile(time.thread_time)
+    c0 = time.thread_time()
+    res = pr.runcall(sim.run, t_end)
+    cpu = time.thread_time() - c0
+    buf = io.StringIO()
+    buf.write(
+        f"default auto run, profiled: {cpu:.2f} s thread CPU, {res.n_steps} steps, "
+        f"{sim.switcher.n_checks} checks, {len(sim.event_log)} events\n"
+    )
+    st = pstats.Stats(pr, stream=buf)
+    st.sort_stats("tottime").print_stats(30)
+    st.sort_stats("cumulative").print_stats(40)
+    (Path(out_dir) / "profile_auto.txt").write_text(buf.getvalue())
+    print("\n".join(buf.getvalue().splitlines()[:40]))
 
 
 def cluster_steps(res, log):
@@ -306,6 +332,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
             },
         },
     )
+    if __import__("os").environ.get("HYBRID_PROFILE") == "1":
+        profile_auto(params, front, t_end, out_dir)
     figs = [figure_path(out_dir, "comparison"), figure_path(out_dir, "tolerance_tradeoff")]
     det = (
         f"{n_clusters} clusters, t_end {t_end}, grid of 41 times, N >= {n_floor}; "
