@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from _common import Claim, figure_path, script_main, timer, write_json
-from hybrid_vs_polygons import _sparse_hash, cluster_radii, cluster_steps, ks_distance, step_l1
+from hybrid_vs_polygons import cluster_radii, cluster_steps, ks_distance, step_l1
 
 from sharpfront import Params, Simulation, scenes
 from sharpfront.ensemble import CircleEnsemble
@@ -82,7 +82,6 @@ def repeat_mergers(log, kinds) -> tuple[int, int]:
 def run(quick: bool, out_dir: Path) -> list[Claim]:
     import matplotlib.pyplot as plt
 
-    patched = _sparse_hash()
     n_clusters, t_end = (1000, 60.0) if quick else (10_000, 30.0)
     params, front = make_scene(n_clusters, seed=11)
     times = np.linspace(0.0, t_end, 31)
@@ -215,7 +214,6 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
         "repeat_mergers_ensemble": repeat_mergers(elog, ("coalesce",))[1],
         "auto_area_dev": hy_area_dev,
         "ensemble_area_dev": en_area_dev,
-        "sparse_hash_patch": patched,
         "polygons_reference": poly,
     }
     print(summary)
