@@ -673,6 +673,19 @@ class Topology:
         wb = front.winding[b]
         fa, fb = int(off[a]), int(off[b])
         pa, pb = front.points[fa : fa + ma], front.points[fb : fb + mb]
+        # a pair inside a zone already refused (by the move bound below) in this pass (same
+        # segment table) is refused at once: growing the same long zone again from each of
+        # its hundreds of pairs cost ~0.5 s apiece
+        memo = getattr(self, "_refused_zones", None)
+        if memo is not None and memo[0] is table:
+            for a_, b_, lo_a, n_a, lo_b, n_b in memo[1]:
+                if (
+                    a_ == a
+                    and b_ == b
+                    and (i - fa - lo_a) % ma <= n_a
+                    and (j - fb - lo_b) % mb <= n_b
+                ):
+                    return None
 
         def coords(p, m, w, lidx, base):
             """Lifted marker coordinates at lifted local indices lidx (array)."""
@@ -786,6 +799,7 @@ class Topology:
                 K *= 2
                 continue
             break
+        zone = (bA, fA, bB, fB)  # as grown (the memo of refused zones covers all of it)
         # ---- trim so every chain keeps markers
         if same:
             # chain1: markers la+fA+1 .. lb-bB  (count D - fA - bB)
@@ -864,13 +878,75 @@ class Topology:
             # the local polygon and the curve-area formula must agree; if not, do nothing
             return None
         # ---- restore the precipitate area: -defect spread near the junctions
+        before = [p.copy() for (p, _, _) in kept]
         _compensate(kept, -defect_f, max(self.spread * zone_len, 4.0 * h), L)
+        # a contact's strip holds at most ~ its length times d, spread over a comparable
+        # length: the markers move by a fraction of d (<= 0.27 d over 10^3 stress scenes).
+        # A larger move means the zone swallowed most of a loop (e.g. a zigzag loop thinner
+        # than d everywhere: pieces of 3 markers asked to absorb the whole area, which made
+        # segments of hundreds of units); refuse such a surgery
+        # ... and a junction edge that crosses the other one or a segment next to it (zone ends
+        # paired across a zigzag of the strands: an X-shaped reconnection) is refused too
+        for (p, w, jn), q in zip(kept, before):
+            if float(np.max(np.hypot(*(p - q).T))) > d or _junction_crosses(p, L * w, jn):
+                if memo is None or memo[0] is not table:
+                    memo = (table, [])
+                    self._refused_zones = memo
+                gA, hA, gB, hB = zone
+                zb = (lbb - gB) % (ma if same else mb)
+                memo[1].append((a, b, (la - gA) % ma, gA + hA + 1, zb, gB + hB + 1))
+                return None
         out = []
         for p, w, _ in kept:
             sh = L * np.floor(p[0] / L)
             out.append(_Curve(p - sh, w, -1))
         kind, info = _classify(front, a, b, same, out, S, L)
         return out, kind, where, info
+
+
+def _proper_cross(a, b, c, e):
+    """Whether segments a-b and c-e cross at one interior point (strict orientation signs;
+    shared end points and collinear overlaps do not count)."""
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    o1, o2 = orient(a, b, c), orient(a, b, e)
+    o3, o4 = orient(c, e, a), orient(c, e, b)
+    return o1 * o2 < 0.0 and o3 * o4 < 0.0
+
+
+def _junction_crosses(p, lw, junction, window=8):
+    """Whether a junction edge of a new piece crosses the other junction edge or one of the
+    ``window`` segments on either side of it. ``p`` (m, 2) lifted markers, ``lw`` (2,) the
+    lift of the closing edge (L * winding), ``junction``: marker indices, consecutive pairs
+    (k, k + 1 mod m) being the junction edges."""
+    m = p.shape[0]
+    if m < 4:
+        return False
+
+    def seg(k):
+        k0 = k % m
+        a = p[k0] + lw * ((k - k0) // m)
+        k1 = (k + 1) % m
+        b = p[k1] + lw * ((k + 1 - k1) // m)
+        return a, b
+
+    edges = [int(junction[q]) for q in range(0, len(junction), 2)]
+    for e in edges:
+        a, b = seg(e)
+        for q in range(-window, window + 1):
+            if abs(q) <= 1 or 2 * window + 3 > m and (q % m) in (0, 1, m - 1):
+                continue
+            c, f = seg(e + q)
+            if _proper_cross(a, b, c, f):
+                return True
+        for e2 in edges:
+            if e2 != e and (e2 - e) % m not in (1, m - 1):
+                c, f = seg(e2)
+                if _proper_cross(a, b, c, f):
+                    return True
+    return False
 
 
 def _trim_pair(x, y, limit):

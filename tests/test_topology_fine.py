@@ -13,6 +13,7 @@ refused.
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -114,3 +115,49 @@ def test_fine_spacing_contact_is_one_clean_event(h_over_d, R, r_frac, gap, kind,
     g, circ, rows = one_surgery(f, h, d)
     assert [row[1] for row in rows] == [expect]
     assert g.n_curves == 1 and circ["radii"].size == 0
+
+
+def _jittered_scene(seed):
+    """``naive_topology.random_scene`` at h = d/8 ... d/2 with its jittered polygons (jitter
+    ~5 % of the radius, i.e. many spacings: zigzag loops with self-contacts everywhere)."""
+    import naive_topology as naive
+
+    rng = np.random.default_rng(seed)
+    h = [1 / 8, 1 / 4, 1 / 2][seed % 3]
+    mo = float(rng.choice([0.0, 0.2, 0.4]))
+    f, _ = naive.random_scene(rng, L=60.0, h=h, d=1.0, max_overlap=mo)
+    return f, h
+
+
+@pytest.mark.parametrize("seed", [259, 18])
+def test_zigzag_contacts_give_a_valid_front(seed):
+    """Regression (third session): at h << d the zone ends of a contact between zigzag strands
+    could be paired across a zig, so the two junction edges crossed (an X-shaped merge whose
+    crossing later splits carried along: "segments 998 and 1000 of curve 5 intersect"), and a
+    zone that swallowed a whole thin loop left 3-marker pieces asked to absorb its area
+    (segments of hundreds of units, the spatial hash raised). Such reconnections are now
+    refused (junction edges crossing each other or a nearby segment; any marker moved by more
+    than d by the area restoration). The front after apply is valid and the area is kept."""
+    f, h = _jittered_scene(seed)
+    assert check_front(f) == []
+    top = Topology(contact_distance=1.0)
+    log = EventLog()
+    A0 = f.precipitate_area()
+    g, circ = top.apply(f, 0.0, log, spacing=h)
+    assert len(log.kind) >= 10  # a cascade of events
+    assert check_front(g) == []
+    assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+
+
+def test_junction_crossing_helper():
+    """``_junction_crosses`` on a square with a folded junction edge and on a clean one."""
+    from sharpfront.topology import _junction_crosses
+
+    sq = np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float)
+    dense = np.concatenate(
+        [np.linspace(sq[k], sq[(k + 1) % 4], 5, endpoint=False) for k in range(4)]
+    )
+    assert not _junction_crosses(dense, np.zeros(2), [19, 0])
+    bad = dense.copy()
+    bad[0] = [2.0, -1.0]  # edge 19 -> 0 now crosses edge 1 -> 2
+    assert _junction_crosses(bad, np.zeros(2), [19, 0])
