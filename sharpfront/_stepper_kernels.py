@@ -345,7 +345,24 @@ def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
 
 
 @njit
-def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, out, cvan, strain):
+def _run_chunk(
+    X,
+    Xp,
+    offsets,
+    shift,
+    has_prev,
+    S,
+    Sp,
+    csign,
+    chas_prev,
+    cfg,
+    out,
+    cvan,
+    strain,
+    clim,
+    cused,
+    cinc,
+):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
     Arrays are updated in place: ``X`` (M, 2) current markers, ``Xp`` (M, 2) markers one step
@@ -359,6 +376,12 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     BDF2 on or off, read when ``cfg[C_STRAIN_IN]`` is 1 (else computed) and written on
     return, valid for the returned X, Xp when ``out[O_STRAIN_OK]`` is 1; shape (2, 0)
     disables both.
+    ``clim``, ``cused``, ``cinc`` (n,) or (0,): per-curve displacement limits (local contact
+    checks; size 0 switches them off). A step is not committed when it would make some curve's
+    normal displacement of this chunk, ``cused[c]`` (accumulated here from the caller's value),
+    exceed ``clim[c]``; ``cinc[c]`` receives each curve's largest normal marker displacement
+    of the last step tried (committed or not); the chunk stops (``F_BUDGET``) when one more
+    step like the last would exceed some limit.
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -386,6 +409,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
     r_max = cfg[C_RMAX]
     step_max = cfg[C_STEP_MAX]
     check_far = np.isfinite(step_max)
+    local = check_far and clim.shape[0] == n and n > 0
     scheme = int(cfg[C_CSCHEME])
     Snew = np.empty(k_circ)
     tvv = np.empty(k_circ)
@@ -564,6 +588,7 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                 U[i, 1] = X[i, 1] + R[i, 0, 1] + f * R[i, 1, 1]
             smin = np.inf
             smax = 0.0
+            dnc = 0.0
             for k in range(m):
                 i = o0 + k
                 if k == m - 1:
@@ -598,9 +623,13 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
                     dn = abs(ddx * cy - ddy * cx) / np.sqrt(cx * cx + cy * cy)
                     if dn > dnmax:
                         dnmax = dn
+                    if dn > dnc:
+                        dnc = dn
                 hh = np.sqrt(nx_ * nx_ + ny_ * ny_)
                 smin = min(smin, hh)
                 smax = max(smax, hh)
+            if local:
+                cinc[c] = dnc
             cdisp[c], cratio[c] = _step_strain(U, X, o0, m, wx, wy)
             cflag[c] = 0
             if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
@@ -625,6 +654,17 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
             out[O_FLAG] = F_BUDGET
             out[O_NEAR] = 1.0
             break
+        if local:
+            over = -1
+            for c in range(n):
+                if cused[c] + cinc[c] > clim[c]:
+                    over = c
+                    break
+            if over >= 0:
+                out[O_FLAG] = F_BUDGET
+                out[O_NEAR] = 1.0
+                out[O_CURVE] = over
+                break
         # commit
         for i in range(M):
             Xp[i, 0] = X[i, 0]
@@ -654,6 +694,11 @@ def _run_chunk(X, Xp, offsets, shift, has_prev, S, Sp, csign, chas_prev, cfg, ou
         out[O_RATE] = inc / dt
         out[O_DT_PREV] = dt_prev
         near = check_far and disp_used + inc > budget
+        if local:
+            for c in range(n):
+                cused[c] += cinc[c]
+                if cused[c] + cinc[c] > clim[c]:
+                    near = True
         out[O_NEAR] = 1.0 if near else 0.0
         if neg:
             out[O_FLAG] = F_CIRCLE_VANISH

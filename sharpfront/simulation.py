@@ -338,6 +338,7 @@ class Simulation:
         self._dt_scale = 1.0
         self._ok_chunks = 0  # good chunks since the step scale was last cut (restart state)
         self._disp_rate = 0.0  # the last step's marker displacement per unit time (restart)
+        self._lc_ids = None  # local contact checks: curve ids the per-curve arrays belong to
         self._next_id = int(
             max(front.next_id, int(circles["ids"].max()) + 1 if circles["ids"].size else 0)
         )
@@ -937,6 +938,9 @@ class Simulation:
         # runs whenever a chunk reaches t_next (interrupts, snapshots, t_end), so every run()
         # and every stored state ends checked (carried = 0): restarts stay bit-identical.
         carried, force = 0.0, False
+        lc = self._local_checks_on()
+        if lc:
+            self._lc_ids = None  # every curve is checked before the first step of a run
         while self.t < t_end * (1 - 1e-15) - 1e-300 and status == "finished":
             t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
             if t_next <= self.t:
@@ -947,8 +951,29 @@ class Simulation:
                 self.t = t_next
                 due_now()
                 continue
+            if lc:
+                self._lc_sync()
+                due = np.flatnonzero(self._lc_lim <= self._lc_U)  # new or unchecked curves
+                if due.size:
+                    st2 = self._check_topology(curves=due)
+                    if st2 is not None:
+                        status, message = st2
+                    if len(self.event_log) > n_events_seen:
+                        for tr in trackers:
+                            tr.on_event(self, n_events_seen)
+                        n_events_seen = len(self.event_log)
+                        record()
+                    continue
             dt = self.dt * self._dt_scale
-            if self.topology is not None and self._disp_rate > 0.0:
+            if lc:
+                if self._disp_rate > 0.0 and self._lc_rate.size:
+                    # one step may use at most 0.9 of each curve's slack at its last check
+                    r = self._lc_rate
+                    pos = r > 0.0
+                    if np.any(pos):
+                        s0 = self._lc_lim[pos] - self._lc_U0[pos]
+                        dt = min(dt, 0.9 * float(np.min(s0 / r[pos])))
+            elif self.topology is not None and self._disp_rate > 0.0:
                 # one step may use at most 0.9 of the hook's displacement budget at the last
                 # step's rate: steps are not wasted on TOO_FAR rejections
                 b_full = float(self.topology.max_step_displacement(self.spacing))
@@ -965,7 +990,10 @@ class Simulation:
                 n = max(1, math.ceil(span / dt - 1e-9))
                 dt_eff = span / n
             target, lin = self._closure_target()
-            if self.topology is not None:
+            if lc:
+                budget = float(self.topology.local_slack_max(self.spacing))
+                carried = 0.0
+            elif self.topology is not None:
                 budget = float(self.topology.max_step_displacement(self.spacing))
             else:
                 budget = 2.0 * self.spacing
@@ -975,7 +1003,9 @@ class Simulation:
                 h_lo=lo * self.spacing,
                 h_hi=hi * self.spacing,
                 area_min=area_min,
-                budget=budget - carried if self.topology is not None else budget,
+                budget=(
+                    math.inf if lc else (budget - carried if self.topology is not None else budget)
+                ),
                 bdf2=self.bdf2,
                 ratio_max=self.ratio_max,
                 step_max=budget if self.topology is not None else math.inf,
@@ -984,9 +1014,35 @@ class Simulation:
             # the run loop never writes into the stepper's X/Xp between chunks (it replaces
             # the state), so the per-curve strain of the last chunk can be reused
             scheme = 1 if self.vanish == "ode" else 0
+            n_lc = self.state.offsets.size - 1
             steps, flag, f, disp, curve = self.state.advance(
-                dt_eff, n, circle_scheme=scheme, reuse_strain=True, **kw
+                dt_eff,
+                n,
+                circle_scheme=scheme,
+                reuse_strain=True,
+                curve_limits=(self._lc_lim - self._lc_U) if lc and n_lc else None,
+                **kw,
             )
+            lc_due = None
+            if lc and n_lc:
+                self._lc_U += self.state.curve_used
+                inc = self.state.curve_inc
+                if flag != Flag.TOO_FAR:
+                    self._lc_rate = inc / dt_eff
+                over = self._lc_U + inc > self._lc_lim
+                if steps == 0 and flag == Flag.BUDGET:
+                    # the first step would pass some limits: check those curves; where a
+                    # curve was just checked (no motion since), the step itself is too long
+                    lc_due = np.flatnonzero(over)
+                    fresh = self._lc_U[lc_due] <= self._lc_U0[lc_due]
+                    if lc_due.size and np.all(fresh):
+                        sl = self._lc_lim[lc_due] - self._lc_U[lc_due]
+                        ratio = float(np.min(sl / np.maximum(inc[lc_due], 1e-300)))
+                        self._dt_scale *= max(0.1, min(0.9, 0.8 * ratio))
+                        self._ok_chunks = 0
+                        lc_due = None
+                elif self.state.near_budget:
+                    lc_due = np.flatnonzero(over)
             carried += (
                 self.state.disp_done
             )  # the committed steps (TOO_FAR: before the rejected one)
@@ -1051,7 +1107,17 @@ class Simulation:
                 if self._dt_scale < 1.0 and self._ok_chunks >= 4:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)
                     self._ok_chunks = 0
-            if status == "finished" and (
+            if lc:
+                if status == "finished" and (force or self.t >= t_next or lc_due is not None):
+                    # at t_next (interrupts, snapshots, t_end) every curve is checked, so
+                    # every stored state ends checked and restarts stay bit-identical
+                    self._lc_sync()
+                    q = None if (force or self.t >= t_next) else lc_due
+                    st2 = self._check_topology(curves=np.arange(self._ids.size) if q is None else q)
+                    force = False
+                    if st2 is not None:
+                        status, message = st2
+            elif status == "finished" and (
                 self.topology is None
                 or force
                 or near
@@ -1125,8 +1191,70 @@ class Simulation:
             promote_circles(self, idx, gaps=gaps[idx])
             self._kA = self._compute_kA(self.area)
 
-    def _check_topology(self):
-        """Between chunks: surgery via the hook, or a cheap crossing check without one."""
+    def _local_checks_on(self) -> bool:
+        from .topology import Topology
+
+        return isinstance(self.topology, Topology) and self.topology.local_checks
+
+    def _lc_sync(self) -> None:
+        """Align the per-curve arrays of the local contact checks with the current curves
+        (by id): curves new since the last call get ``U = 0`` and an unknown limit
+        (``-inf``: checked before the next step); curves gone are dropped."""
+        ids = self._ids
+        old = self._lc_ids
+        if old is not None and (
+            ids is old or (ids.shape == old.shape and np.array_equal(ids, old))
+        ):
+            self._lc_ids = ids
+            return
+        n = ids.size
+        U, U0 = np.zeros(n), np.zeros(n)
+        lim = np.full(n, -np.inf)
+        rate = np.full(n, self._disp_rate)
+        if old is not None and old.size and n:
+            srt = np.argsort(old, kind="stable")
+            pos = np.minimum(np.searchsorted(old[srt], ids), old.size - 1)
+            src = srt[pos]
+            hit = old[src] == ids
+            U[hit] = self._lc_U[src[hit]]
+            U0[hit] = self._lc_U0[src[hit]]
+            lim[hit] = self._lc_lim[src[hit]]
+            rate[hit] = self._lc_rate[src[hit]]
+        self._lc_ids = ids
+        self._lc_U, self._lc_U0, self._lc_lim, self._lc_rate = U, U0, lim, rate
+
+    def _check_local(self, curves):
+        """Local contact check of ``curves`` (Topology(local_checks=True)), surgery when
+        due, then the check of the curves the surgery made."""
+        topo = self.topology
+        if self.model == "polygons" and self.state.S.size:
+            self._promote_touching_circles()
+        self._lc_sync()
+        q = np.union1d(np.asarray(curves, np.int64), np.flatnonzero(self._lc_lim <= self._lc_U))
+        q = q[q < self._ids.size]
+        if self.state.X.shape[0] == 0:
+            return None
+        due = topo.check_local(self._front_view(), self.spacing, q, self._lc_U, self._lc_lim)
+        self._lc_U0[q] = self._lc_U[q]
+        if not due:
+            return None
+        self._apply_topology()
+        self._lc_sync()
+        if self.state.X.shape[0] == 0:
+            return None
+        new = np.flatnonzero(self._lc_lim <= self._lc_U)
+        if new.size:
+            # the curves the surgery made (apply left no contact from them; a refused
+            # reconnection is found again at the next check)
+            topo.check_local(self._front_view(), self.spacing, new, self._lc_U, self._lc_lim)
+            self._lc_U0[new] = self._lc_U[new]
+        return None
+
+    def _check_topology(self, curves=None):
+        """Between chunks: surgery via the hook, or a cheap crossing check without one.
+        ``curves``: the local contact check of those curves (``Topology(local_checks=True)``)."""
+        if curves is not None and self._local_checks_on():
+            return self._check_local(curves)
         if self.topology is not None and self.model == "polygons" and self.state.S.size:
             self._promote_touching_circles()
         if self.state.X.shape[0] == 0:

@@ -132,6 +132,7 @@ class StepperState:
         step_max: float = math.inf,
         circle_scheme: int = 0,
         reuse_strain: bool = False,
+        curve_limits=None,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -205,6 +206,15 @@ class StepperState:
             the previous call instead of recomputing it, when ``X`` and ``Xp`` are still the
             arrays that call returned. Only for callers that never write into ``X``/``Xp``
             between calls (replacing the arrays is fine); the results are identical.
+        curve_limits : ndarray, shape (n,), optional
+            Per-curve displacement limits (local contact checks; needs a finite
+            ``step_max``): a step is not committed when it would make the sum over this
+            call's committed steps of some curve's largest normal marker displacement exceed
+            ``curve_limits[c]`` (flag ``BUDGET``, the curve in ``curve``), and the call
+            returns when one more step like the last would. Afterwards ``curve_used`` (n,)
+            holds those sums and ``curve_inc`` (n,) each curve's normal displacement in the
+            last step tried (committed or not). None: off (``curve_used``/``curve_inc`` are
+            then empty).
 
         Returns
         -------
@@ -257,6 +267,18 @@ class StepperState:
             cfg[K.C_STRAIN_IN] = 1.0
         else:
             strain = np.empty((2, n))
+        if curve_limits is None:
+            clim = np.zeros(0)
+        else:
+            clim = np.ascontiguousarray(curve_limits, dtype=np.float64)
+            if clim.shape != (n,):
+                raise ValueError(
+                    f"curve_limits must have shape ({n},) (one per curve), got {clim.shape}"
+                )
+            if not math.isfinite(step_max):
+                raise ValueError("curve_limits needs a finite step_max")
+        cused = np.zeros(clim.shape[0])
+        cinc = np.zeros(clim.shape[0])
         out = np.zeros(K.N_OUT)
         self.vanished_at = np.full(self.S.size, -1.0)
         K._run_chunk(
@@ -273,7 +295,14 @@ class StepperState:
             out,
             self.vanished_at,
             strain,
+            clim,
+            cused,
+            cinc,
         )
+        #: per-curve normal displacement of the committed steps (with ``curve_limits``)
+        self.curve_used = cused
+        #: per-curve normal displacement of the last step tried (with ``curve_limits``)
+        self.curve_inc = cinc
         self._strain = (strain, self.X, self.Xp) if out[K.O_STRAIN_OK] != 0.0 else None
         self.dt_prev = float(out[K.O_DT_PREV])
         #: displacement of the committed steps of this call (with TOO_FAR too)

@@ -162,6 +162,14 @@ class Topology:
         times (claim 5 of the paper) to ~1e-4 at the price of shorter steps during each escape
         approach only (a scene without holes pays nothing; docs/topology.md section 7).
         Ignored when ``approach_fraction`` (all approaches) is set.
+    local_checks : bool
+        Per-curve contact checks (default False; docs/topology.md section 3): each curve
+        :math:`c` carries the sum :math:`U_c` of its largest normal marker displacement per
+        step and a limit :math:`\Lambda_c`; only the curves whose limit is due are re-checked
+        (:meth:`check_local`), against every segment within :math:`R` =
+        ``local_radius * d``. The Simulation keeps :math:`U` and :math:`\Lambda`.
+    local_radius : float
+        :math:`R / d` of the local checks (default 3, ``> 1``).
     validate : bool
         Run :func:`sharpfront.validity.check_front` after every apply and raise
         ``RuntimeError`` on a problem (tests and stress runs).
@@ -182,6 +190,8 @@ class Topology:
         escape_fraction=0.005,
         validate: bool = False,
         max_events: int = 100_000,
+        local_checks: bool = False,
+        local_radius: float = 3.0,
     ):
         self.contact_distance = _check_opt_pos("contact_distance", contact_distance)
         self.vanish_radius = _check_opt_pos("vanish_radius", vanish_radius)
@@ -211,6 +221,19 @@ class Topology:
             raise TypeError("max_events must be an int >= 1")
         if max_events < 1:
             raise ValueError(f"max_events = {max_events!r}; allowed range: max_events >= 1")
+        if not isinstance(local_checks, (bool, np.bool_)):
+            raise TypeError(f"local_checks must be a bool, got {type(local_checks).__name__}")
+        self.local_checks = bool(local_checks)
+        if not (
+            isinstance(local_radius, (int, float))
+            and not isinstance(local_radius, bool)
+            and math.isfinite(local_radius)
+            and float(local_radius) > 1.0
+        ):
+            raise ValueError(
+                f"local_radius = {local_radius!r}; allowed range: finite local_radius > 1"
+            )
+        self.local_radius = float(local_radius)
         self.roundness = float(roundness)
         self.min_markers = int(min_markers)
         self.arc_factor = float(arc_factor)
@@ -355,6 +378,122 @@ class Topology:
         b = max(frac * d, 0.5 * (g - d))
         if b < self.check_fraction * d:
             self._budget = b
+        return False
+
+    def local_slack_max(self, spacing: float) -> float:
+        """The largest displacement a local check grants a curve: :math:`(R - d/2)/2`."""
+        d = self.distances(spacing)[0]
+        return 0.5 * (self.local_radius * d - 0.5 * d)
+
+    def check_local(self, front: FrontState, spacing: float, curves, U, lim) -> bool:
+        r"""Local contact check of ``curves``; updates the per-curve limits ``lim`` in place.
+
+        Every segment pair within :math:`R` = ``local_radius * d`` with a segment on one of
+        ``curves`` (set :math:`Q`) is measured (all directions; distant parts of one curve as
+        in :meth:`needs_surgery`); then, with :math:`U` the per-curve cumulative normal
+        displacement,
+
+        .. math::
+
+            \Lambda_x = U_x + (R - d/2)/2 \quad (x \in Q), \qquad
+            \Lambda_z = \min(\Lambda_z,\ U_z + (g_{xy} - d/2)/2),\ z \in \{x, y\}
+
+        for every pair found (gap :math:`g_{xy}`). As long as no curve moves past its limit,
+        no pair comes closer than :math:`d/2` before one of its curves is checked again, so a
+        contact (facing pair at :math:`g < d`) is found at :math:`g \ge d/2`. Hole-escape
+        pairs (facing pairs of two closed loops of opposite orientation) keep the refinement
+        of ``escape_fraction`` (``approach_fraction``: every facing pair): at
+        :math:`g \ge (1 + 2\,\mathrm{check\_fraction}) d` their slack is at most
+        :math:`(g - d)/2`, and while such a pair approaches inside that window it is
+        :math:`\max(\mathrm{frac}\, d, (g - d)/2)`. Slacks are floored at
+        :math:`10^{-3} d` (a refused reconnection can leave a pair below :math:`d/2`).
+
+        Parameters
+        ----------
+        front : FrontState
+        spacing : float
+            Marker spacing ``h``.
+        curves : array_like of int
+            :math:`Q`, curve indices.
+        U, lim : ndarray, shape (n_curves,)
+            Cumulative displacements (read) and limits (updated).
+
+        Returns
+        -------
+        bool
+            Whether a surgery is due (a contact from :math:`Q`, or a vanishing loop anywhere):
+            :meth:`apply` then reuses this detection.
+        """
+        from sharpfront import _spatial
+
+        if not isinstance(front, FrontState):
+            raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
+        d, r_round, r_forced = self.distances(spacing)
+        self._spacing = float(spacing)
+        self._budget = None
+        n = front.n_curves
+        U = np.asarray(U, dtype=np.float64)
+        if U.shape != (n,) or not isinstance(lim, np.ndarray) or lim.shape != (n,):
+            raise ValueError(f"U and lim must be float arrays of shape ({n},) (one per curve)")
+        if n == 0:
+            return False
+        Q = np.unique(np.asarray(curves, dtype=np.int64).ravel())
+        if Q.size and (Q[0] < 0 or Q[-1] >= n):
+            raise ValueError(f"curves must be curve indices in [0, {n}); got {Q[[0, -1]]}")
+        R = self.local_radius * d
+        table = _spatial.segment_table(front)
+        areas = _curve_areas(front, table)
+        if Q.size:
+            ci, cj, cs, cg = _spatial.close_segment_pairs(
+                front, R, self.arc_factor * d, antiparallel_only=False, table=table, curves=Q
+            )
+        else:
+            ci = cj = np.zeros(0, np.int64)
+            cs, cg = np.zeros((0, 2), np.int64), np.zeros(0)
+        lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
+        ca, cb = table["curve"][ci], table["curve"][cj]
+        ta = table["b"][ci] - table["a"][ci]
+        tb = table["b"][cj] - table["a"][cj]
+        facing = ta[:, 0] * tb[:, 0] + ta[:, 1] * tb[:, 1] <= 0.0
+        slack = 0.5 * (cg - 0.5 * d)
+        frac = self.approach_fraction
+        if frac is not None or self.escape_fraction is not None:
+            if frac is not None:
+                sel = facing.copy()
+            else:
+                frac = self.escape_fraction
+                closed = ~np.any(front.winding != 0, axis=1)
+                sel = facing & (ca != cb) & closed[ca] & closed[cb] & (areas[ca] * areas[cb] < 0)
+            window = (1.0 + 2.0 * self.check_fraction) * d
+            far = sel & (cg >= window)
+            slack[far] = np.minimum(slack[far], 0.5 * (cg[far] - d))
+            k = np.flatnonzero(sel & (cg >= d) & (cg < window))
+            if k.size:
+                ia, ib = front.ids[ca[k]], front.ids[cb[k]]
+                lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
+                g = cg[k]
+                srt = np.lexsort((g, hi, lo))
+                k, lo, hi, g = k[srt], lo[srt], hi[srt], g[srt]
+                first = np.flatnonzero(np.r_[True, (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])])
+                prev = self._escape_prev
+                for q in first:  # one entry per pair of loops (few)
+                    key = (int(lo[q]), int(hi[q]))
+                    gk = float(g[q])
+                    if key in prev and gk < prev[key]:
+                        grp = k[q : (first[first > q][0] if np.any(first > q) else k.size)]
+                        b = max(frac * d, 0.5 * (gk - d))
+                        slack[grp] = np.minimum(slack[grp], b)
+                    prev[key] = gk
+        slack = np.maximum(slack, 1e-3 * d)
+        np.minimum.at(lim, ca, U[ca] + slack)
+        np.minimum.at(lim, cb, U[cb] + slack)
+        if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
+            self._remember(front, d, table, None)
+            return True
+        near = facing & (cg < d)
+        if np.any(near):
+            self._remember(front, d, table, (ci[near], cj[near], cs[near], cg[near]))
+            return True
         return False
 
     def _escape_approach(self, front, table, areas, pairs, d, same_front=False):
