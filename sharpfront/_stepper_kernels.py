@@ -37,7 +37,9 @@ C_RMAX = 16
 C_STEP_MAX = 17
 C_CSCHEME = 18
 C_STRAIN_IN = 19  # 1: ``strain`` holds the per-curve step strain of the current X, Xp
-N_CFG = 20
+C_AREA_ROUND = 20  # a closed loop below this area and ...
+C_ROUND = 21  # ... with isoperimetric ratio >= this also stops the chunk (0: off)
+N_CFG = 22
 
 # out indices
 O_STEPS = 0
@@ -408,6 +410,8 @@ def _run_chunk(
     turn = cfg[C_TURN] != 0.0
     r_max = cfg[C_RMAX]
     step_max = cfg[C_STEP_MAX]
+    area_round = cfg[C_AREA_ROUND]
+    roundness = cfg[C_ROUND]
     check_far = np.isfinite(step_max)
     local = check_far and clim.shape[0] == n and n > 0
     scheme = int(cfg[C_CSCHEME])
@@ -589,6 +593,7 @@ def _run_chunk(
             smin = np.inf
             smax = 0.0
             dnc = 0.0
+            per = 0.0
             for k in range(m):
                 i = o0 + k
                 if k == m - 1:
@@ -628,6 +633,7 @@ def _run_chunk(
                 hh = np.sqrt(nx_ * nx_ + ny_ * ny_)
                 smin = min(smin, hh)
                 smax = max(smax, hh)
+                per += hh
             if local:
                 cinc[c] = dnc
             cdisp[c], cratio[c] = _step_strain(U, X, o0, m, wx, wy)
@@ -635,7 +641,10 @@ def _run_chunk(
             if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
                 cflag[c] = F_REMESH
             if wx == 0.0 and wy == 0.0:
-                if abs(ca0[c] + ca1[c] * f + ca2[c] * f * f) < area_min:
+                a_c = abs(ca0[c] + ca1[c] * f + ca2[c] * f * f)
+                if a_c < area_min:
+                    cflag[c] = F_SMALL_LOOP
+                elif a_c < area_round and 4.0 * np.pi * a_c >= roundness * per * per:
                     cflag[c] = F_SMALL_LOOP
         if bad or not np.isfinite(dmax):
             out[O_FLAG] = F_UNSTABLE

@@ -939,7 +939,11 @@ class Simulation:
         # and every stored state ends checked (carried = 0): restarts stay bit-identical.
         carried, force = 0.0, False
         lc = self._local_checks_on()
+        lc_round = None
         if lc:
+            # the hook's round-loop hand-off stops the chunk (chunks span several steps)
+            r_round = self.topology.distances(self.spacing)[1]
+            lc_round = (math.pi * r_round**2, self.topology.roundness)
             self._lc_ids = None  # every curve is checked before the first step of a run
         while self.t < t_end * (1 - 1e-15) - 1e-300 and status == "finished":
             t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
@@ -1021,6 +1025,7 @@ class Simulation:
                 circle_scheme=scheme,
                 reuse_strain=True,
                 curve_limits=(self._lc_lim - self._lc_U) if lc and n_lc else None,
+                round_loop=lc_round,
                 **kw,
             )
             lc_due = None
@@ -1043,6 +1048,19 @@ class Simulation:
                         lc_due = None
                 elif self.state.near_budget:
                     lc_due = np.flatnonzero(over)
+                if steps and lc_due is None and flag not in (Flag.SMALL_LOOP, Flag.REMESH):
+                    # the vanishing-loop test of every chunk (O(curves) after two O(M) sums)
+                    from ._geometry_kernels import _perimeters, _signed_areas
+
+                    st_ = self.state
+                    van = self.topology.vanish_due(
+                        self._front_view(),
+                        self.spacing,
+                        _signed_areas(st_.X, st_.offsets, st_.shift),
+                        _perimeters(st_.X, st_.offsets, st_.shift),
+                    )
+                    if van.size:
+                        lc_due = van
             carried += (
                 self.state.disp_done
             )  # the committed steps (TOO_FAR: before the rejected one)

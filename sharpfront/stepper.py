@@ -133,6 +133,7 @@ class StepperState:
         circle_scheme: int = 0,
         reuse_strain: bool = False,
         curve_limits=None,
+        round_loop=None,
     ) -> tuple[int, int, float, float, int]:
         r"""Run the compiled stepper for up to ``n_steps`` steps of ``dt``.
 
@@ -215,6 +216,10 @@ class StepperState:
             holds those sums and ``curve_inc`` (n,) each curve's normal displacement in the
             last step tried (committed or not). None: off (``curve_used``/``curve_inc`` are
             then empty).
+        round_loop : tuple of float, optional
+            ``(area_round, roundness)``: a closed loop with :math:`|a_c|` below
+            ``area_round`` and isoperimetric ratio :math:`4\pi|a_c|/P_c^2 \ge` ``roundness``
+            also stops the chunk (``SMALL_LOOP``; the hook's round-loop hand-off). None: off.
 
         Returns
         -------
@@ -254,6 +259,14 @@ class StepperState:
         if circle_scheme not in (0, 1):
             raise ValueError(f"circle_scheme = {circle_scheme!r}; allowed values: 0, 1")
         cfg[K.C_CSCHEME] = circle_scheme
+        if round_loop is not None:
+            ar, rd = (float(v) for v in round_loop)
+            if not (ar >= 0.0 and 0.0 < rd <= 1.0):
+                raise ValueError(
+                    f"round_loop = {round_loop!r}; allowed: area_round >= 0, 0 < roundness <= 1"
+                )
+            cfg[K.C_AREA_ROUND] = ar
+            cfg[K.C_ROUND] = rd
         n = self.offsets.size - 1
         cache = getattr(self, "_strain", None)
         if (

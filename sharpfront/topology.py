@@ -297,6 +297,14 @@ class Topology:
         return float(np.median(_spatial.segment_table(front)["length"]))
 
     # ------------------------------------------------------------------ detection
+    def vanish_due(self, front: FrontState, spacing: float, areas, perimeters) -> np.ndarray:
+        """Indices of the closed loops due for the circle law (O(curves) given the signed
+        ``areas`` and ``perimeters``, shape (n_curves,)): the test of :meth:`needs_surgery`."""
+        _, r_round, r_forced = self.distances(spacing)
+        return self._vanish_candidates(
+            front, np.asarray(areas), {"perimeter": np.asarray(perimeters)}, r_round, r_forced
+        )
+
     def _vanish_candidates(self, front, areas, table, r_round, r_forced):
         sizes = front.curve_sizes()
         closed = ~np.any(front.winding != 0, axis=1)

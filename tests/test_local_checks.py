@@ -1,0 +1,291 @@
+"""Local (per-curve) contact checks: Topology(local_checks=True) and the Simulation's limits.
+
+The guarantee (docs/topology.md section 3): no curve moves past its limit, so no two pieces of
+front come closer than d/2 before one of their curves is checked again; a contact is found at
+a gap in [d/2, d). Checked here against a brute-force reference of the limit update, on random
+scenes through many events (the front after every compiled chunk: no crossing, no pair of
+distant parts below 0.45 d), on scenes built so that only one of two approaching loops is due,
+and against the global check's event sequence.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from naive_local_checks import naive_limits
+from naive_topology import random_scene
+
+from sharpfront import Params, Simulation, _spatial, stepper
+from sharpfront.events import EventLog
+from sharpfront.front import FrontState
+from sharpfront.topology import Topology
+from sharpfront.validity import check_front
+
+
+def _monitor(monkeypatch, sim, gap_frac=0.45):
+    """After every compiled chunk of ``sim``: crossings / invalid fronts and pairs of distant
+    parts closer than ``gap_frac * d`` (d = the spacing here) are recorded."""
+    found = {"invalid": [], "close": [], "chunks": 0}
+    adv0 = stepper.StepperState.advance
+
+    def adv(self, *a, **k):
+        r = adv0(self, *a, **k)
+        if r[0] and sim.state is self and self.offsets.size > 1:
+            found["chunks"] += 1
+            fr = FrontState._trusted(
+                self.X.copy(),
+                self.offsets.copy(),
+                sim._L,
+                sim._winding,
+                sim._ids,
+                sim._background,
+                sim._next_id,
+            )
+            probs = check_front(fr)
+            if probs:
+                found["invalid"].append((sim.t, probs[:2]))
+            d = sim.spacing
+            g = _spatial.close_segment_pairs(fr, gap_frac * d, 2.0 * d)[3]
+            if g.size:
+                found["close"].append((sim.t, float(g.min())))
+        return r
+
+    monkeypatch.setattr(stepper.StepperState, "advance", adv)
+    return found
+
+
+# ---------------------------------------------------------------------------- limit update
+@pytest.mark.parametrize("seed", range(6))
+def test_limit_update_matches_reference(seed):
+    rng = np.random.default_rng(1000 + seed)
+    front, _ = random_scene(rng, L=40.0, h=1.0, n_max=6, max_overlap=0.0)
+    n = front.n_curves
+    top = Topology(local_checks=True, escape_fraction=None)
+    d = 1.0
+    U = rng.uniform(0.0, 5.0, n)
+    lim0 = U + rng.uniform(0.0, 2.0, n)
+    Q = np.flatnonzero(rng.uniform(size=n) < 0.5)
+    if Q.size == 0:
+        Q = np.array([0])
+    lim = lim0.copy()
+    due = top.check_local(front, 1.0, Q, U, lim)
+    ref, contact = naive_limits(front, Q, U, lim0, d, 3.0 * d, 2.0 * d)
+    np.testing.assert_allclose(lim, ref, rtol=0, atol=1e-12)
+    # limits of curves outside Q only ever tighten; every checked curve gets slack > 0
+    out = np.setdiff1d(np.arange(n), Q)
+    assert np.all(lim[out] <= lim0[out])
+    assert np.all(lim[Q] > U[Q])
+    if contact:
+        assert due
+    if due and not contact:  # then only a vanishing loop can be the reason
+        assert top._last[5] is None
+
+
+def test_partner_limit_is_tightened():
+    """Only curve 0 is due; its neighbour at gap 1.5 d (not due, large old limit) gets
+    U_1 + (g - d/2)/2: a check that only reset the due curves would let both close the gap."""
+    from sharpfront import scenes
+
+    L, h = 60.0, 1.0
+    a = scenes.circle(L, 8.0, center=(20.0, 30.0), spacing=h).curve(0)
+    b = scenes.circle(L, 8.0, center=(37.5, 30.0), spacing=h).curve(0)
+    f = FrontState.from_curves([a, b], L)
+    g = _spatial.close_segment_pairs(f, 3.0, 2.0)
+    top = Topology(local_checks=True, escape_fraction=None)
+    U = np.array([2.0, 7.0])
+    lim = np.array([2.0, 100.0])
+    top.check_local(f, h, [0], U, lim)
+    gab = g[3][top_curves(f, g) == 1].min()
+    assert lim[1] == pytest.approx(7.0 + 0.5 * (gab - 0.5), abs=1e-12)
+    assert lim[0] == pytest.approx(2.0 + 0.5 * (gab - 0.5), abs=1e-12)
+
+
+def top_curves(front, pairs):
+    """1 for the pairs between different curves, 0 for self pairs."""
+    tab = _spatial.segment_table(front)
+    return (tab["curve"][pairs[0]] != tab["curve"][pairs[1]]).astype(int)
+
+
+def test_check_local_validates_input():
+    from sharpfront import scenes
+
+    f = scenes.circle(40.0, 5.0, spacing=1.0)
+    top = Topology(local_checks=True)
+    with pytest.raises(ValueError, match="shape"):
+        top.check_local(f, 1.0, [0], np.zeros(2), np.zeros(1))
+    with pytest.raises(ValueError, match="curve indices"):
+        top.check_local(f, 1.0, [3], np.zeros(1), np.zeros(1))
+    with pytest.raises(ValueError, match="local_radius"):
+        Topology(local_radius=1.0)
+    with pytest.raises(TypeError, match="local_checks"):
+        Topology(local_checks=1)
+
+
+def test_escape_refinement_per_pair():
+    """A hole approaching its cluster's rim inside the window (1 + 2 check_fraction) d: the
+    second check, at a smaller gap, limits both loops to max(escape_fraction d, (g - d)/2)."""
+    from sharpfront import scenes
+
+    L, h = 60.0, 0.5
+    big = scenes.circle(L, 15.0, center=(30.0, 30.0), spacing=h).curve(0)
+
+    def front(gap):
+        r = 4.0
+        c = (30.0 + 15.0 - r - gap, 30.0)
+        hole = scenes.circle(L, r, center=c, spacing=h).curve(0)[::-1].copy()
+        return FrontState.from_curves([big, hole], L)
+
+    top = Topology(local_checks=True)
+    d = h
+    U = np.zeros(2)
+    lim = np.zeros(2)
+    top.check_local(front(1.4 * d), h, [0, 1], U, lim)
+    g1 = _spatial.close_segment_pairs(front(1.4 * d), 3 * d, 2 * d)[3].min()
+    # first sight: no approach known yet -> the plain bound
+    assert lim.max() <= 0.5 * (g1 - 0.5 * d) + 1e-12
+    lim2 = np.zeros(2)
+    f2 = front(1.2 * d)
+    top.check_local(f2, h, [0, 1], U, lim2)
+    g2 = _spatial.close_segment_pairs(f2, 3 * d, 2 * d)[3]
+    g2 = g2[g2 >= d].min()
+    expect = max(top.escape_fraction * d, 0.5 * (g2 - d))
+    np.testing.assert_allclose(lim2, expect, rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- dynamics
+def _sim(front, closure, eps, local, circles=None, h=1.0):
+    top = Topology(local_checks=local, validate=True)
+    L = front.L
+    if circles is None:
+        front, circles = top.apply(front, 0.0, EventLog(), spacing=h)
+    p = Params(n_star=0.2, C=0.3125, eps=eps, L=L)
+    return Simulation(
+        front, p, closure=closure, spacing=h, topology=top, circles=circles, model="polygons"
+    )
+
+
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(seed=st.integers(0, 2**31 - 1), reservoir=st.booleans())
+def test_random_scenes_through_events(monkeypatch, seed, reservoir):
+    rng = np.random.default_rng(seed)
+    L = 50.0
+    f, _ = random_scene(rng, L=L, h=1.0, n_max=8, max_overlap=0.2)
+    top = Topology(validate=True)
+    f, circ = top.apply(f, 0.0, EventLog(), spacing=1.0)
+    A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
+    eps = min(0.9, A / L**2 + 0.05 + rng.uniform(0.0, 0.15))
+    closure = "reservoir" if reservoir else "area"
+    sim = _sim(f, closure, eps, True, circles=circ)
+    mon = _monitor(monkeypatch, sim)
+    r = sim.run(150.0)
+    assert r.status == "finished", r.message
+    assert mon["chunks"] > 0
+    assert mon["invalid"] == []
+    assert mon["close"] == []
+    cons = r.area + (r.ng * L**2 if reservoir else 0.0)
+    assert np.max(np.abs(cons - cons[0])) / abs(cons[0]) <= 1e-12
+
+
+def _star_scene(L=80.0, h=1.0, third=True):
+    """A fast star-shaped loop (tips retract, valleys advance at ~|K|) with one valley facing
+    a big circle at gap 1.6 d that grows towards it (reservoir, f > 1/R); optionally a third
+    loop far away. The star is due often, the big circle seldom: its limit must be tightened
+    by the star's checks."""
+    from sharpfront import scenes
+
+    th = np.linspace(0, 2 * np.pi, 28, endpoint=False)
+    r = 4.0 * (1.0 + 0.15 * np.cos(5 * th))
+    cx, cy = 30.0, 40.0
+    star = np.c_[cx + r * np.cos(th), cy + r * np.sin(th)]
+    R = 14.0
+    # the big circle to the left, facing the valley at theta = pi (cos(5 pi) = -1)
+    c_big = (cx - 3.4 - 1.6 * h - R, cy)
+    curves = [star, scenes.circle(L, R, center=c_big, spacing=h).curve(0)]
+    if third:
+        curves.append(scenes.circle(L, 5.0, center=(65.0, 15.0), spacing=h).curve(0))
+    return FrontState.from_curves(curves, L)
+
+
+def test_fast_star_against_slow_big_loop(monkeypatch):
+    f = _star_scene()
+    d = 1.0
+    assert _spatial.close_segment_pairs(f, d, 2 * d)[0].size == 0  # starts without contact
+    res = {}
+    for local in (False, True):
+        sim = _sim(f, "reservoir", 0.4, local, circles=None)
+        mon = _monitor(monkeypatch, sim)
+        r = sim.run(6.0)
+        monkeypatch.undo()
+        assert r.status == "finished", r.message
+        assert mon["invalid"] == [] and mon["close"] == []
+        ev = r.events
+        merges = [k for k in range(len(ev)) if ev.kind[k] == "merge"]
+        assert merges, "the star and the big loop must merge"
+        res[local] = (float(ev.time[merges[0]]), sim)
+    # the merge is detected while the gap is in [d/2, d) in both modes: the times differ by
+    # at most the time the gap takes to close by d/2, at least at the big loop's growth rate
+    tg, sim = res[False]
+    tl, _ = res[True]
+    v_min = max(sim._f - 1.0 / 14.0, 1e-3)  # f varies by < 10 % over the run
+    assert abs(tl - tg) <= 0.5 * d / v_min
+
+
+def _events(sim):
+    ev = sim.event_log
+    return [(ev.kind[k], float(ev.time[k])) for k in range(len(ev))]
+
+
+def _random_circles(seed, eps, t_end, local):
+    from sharpfront import scenes
+
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(3.0, 5.0, 12)
+    f = scenes.random_circles(50.0, radii=radii, rng=rng, min_gap=1.5, spacing=1.0)
+    sim = _sim(f, "reservoir", eps, local)
+    r = sim.run(t_end)
+    assert r.status == "finished", r.message
+    return sim
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_contacts_found_in_the_detection_window(seed):
+    """Growing circles (reservoir, eps = 0.7) merge: with local checks as with the global one
+    every reconnection is made at a gap in [d/2, d) (the gap is in the event's info)."""
+    import re
+
+    for local in (False, True):
+        sim = _random_circles(seed, 0.7, 20.0, local)
+        ev = sim.event_log
+        gaps = [
+            float(re.search(r"gap=([-+0-9.eE]+)", i).group(1))
+            for k, i in zip(ev.kind, ev.info)
+            if k in ("merge", "merge_hole", "split", "hole_escape")
+        ]
+        assert len(gaps) >= 3
+        assert all(0.5 <= g < 1.0 for g in gaps), (local, gaps)
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_event_sequence_equals_global(seed):
+    """Shrinking circles (eps = 0.45): the same hand-offs and vanishings (by id) with local
+    checks as with the global check. Hand-offs differ by at most one step (the global check
+    sees the round-loop test only when its budget is used up; the local one stops the chunk);
+    the vanishing times then differ by the circle law's O(h^2) disagreement with the polygon
+    over that step (observed <= 1.2e-2, bound asserted 2e-2)."""
+    ev = {}
+    for local in (False, True):
+        log = _random_circles(seed, 0.45, 20.0, local).event_log
+        ev[local] = sorted(zip(log.kind, log.parents, log.time))
+    g, lo = ev[False], ev[True]
+    assert [(k, p) for k, p, _ in g] == [(k, p) for k, p, _ in lo]
+    for (k, _, tg), (_, _, tl) in zip(g, lo):
+        if k == "demote":
+            assert abs(tg - tl) <= 0.5 + 1e-9  # one step (dt = h^2/2 here)
+        else:
+            assert abs(tg - tl) <= 2e-2
