@@ -9,7 +9,8 @@ topology hook (detection and surgery separately), steps, events per kind, marker
 
 ``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0;
 ``BENCH_TOPOLOGY_VANISH`` (``ode``, the default, ``step`` or ``exact``) picks the Simulation's
-circle vanishing mode. Also reported: marker-steps computed by the compiled stepper (every
+circle vanishing mode; ``BENCH_TOPOLOGY_LOCAL=1`` switches on the local (per-curve) contact
+checks (``Topology(local_checks=True)``, docs/topology.md section 3). Also reported: marker-steps computed by the compiled stepper (every
 ``StepperState.advance`` call, trial steps of ``exact``/``step`` included) per CPU second. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
 and reports how far it got if the target count is not reached by then.
 """
@@ -44,6 +45,14 @@ def _timed_topology():
                 self.t_detect += time.perf_counter() - t0
                 self.n_detect += 1
 
+        def check_local(self, front, spacing, curves, U, lim):
+            t0 = time.perf_counter()
+            try:
+                return super().check_local(front, spacing, curves, U, lim)
+            finally:
+                self.t_detect += time.perf_counter() - t0
+                self.n_detect += 1
+
         def apply(self, front, t, log, spacing=None, contacts=True):
             t0 = time.perf_counter()
             try:
@@ -52,7 +61,7 @@ def _timed_topology():
                 self.t_apply += time.perf_counter() - t0
                 self.n_apply += 1
 
-    return TimedTopology()
+    return TimedTopology(local_checks=os.environ.get("BENCH_TOPOLOGY_LOCAL", "0") == "1")
 
 
 def bench(quick: bool, out_dir: Path) -> dict:
@@ -88,8 +97,9 @@ def bench(quick: bool, out_dir: Path) -> dict:
 
     StepperState.advance = counted  # count marker-steps (restored below)
     t0 = time.perf_counter()
-    sim = Simulation(front, p, closure="area", spacing=h, topology=top, vanish=vanish,
-                     model="polygons")
+    sim = Simulation(
+        front, p, closure="area", spacing=h, topology=top, vanish=vanish, model="polygons"
+    )
     t_init = time.perf_counter() - t0
     rows = []
     load0 = os.getloadavg()
@@ -151,6 +161,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
     out = {
         "N0": N0,
         "vanish": vanish,
+        "local_checks": top.local_checks,
         "loadavg_start": load0,
         "loadavg_end": os.getloadavg(),
         "target": target,
@@ -175,7 +186,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "rows": rows,
     }
     print(
-        f"[vanish={vanish}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
+        f"[vanish={vanish} local_checks={top.local_checks}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
         f"(target <= 600 s); "
         f"topology: detect {top.t_detect:.1f} s / {top.n_detect} calls, apply {top.t_apply:.1f} s"
         f" / {top.n_apply} calls; {steps} steps; "
