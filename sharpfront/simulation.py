@@ -993,6 +993,14 @@ class Simulation:
                 ramp = 0.0
                 n = max(1, math.ceil(span / dt - 1e-9))
                 dt_eff = span / n
+            single = False
+            if lc and n > 1 and self.model == "polygons" and self.state.S.size:
+                # a growing circle is not in the curves' limits: one step per chunk, so that
+                # its promotion test runs after every step (as with the global check)
+                r_c = np.sqrt(np.maximum(self.state.S, 0.0))
+                f_c = self._f if math.isfinite(self._f) else 0.0
+                if np.any(self.state.csign * f_c * r_c > 1.0):
+                    n, single = 1, True
             target, lin = self._closure_target()
             if lc:
                 budget = float(self.topology.local_slack_max(self.spacing))
@@ -1072,7 +1080,9 @@ class Simulation:
             if steps:
                 self._f = f
                 self.step_count += steps
-                self.t = t_next if (steps == n and not ramp) else self.t + steps * dt_eff
+                self.t = (
+                    t_next if (steps == n and not ramp and not single) else self.t + steps * dt_eff
+                )
                 if self.vanish == "ode" and np.any(self.state.vanished_at >= 0.0):
                     self._log_vanished(t0)
             if flag == Flag.REMESH:
@@ -1126,6 +1136,16 @@ class Simulation:
                     self._dt_scale = min(1.0, 2.0 * self._dt_scale)
                     self._ok_chunks = 0
             if lc:
+                if (
+                    status == "finished"
+                    and steps
+                    and self.model == "polygons"
+                    and self.state.S.size
+                ):
+                    # growing circles are not in the curves' limits: their promotion test (O(k)
+                    # while none grows) runs after every chunk; promoted curves are new, so
+                    # they are checked before the next step
+                    self._promote_touching_circles()
                 if status == "finished" and (force or self.t >= t_next or lc_due is not None):
                     # at t_next (interrupts, snapshots, t_end) every curve is checked, so
                     # every stored state ends checked and restarts stay bit-identical
