@@ -289,3 +289,28 @@ def test_event_sequence_equals_global(seed):
             assert abs(tg - tl) <= 0.5 + 1e-9  # one step (dt = h^2/2 here)
         else:
             assert abs(tg - tl) <= 2e-2
+
+
+def test_growing_circle_is_promoted_before_it_touches():
+    """A growing circle is not part of the curves' limits: with local checks its promotion test
+    runs after every step while it grows, so it is promoted at a gap in (0, d/2) and merges."""
+    from sharpfront import scenes
+
+    L, h = 100.0, 1.0
+    f = scenes.circle(L, 10.0, center=(40.0, 50.0), spacing=h)
+    circ = {"centers": [[53.2, 50.0]], "radii": [1.9], "ids": [7], "sign": [1]}
+    p = Params(n_star=0.2, C=0.3125, eps=0.9, L=L)
+    sim = Simulation(
+        f,
+        p,
+        closure="reservoir",
+        spacing=h,
+        topology=Topology(local_checks=True),
+        circles=circ,
+        model="polygons",
+    )
+    r = sim.run(40.0)
+    assert r.success, r.message
+    assert sim.event_log.kind[:2] == ["promote", "merge"]
+    gap = float(sim.event_log.info[0].split("gap=")[1])
+    assert 0.0 < gap < 0.5 * h
