@@ -163,7 +163,9 @@ class Topology:
         approach only (a scene without holes pays nothing; docs/topology.md section 7).
         Ignored when ``approach_fraction`` (all approaches) is set.
     local_checks : bool
-        Per-curve contact checks (default False; docs/topology.md section 3): each curve
+        Per-curve contact checks (default True; False: the global check of
+        :meth:`needs_surgery` with :meth:`max_step_displacement`; docs/topology.md section 2):
+        each curve
         :math:`c` carries the sum :math:`U_c` of its largest normal marker displacement per
         step and a limit :math:`\Lambda_c`; only the curves whose limit is due are re-checked
         (:meth:`check_local`), against every segment within :math:`R` =
@@ -190,7 +192,7 @@ class Topology:
         escape_fraction=0.005,
         validate: bool = False,
         max_events: int = 100_000,
-        local_checks: bool = False,
+        local_checks: bool = True,
         local_radius: float = 3.0,
     ):
         self.contact_distance = _check_opt_pos("contact_distance", contact_distance)

@@ -9,8 +9,8 @@ topology hook (detection and surgery separately), steps, events per kind, marker
 
 ``--quick``: N0 = 1000 -> 10. The environment variable ``BENCH_TOPOLOGY_N0`` overrides N0;
 ``BENCH_TOPOLOGY_VANISH`` (``ode``, the default, ``step`` or ``exact``) picks the Simulation's
-circle vanishing mode; ``BENCH_TOPOLOGY_LOCAL=1`` switches on the local (per-curve) contact
-checks (``Topology(local_checks=True)``, docs/topology.md section 3). Also reported: marker-steps computed by the compiled stepper (every
+circle vanishing mode; ``BENCH_TOPOLOGY_LOCAL=0``/``1`` switches the local (per-curve)
+contact checks off/on (``Topology(local_checks=...)``, default on; docs/topology.md section 2). Also reported: marker-steps computed by the compiled stepper (every
 ``StepperState.advance`` call, trial steps of ``exact``/``step`` included) per CPU second. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
 and reports how far it got if the target count is not reached by then.
 """
@@ -61,7 +61,10 @@ def _timed_topology():
                 self.t_apply += time.perf_counter() - t0
                 self.n_apply += 1
 
-    return TimedTopology(local_checks=os.environ.get("BENCH_TOPOLOGY_LOCAL", "0") == "1")
+    flag = os.environ.get("BENCH_TOPOLOGY_LOCAL")
+    if flag is None:
+        return TimedTopology()  # the library default (local checks on)
+    return TimedTopology(local_checks=flag == "1")
 
 
 def bench(quick: bool, out_dir: Path) -> dict:
