@@ -1,6 +1,6 @@
 """Local (per-curve) contact checks: Topology(local_checks=True) and the Simulation's limits.
 
-The guarantee (docs/topology.md section 3): no curve moves past its limit, so no two pieces of
+The guarantee (docs/topology.md section 2): no curve moves past its limit, so no two pieces of
 front come closer than d/2 before one of their curves is checked again; a contact is found at
 a gap in [d/2, d). Checked here against a brute-force reference of the limit update, on random
 scenes through many events (the front after every compiled chunk: no crossing, no pair of
