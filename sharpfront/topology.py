@@ -622,6 +622,8 @@ class Topology:
             known = None
         kept = np.arange(front.n_curves, dtype=np.int64)  # input curve of each curve, -1: new
         fresh = None  # curves made by the last pass (None: query all)
+        # zones refused by `_reconnect`'s move bound, valid for one segment table
+        refused: list = [None, []]
         while contacts:
             # ---- contacts: one pass handles every disjoint contact, then re-detect
             if front.n_curves == 0:
@@ -644,6 +646,8 @@ class Topology:
                 )
             if ci.size == 0:
                 break
+            if refused[0] is not table:
+                refused[0], refused[1] = table, []
             order = np.argsort(cd, kind="stable")
             touched = np.zeros(front.n_curves, bool)
             new_curves: list[_Curve] = []
@@ -661,7 +665,7 @@ class Topology:
                 )
                 if key in failed:
                     continue
-                res = self._reconnect(front, table, i, j, cs[k], d, h)
+                res = self._reconnect(front, table, i, j, cs[k], d, h, refused[1])
                 if res is None:
                     failed.add(key)
                     continue
@@ -809,8 +813,12 @@ class Topology:
             out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
         return out
 
-    def _reconnect(self, front, table, i, j, shift, d, h):
-        """One reconnection at the segment pair (i, j + L*shift); None if it cannot be done."""
+    def _reconnect(self, front, table, i, j, shift, d, h, refused=None):
+        """One reconnection at the segment pair (i, j + L*shift); None if it cannot be done.
+
+        ``refused`` (list, appended to): the zones this pass has refused on the same segment
+        table, as ``(a, b, start_a, len_a, start_b, len_b)``; a pair inside one is refused at
+        once."""
         L = front.L
         off = front.offsets
         a = int(table["curve"][i])
@@ -825,16 +833,11 @@ class Topology:
         # a pair inside a zone already refused (by the move bound below) in this pass (same
         # segment table) is refused at once: growing the same long zone again from each of
         # its hundreds of pairs cost ~0.5 s apiece
-        memo = getattr(self, "_refused_zones", None)
-        if memo is not None and memo[0] is table:
-            for a_, b_, lo_a, n_a, lo_b, n_b in memo[1]:
-                if (
-                    a_ == a
-                    and b_ == b
-                    and (i - fa - lo_a) % ma <= n_a
-                    and (j - fb - lo_b) % mb <= n_b
-                ):
-                    return None
+        if refused is None:
+            refused = []
+        for a_, b_, lo_a, n_a, lo_b, n_b in refused:
+            if a_ == a and b_ == b and (i - fa - lo_a) % ma <= n_a and (j - fb - lo_b) % mb <= n_b:
+                return None
 
         def coords(p, m, w, lidx, base):
             """Lifted marker coordinates at lifted local indices lidx (array)."""
@@ -1038,12 +1041,9 @@ class Topology:
         # paired across a zigzag of the strands: an X-shaped reconnection) is refused too
         for (p, w, jn), q in zip(kept, before):
             if float(np.max(np.hypot(*(p - q).T))) > d or _junction_crosses(p, L * w, jn):
-                if memo is None or memo[0] is not table:
-                    memo = (table, [])
-                    self._refused_zones = memo
                 gA, hA, gB, hB = zone
                 zb = (lbb - gB) % (ma if same else mb)
-                memo[1].append((a, b, (la - gA) % ma, gA + hA + 1, zb, gB + hB + 1))
+                refused.append((a, b, (la - gA) % ma, gA + hA + 1, zb, gB + hB + 1))
                 return None
         out = []
         for p, w, _ in kept:
