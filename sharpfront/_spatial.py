@@ -331,13 +331,22 @@ def _close_pairs_kernel(
     ``n >= 3``), O(cells + M). Hashed table (fewer slots than cells, see
     :func:`_bin_segments_table`): every segment ``i`` visits the 3 x 3 periodic block of cells
     around its own (nine distinct cells) and pairs with the segments ``j > i`` binned there,
-    comparing true cell keys, O(M) whatever the number of cells. (The pair test is written
-    out in both loops: a helper returning a tuple is not inlined and costs 2x.) With ``fill``
-    False only counts; otherwise also writes the first ``len(out_i)`` pairs into ``out_*``.
-    Returns the number of pairs.
+    comparing true cell keys, O(M) whatever the number of cells — that is
+    :func:`_close_pairs_subset_kernel` with every segment in the subset. (The pair test is
+    written out in both kernels: a helper returning a tuple is not inlined and costs 2x.) With
+    ``fill`` False only counts; otherwise also writes the first ``len(out_i)`` pairs into
+    ``out_*``. Returns the number of pairs.
     """
     m = a.shape[0]
     T = start.shape[0] - 1
+    if T != n * n:
+        # hashed table: every segment in the subset (a pair from its smaller index, in index
+        # order: the same pairs in the same order as a loop over i < j)
+        return _close_pairs_subset_kernel(
+            a, b, seg_curve, s0, s1, perim, winding, L, n, start, order, cell, dist, arc_min,
+            antiparallel_only, np.arange(m), np.ones(m, np.int64), fill, out_i, out_j, out_s,
+            out_d,
+        )  # fmt: skip
     d2max = dist * dist
     hl = np.empty(m)
     mx = np.empty(m)
@@ -347,134 +356,81 @@ def _close_pairs_kernel(
         mx[k] = 0.5 * (a[k, 0] + b[k, 0])
         my[k] = 0.5 * (a[k, 1] + b[k, 1])
     cnt = 0
-    if T == n * n:
-        # cell-sorted copies of what the candidate test reads (midpoint, half length,
-        # direction): the inner loops walk contiguous memory
-        smx = np.empty(m)
-        smy = np.empty(m)
-        shl = np.empty(m)
-        stx = np.empty(m)
-        sty = np.empty(m)
-        for q in range(m):
-            p = order[q]
-            smx[q] = mx[p]
-            smy[q] = my[p]
-            shl[q] = hl[p]
-            stx[q] = b[p, 0] - a[p, 0]
-            sty[q] = b[p, 1] - a[p, 1]
-        offx = np.array([0, 1, -1, 0, 1])
-        offy = np.array([0, 0, 1, 1, 1])
-        for cy in range(n):
-            for cx in range(n):
-                c0 = cy * n + cx
-                lo0 = start[c0]
-                hi0 = start[c0 + 1]
-                if lo0 == hi0:
-                    continue
-                for kk in range(5):
-                    c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
-                    hi1 = start[c1 + 1]
-                    for q in range(lo0, hi0):
-                        p = order[q]
-                        qmx = smx[q]
-                        qmy = smy[q]
-                        qhl = shl[q] + dist
-                        qtx = stx[q]
-                        qty = sty[q]
-                        r0 = q + 1 if kk == 0 else start[c1]
-                        for r in range(r0, hi1):
-                            # the cheap conjunctive tests first (same results, fewer exact
-                            # distances); the direction test needs no period shift: first
-                            if antiparallel_only and qtx * stx[r] + qty * sty[r] > 0.0:
-                                continue
-                            t = order[r]
-                            if p < t:
-                                i = p
-                                j = t
-                                dxm = qmx - smx[r]
-                                dym = qmy - smy[r]
-                            else:
-                                i = t
-                                j = p
-                                dxm = smx[r] - qmx
-                                dym = smy[r] - qmy
-                            sx = int(math.floor(dxm / L + 0.5))
-                            sy = int(math.floor(dym / L + 0.5))
-                            ox = sx * L
-                            oy = sy * L
-                            ex = dxm - ox
-                            ey = dym - oy
-                            rr = (qhl + shl[r]) * (1.0 + 1e-12)  # (a prefilter: never tighter)
-                            if ex * ex + ey * ey >= rr * rr:
-                                continue
-                            if seg_curve[i] == seg_curve[j]:
-                                g = _same_curve_gap(
-                                    i, j, sx, sy, seg_curve[i], s0, s1, perim, winding
-                                )
-                                if g < arc_min:
-                                    continue
-                            d2 = _seg_seg_dist2(
-                                a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
-                            )  # fmt: skip
-                            if d2 >= d2max:
-                                continue
-                            if fill and cnt < out_i.shape[0]:
-                                out_i[cnt] = i
-                                out_j[cnt] = j
-                                out_s[cnt, 0] = sx
-                                out_s[cnt, 1] = sy
-                                out_d[cnt] = math.sqrt(d2)
-                            cnt += 1
-        return cnt
-    for i in range(m):
-        # segment order: consecutive segments of a curve share their cell, so the nine
-        # neighbour slots and their segments stay in cache (the table scatters cells)
-        ci = cell[i]
-        cix = ci % n
-        ciy = ci // n
-        for dyc in range(-1, 2):
-            ny = (ciy + dyc) % n
-            for dxc in range(-1, 2):
-                nx = (cix + dxc) % n
-                key = ny * n + nx
-                sl = _bucket(nx, ny, n, T)
-                for q in range(start[sl], start[sl + 1]):
-                    j = order[q]
-                    if j <= i or cell[j] != key:
-                        continue
-                    # the cheap conjunctive tests first (same results, fewer exact distances);
-                    # the direction test needs no period shift: first
-                    if antiparallel_only:
-                        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
-                            b[j, 1] - a[j, 1]
-                        )
-                        if dot > 0.0:
+    # cell-sorted copies of what the candidate test reads (midpoint, half length,
+    # direction): the inner loops walk contiguous memory
+    smx = np.empty(m)
+    smy = np.empty(m)
+    shl = np.empty(m)
+    stx = np.empty(m)
+    sty = np.empty(m)
+    for q in range(m):
+        p = order[q]
+        smx[q] = mx[p]
+        smy[q] = my[p]
+        shl[q] = hl[p]
+        stx[q] = b[p, 0] - a[p, 0]
+        sty[q] = b[p, 1] - a[p, 1]
+    offx = np.array([0, 1, -1, 0, 1])
+    offy = np.array([0, 0, 1, 1, 1])
+    for cy in range(n):
+        for cx in range(n):
+            c0 = cy * n + cx
+            lo0 = start[c0]
+            hi0 = start[c0 + 1]
+            if lo0 == hi0:
+                continue
+            for kk in range(5):
+                c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
+                hi1 = start[c1 + 1]
+                for q in range(lo0, hi0):
+                    p = order[q]
+                    qmx = smx[q]
+                    qmy = smy[q]
+                    qhl = shl[q] + dist
+                    qtx = stx[q]
+                    qty = sty[q]
+                    r0 = q + 1 if kk == 0 else start[c1]
+                    for r in range(r0, hi1):
+                        # the cheap conjunctive tests first (same results, fewer exact
+                        # distances); the direction test needs no period shift: first
+                        if antiparallel_only and qtx * stx[r] + qty * sty[r] > 0.0:
                             continue
-                    sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
-                    sy = int(math.floor((my[i] - my[j]) / L + 0.5))
-                    ox = sx * L
-                    oy = sy * L
-                    ex = mx[i] - mx[j] - ox
-                    ey = my[i] - my[j] - oy
-                    rr = hl[i] + hl[j] + dist
-                    if ex * ex + ey * ey >= rr * rr:
-                        continue
-                    if seg_curve[i] == seg_curve[j]:
-                        g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
-                        if g < arc_min:
+                        t = order[r]
+                        if p < t:
+                            i = p
+                            j = t
+                            dxm = qmx - smx[r]
+                            dym = qmy - smy[r]
+                        else:
+                            i = t
+                            j = p
+                            dxm = smx[r] - qmx
+                            dym = smy[r] - qmy
+                        sx = int(math.floor(dxm / L + 0.5))
+                        sy = int(math.floor(dym / L + 0.5))
+                        ox = sx * L
+                        oy = sy * L
+                        ex = dxm - ox
+                        ey = dym - oy
+                        rr = (qhl + shl[r]) * (1.0 + 1e-12)  # (a prefilter: never tighter)
+                        if ex * ex + ey * ey >= rr * rr:
                             continue
-                    d2 = _seg_seg_dist2(
-                        a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
-                    )  # fmt: skip
-                    if d2 >= d2max:
-                        continue
-                    if fill and cnt < out_i.shape[0]:
-                        out_i[cnt] = i
-                        out_j[cnt] = j
-                        out_s[cnt, 0] = sx
-                        out_s[cnt, 1] = sy
-                        out_d[cnt] = math.sqrt(d2)
-                    cnt += 1
+                        if seg_curve[i] == seg_curve[j]:
+                            g = _same_curve_gap(i, j, sx, sy, seg_curve[i], s0, s1, perim, winding)
+                            if g < arc_min:
+                                continue
+                        d2 = _seg_seg_dist2(
+                            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                        )  # fmt: skip
+                        if d2 >= d2max:
+                            continue
+                        if fill and cnt < out_i.shape[0]:
+                            out_i[cnt] = i
+                            out_j[cnt] = j
+                            out_s[cnt, 0] = sx
+                            out_s[cnt, 1] = sy
+                            out_d[cnt] = math.sqrt(d2)
+                        cnt += 1
     return cnt
 
 
