@@ -15,10 +15,19 @@ Two phases, each over ``N`` scenes:
    ``Topology(validate=True)`` to t = 300 (area or reservoir closure, random supersaturation), so
    each scene goes through many events (merges, pinches, escapes, vanishings). A failure is an
    exception, a status other than "finished", or a drift of the conserved quantity above 1e-10.
+
+Opt-in (``STRESS_FINE=1``, not in the suite: it does not pass yet, docs/topology.md §10):
+3. **fine** — the surgery phase at a contact distance of many spacings, d = 1 with h = d/8,
+   d/4, d/2 (by seed), where the jittered polygons have both sides within d nearly
+   everywhere; the same failure criteria, and a clean scene whose ``apply`` took over 5 s
+   counts as a failure too. Third session (seeds 0-299 without 72, which alone takes ~60 s):
+   216 clean, 17 invalid, 3 exceptions (spatial hash), 63 with a (refused) contact left; 8
+   applies took over 5 s (up to 64 s).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 import traceback
@@ -52,6 +61,36 @@ def _surgery(seed, h=1.0):
     if abs(A1 - A0) > 1e-12 * max(A0, 1.0):
         return f"area changed by {abs(A1 - A0) / max(A0, 1.0):.3g} relative", log.kind
     return None, log.kind
+
+
+def _surgery_fine(seed):
+    """The surgery phase at h = d/8, d/4, d/2 (d = 1) for ``STRESS_FINE=1``."""
+    import naive_topology as naive
+
+    from sharpfront.events import EventLog
+    from sharpfront.topology import Topology
+    from sharpfront.validity import check_front
+
+    h = (0.125, 0.25, 0.5)[seed % 3]
+    rng = np.random.default_rng(seed)
+    f, _ = naive.random_scene(
+        rng, L=60.0, h=h, d=1.0, max_overlap=float(rng.choice([0.0, 0.2, 0.4]))
+    )
+    top = Topology(contact_distance=1.0)
+    A0 = f.precipitate_area()
+    t0 = time.perf_counter()
+    g, c = top.apply(f, 0.0, EventLog(), spacing=h)
+    wall = time.perf_counter() - t0
+    A1 = g.precipitate_area() + float(np.sum(c["sign"] * np.pi * c["radii"] ** 2))
+    slow = f" (apply took {wall:.1f} s)" if wall > 5.0 else ""
+    probs = check_front(g)
+    if probs:
+        return "invalid: " + "; ".join(probs[:3]) + slow, []
+    if top.needs_surgery(g, h):
+        return "contact still due after apply" + slow, []
+    if abs(A1 - A0) > 1e-12 * max(A0, 1.0):
+        return f"area changed by {abs(A1 - A0) / max(A0, 1.0):.3g} relative" + slow, []
+    return (f"slow: apply took {wall:.1f} s" if slow else None), []
 
 
 def _dynamics(seed, h=1.0, t_end=300.0):
@@ -103,16 +142,21 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     n = 200 if quick else 1000
     seeds = np.arange(n) + 7_000_000
     res = {}
-    for name, fn in (("surgery", _surgery), ("dynamics", _dynamics)):
-        fails, kinds, wall = _phase(fn, seeds)
-        res[name] = {"n": n, "failures": fails, "events": kinds, "wall_s": wall}
-        print(f"{name}: {len(fails)} failures of {n} scenes in {wall:.1f} s; events {kinds}")
+    phases = [("surgery", _surgery, seeds), ("dynamics", _dynamics, seeds)]
+    if os.environ.get("STRESS_FINE") == "1":
+        phases.append(("fine", _surgery_fine, np.arange(300)))
+    for name, fn, sd in phases:
+        fails, kinds, wall = _phase(fn, sd)
+        res[name] = {"n": len(sd), "failures": fails, "events": kinds, "wall_s": wall}
+        print(f"{name}: {len(fails)} failures of {len(sd)} scenes in {wall:.1f} s; events {kinds}")
     fig = figure_path(out_dir, "stress_events")
-    fg, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    fg, axes = plt.subplots(1, len(res), figsize=(4.5 * len(res), 3.2))
     for ax, name in zip(axes, res):
         k = res[name]["events"]
         ax.bar(list(k), list(k.values()))
-        ax.set_title(f"{name}: {n} scenes, {len(res[name]['failures'])} failures", fontsize=9)
+        ax.set_title(
+            f"{name}: {res[name]['n']} scenes, {len(res[name]['failures'])} failures", fontsize=9
+        )
         ax.tick_params(axis="x", rotation=45, labelsize=7)
     fg.tight_layout()
     fg.savefig(fig, dpi=110)
@@ -120,7 +164,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     write_json(out_dir, "stress_topology", res)
     return [
         Claim.check(
-            f"{name}: failures over {n} random scenes",
+            f"{name}: failures over {res[name]['n']} random scenes",
             len(res[name]["failures"]),
             0,
             0,
