@@ -932,6 +932,16 @@ class Simulation:
         lo, hi = self.remesh_bounds
         area_min = math.pi * self.vanish_radius**2
         n_events_seen = len(self.event_log)
+
+        def notify_events():
+            """Trackers see the events logged since the last call; then one record."""
+            nonlocal n_events_seen
+            if len(self.event_log) > n_events_seen:
+                for tr in trackers:
+                    tr.on_event(self, n_events_seen)
+                n_events_seen = len(self.event_log)
+                record()
+
         # displacement since the last contact check: with a hook, the check runs once the
         # markers have moved up to its budget (not after every chunk), which keeps the
         # guarantee of max_step_displacement; `force` when the displacement is unknown. It also
@@ -962,11 +972,7 @@ class Simulation:
                     st2 = self._check_topology(curves=due)
                     if st2 is not None:
                         status, message = st2
-                    if len(self.event_log) > n_events_seen:
-                        for tr in trackers:
-                            tr.on_event(self, n_events_seen)
-                        n_events_seen = len(self.event_log)
-                        record()
+                    notify_events()
                     continue
             dt = self.dt * self._dt_scale
             if lc:
@@ -1166,11 +1172,7 @@ class Simulation:
                 carried, force = 0.0, False
                 if st2 is not None:
                     status, message = st2
-            if len(self.event_log) > n_events_seen:
-                for tr in trackers:
-                    tr.on_event(self, n_events_seen)
-                n_events_seen = len(self.event_log)
-                record()
+            notify_events()
             if status == "finished" and due_now():
                 record()
         if rec["t"][-1] != self.t:

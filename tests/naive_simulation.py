@@ -20,9 +20,20 @@ def _event(q):
     return e
 
 
-def circle_ode_vanish_times(S0, sign, t_end, closure, target=0.0, lin=0.0, P=0.0, Kp=0.0):
+def _min_event(_, y):
+    return y.min()
+
+
+_min_event.terminal, _min_event.direction = True, -1
+
+
+def circle_ode_vanish_times(
+    S0, sign, t_end, closure, target=0.0, lin=0.0, P=0.0, Kp=0.0, one_event=False
+):
     r"""Signed circles ``dS/dt = 2 (sign sqrt(S) g - 1)`` under the closure, integrated by
-    ``solve_ivp(method="DOP853", rtol=1e-12)`` with a terminal event per circle.
+    ``solve_ivp(method="DOP853", rtol=1e-12)`` with a terminal event per circle, or with
+    ``one_event`` a single terminal event on ``min S`` (continuous, so it serves all circles:
+    cheap for 10^3 circles).
 
     ``closure="area"``: :math:`g = (K_p + 2\pi\sum s) / (P + 2\pi\sum r)` (``P``, ``Kp``: a
     fixed polygon length and turning, 0 for circles alone); ``"reservoir"``:
@@ -48,12 +59,15 @@ def circle_ode_vanish_times(S0, sign, t_end, closure, target=0.0, lin=0.0, P=0.0
                 g = (target - math.pi * np.sum(sg * y)) / lin
             return 2.0 * (sg * r * g - 1.0)
 
-        evs = [_event(q) for q in range(idx.size)]
+        evs = [_min_event] if one_event else [_event(q) for q in range(idx.size)]
         sol = solve_ivp(
             rhs, (t, t_end), S[idx], method="DOP853", rtol=1e-12, atol=1e-14, events=evs
         )
         S[idx] = sol.y[:, -1]
-        hit = [q for q in range(idx.size) if sol.t_events[q].size]
+        if one_event:
+            hit = [int(np.argmin(sol.y_events[0][0]))] if sol.t_events[0].size else []
+        else:
+            hit = [q for q in range(idx.size) if sol.t_events[q].size]
         t = sol.t[-1]
         if not hit:
             break

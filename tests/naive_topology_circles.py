@@ -11,44 +11,32 @@ import numpy as np
 
 
 def vanish_times_min_event(S0, sign, t_end, closure, target=0.0, lin=0.0):
-    r"""Signed circles ``dS/dt = 2 (sign sqrt(S) g - 1)``, ``closure="area"``:
-    :math:`g = \sum s / \sum r`, ``"reservoir"``: :math:`g = (\mathrm{target} - \pi\sum s S) /
-    \mathrm{lin}`; DOP853 (rtol 1e-12, atol 1e-14) restarted at each vanishing, located by
-    one terminal event on ``min S`` (continuous, so one event serves all circles).
+    r"""Vanishing times {index: t} of signed circles alone (``dS/dt = 2 (sign sqrt(S) g - 1)``;
+    ``closure="area"``: :math:`g = \sum s / \sum r`, ``"reservoir"``: :math:`g =
+    (\mathrm{target} - \pi\sum s S) / \mathrm{lin}`) before ``t_end``: DOP853 with one terminal
+    event on ``min S``, :func:`naive_simulation.circle_ode_vanish_times` with ``one_event``."""
+    from naive_simulation import circle_ode_vanish_times
 
-    Returns {index: vanishing time} for the circles that vanish before ``t_end``."""
-    from scipy.integrate import solve_ivp
+    return circle_ode_vanish_times(S0, sign, t_end, closure, target, lin, one_event=True)[0]
 
-    S = np.asarray(S0, float).copy()
-    sign = np.asarray(sign, float)
-    alive = np.ones(S.size, bool)
-    t, out = 0.0, {}
-    while alive.any() and t < t_end:
-        idx = np.flatnonzero(alive)
-        sg = sign[idx]
 
-        def rhs(_, y, sg=sg):
-            r = np.sqrt(np.maximum(y, 0.0))
-            if closure == "area":
-                g = sg.sum() / r.sum()
-            else:
-                g = (target - math.pi * np.sum(sg * y)) / lin
-            return 2.0 * (sg * r * g - 1.0)
+def many_circles_scene(k, closure, seed=3):
+    """k circles (radii U(2, 6)) in a box of side 15 sqrt(k); with the reservoir closure every
+    fifth is a hole and eps leaves a supersaturation of 0.02. Returns
+    ``(R0, sign, params, circles, L)`` (``circles``: the Simulation's ``circles=`` dict)."""
+    from sharpfront import Params
 
-        def ev(_, y):
-            return y.min()
-
-        ev.terminal, ev.direction = True, -1
-        sol = solve_ivp(rhs, (t, t_end), S[idx], method="DOP853", rtol=1e-12, atol=1e-14, events=ev)
-        S[idx] = sol.y[:, -1]
-        t = float(sol.t[-1])
-        if not sol.t_events[0].size:
-            break
-        q = int(np.argmin(sol.y_events[0][0]))
-        out[int(idx[q])] = t
-        alive[idx[q]] = False
-        S[idx[q]] = 0.0
-    return out
+    rng = np.random.default_rng(seed)
+    Lb = 15.0 * math.sqrt(k)
+    R0 = rng.uniform(2.0, 6.0, k)
+    sign = np.ones(k, np.int64)
+    eps = 0.3
+    if closure == "reservoir":
+        sign[::5] = -1
+        eps = 0.02 + np.pi * np.sum(sign * R0**2) / Lb**2
+    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
+    circ = {"centers": rng.uniform(0, Lb, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
+    return R0, sign, p, circ, Lb
 
 
 def radius_under_g(r0, sign, g, tau):

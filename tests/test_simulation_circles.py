@@ -252,19 +252,6 @@ def test_circle_scheme_validated():
         st.advance(0.1, 1, target=0.0, lin=0.0, circle_scheme=2, **KW)
 
 
-def _many_circles(k, closure, Lb, seed=3):
-    rng = np.random.default_rng(seed)
-    R0 = rng.uniform(2.0, 6.0, k)
-    sign = np.ones(k, np.int64)
-    eps = 0.3
-    if closure == "reservoir":
-        sign[::5] = -1
-        eps = 0.02 + np.pi * np.sum(sign * R0**2) / Lb**2
-    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
-    circ = {"centers": rng.uniform(0, Lb, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
-    return R0, sign, p, circ
-
-
 @pytest.mark.parametrize(
     "closure, k, t_end, dt",
     [("area", 100, 30.0, None), ("reservoir", 100, 30.0, None),
@@ -277,12 +264,11 @@ def test_many_circles_final_approach(closure, k, t_end, dt):
     settings (measured at 100 circles 7.5e-9 area / 4.9e-9 reservoir, at 1000 1.8e-8 /
     8.4e-9; the second session's decoupled final approaches: 1.4e-5 / 1.5e-7), and with
     dt = 2 (tens of vanishings in one step); closure exact throughout."""
-    from naive_topology_circles import vanish_times_min_event
+    from naive_topology_circles import many_circles_scene, vanish_times_min_event
 
     from sharpfront._stepper_kernels import K_COUPLED
 
-    Lb = 15.0 * math.sqrt(k)
-    R0, sign, p, circ = _many_circles(k, closure, Lb)
+    R0, sign, p, circ, Lb = many_circles_scene(k, closure)
     assert k > K_COUPLED
     target, lin = _reservoir(p)
     ref = vanish_times_min_event(R0**2, sign, t_end, closure, target, lin)

@@ -35,27 +35,13 @@ from _common import SUITE_DIR, bench_main, figure_path
 sys.path.insert(0, str(SUITE_DIR.parent / "tests"))
 
 
-def _scene(k, closure):
-    from sharpfront import Params
-
-    rng = np.random.default_rng(3)
-    Lb = 15.0 * math.sqrt(k)
-    R0 = rng.uniform(2.0, 6.0, k)
-    sign = np.ones(k, np.int64)
-    eps = 0.3
-    if closure == "reservoir":
-        sign[::5] = -1
-        eps = 0.02 + np.pi * np.sum(sign * R0**2) / Lb**2
-    p = Params(n_star=0.2, C=0.3125, eps=eps, L=Lb)
-    circ = {"centers": rng.uniform(0, Lb, (k, 2)), "radii": R0, "ids": np.arange(k), "sign": sign}
-    return R0, sign, p, circ, Lb
-
-
 def _sim(k, closure, dt=None):
+    from naive_topology_circles import many_circles_scene
+
     from sharpfront.front import FrontState
     from sharpfront.simulation import Simulation
 
-    R0, sign, p, circ, Lb = _scene(k, closure)
+    R0, sign, p, circ, Lb = many_circles_scene(k, closure)
     kw = {} if dt is None else {"dt": dt}
     sim = Simulation(
         FrontState.empty(Lb), p, closure=closure, spacing=0.5, circles=circ, model="polygons", **kw
