@@ -22,6 +22,9 @@ from .params import Params
 __all__ = ["Simulation", "SimulationResult"]
 
 _CLOSURES = ("area", "reservoir")
+#: safety factor on the last rate when predicting which curves the next step would carry past
+#: their contact-check limits (measured misses: 3-26 % above the last rate)
+_PREDICT = 1.5
 
 
 @dataclass
@@ -1007,6 +1010,21 @@ class Simulation:
                 f_c = self._f if math.isfinite(self._f) else 0.0
                 if np.any(self.state.csign * f_c * r_c > 1.0):
                     n, single = 1, True
+            if lc and self._disp_rate > 0.0 and self._lc_rate.size:
+                # the curves the first step would carry past their limits at their last
+                # rate are checked now: the compiled step would otherwise be computed, found
+                # too far and thrown away (after every chunk an event stopped). A curve
+                # checked since it last moved is left to the stepper (its step is too long)
+                pred = np.flatnonzero(
+                    (self._lc_U + _PREDICT * self._lc_rate * dt_eff > self._lc_lim)
+                    & (self._lc_U > self._lc_U0)
+                )
+                if pred.size:
+                    st2 = self._check_topology(curves=pred)
+                    if st2 is not None:
+                        status, message = st2
+                    notify_events()
+                    continue
             target, lin = self._closure_target()
             if lc:
                 budget = float(self.topology.local_slack_max(self.spacing))
