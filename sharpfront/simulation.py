@@ -1002,14 +1002,6 @@ class Simulation:
                 ramp = 0.0
                 n = max(1, math.ceil(span / dt - 1e-9))
                 dt_eff = span / n
-            single = False
-            if lc and n > 1 and self.model == "polygons" and self.state.S.size:
-                # a growing circle is not in the curves' limits: one step per chunk, so that
-                # its promotion test runs after every step (as with the global check)
-                r_c = np.sqrt(np.maximum(self.state.S, 0.0))
-                f_c = self._f if math.isfinite(self._f) else 0.0
-                if np.any(self.state.csign * f_c * r_c > 1.0):
-                    n, single = 1, True
             if lc and self._disp_rate > 0.0 and self._lc_rate.size:
                 # the curves the first step would carry past their limits at their last
                 # rate are checked now: the compiled step would otherwise be computed, found
@@ -1025,6 +1017,14 @@ class Simulation:
                         status, message = st2
                     notify_events()
                     continue
+            single = False
+            if lc and n > 1 and self.model == "polygons" and self.state.S.size:
+                # a growing circle is not in the curves' limits: one step per chunk, so that
+                # its promotion test runs after every step (as with the global check)
+                r_c = np.sqrt(np.maximum(self.state.S, 0.0))
+                f_c = self._f if math.isfinite(self._f) else 0.0
+                if np.any(self.state.csign * f_c * r_c > 1.0):
+                    n, single = 1, True
             target, lin = self._closure_target()
             if lc:
                 budget = float(self.topology.local_slack_max(self.spacing))
@@ -1093,6 +1093,9 @@ class Simulation:
                     )
                     if van.size:
                         lc_due = van
+                if lc_due is not None:
+                    # by id: the event handling below may drop curves (indices shift)
+                    lc_due = self._ids[lc_due]
             carried += (
                 self.state.disp_done
             )  # the committed steps (TOO_FAR: before the rejected one)
@@ -1174,7 +1177,11 @@ class Simulation:
                     # at t_next (interrupts, snapshots, t_end) every curve is checked, so
                     # every stored state ends checked and restarts stay bit-identical
                     self._lc_sync()
-                    q = None if (force or self.t >= t_next) else lc_due
+                    q = (
+                        None
+                        if (force or self.t >= t_next)
+                        else self._due_after_chunk(lc_due, 2.0 * dt_eff)
+                    )
                     st2 = self._check_topology(curves=np.arange(self._ids.size) if q is None else q)
                     force = False
                     if st2 is not None:
@@ -1280,6 +1287,26 @@ class Simulation:
             rate[hit] = self._lc_rate[src[hit]]
         self._lc_ids = ids
         self._lc_U, self._lc_U0, self._lc_lim, self._lc_rate = U, U0, lim, rate
+
+    def _due_after_chunk(self, due_ids, dt_next) -> np.ndarray:
+        """Curves to check after a chunk (local checks): those of ``due_ids`` (ids, (k,))
+        still present, and those a next step of ``dt_next`` would carry past their limits
+        at ``_PREDICT`` times their last rate: the run loop's prediction before a step, done
+        here so that both go into one check (the caller passes twice the last step; a
+        longer next step is caught by the check before it). Sorted indices."""
+        ids = self._ids
+        q = np.zeros(0, np.int64)
+        if due_ids is not None and due_ids.size and ids.size:
+            srt = np.argsort(ids, kind="stable")
+            pos = np.minimum(np.searchsorted(ids[srt], due_ids), ids.size - 1)
+            hit = ids[srt[pos]] == due_ids
+            q = srt[pos[hit]]
+        if self._disp_rate > 0.0 and self._lc_rate.size == ids.size:
+            pred = (self._lc_U + _PREDICT * self._lc_rate * dt_next > self._lc_lim) & (
+                self._lc_U > self._lc_U0
+            )
+            q = np.union1d(q, np.flatnonzero(pred))
+        return np.unique(q)
 
     def _check_local(self, curves):
         """Local contact check of ``curves`` (Topology(local_checks=True)), surgery when

@@ -532,7 +532,12 @@ def test_vanish_mode_validated():
 def test_approach_fraction_locates_hole_escape():
     """Near-contact refinement: the escape fires with the gap in [(1 - 2 a) d, d) and within
     0.2 time units of the two-circle ODE time at which the gap equals d (48.203); without it
-    the gap at detection may be as small as d/2 (measured 0.454 d, 0.64 late)."""
+    the gap at detection may be as small as d/2 (measured 0.454 d, 0.64 late). The polygons
+    (h = 0.5) run 0.0020 ahead of the ODE in the gap near t = 48 (measured: 0.5017 against
+    0.5037 at t = 48.15, closing at 0.070 per unit time), so their own gap reaches d about
+    0.03 before the ODE's; the detection can only follow the polygons' gap (the first
+    assertion), and fires 0.017 after their crossing when every curve about to pass its
+    limit is checked before the step (fourth session; 0.048 after it before)."""
     from scipy.optimize import brentq
 
     from sharpfront import Params, reference, scenes
@@ -556,7 +561,7 @@ def test_approach_fraction_locates_hole_escape():
     k = sim.event_log.kind.index("hole_escape")
     g = float(sim.event_log.info[k].split("gap=")[1].split()[0])
     assert (1 - 2 * af) * h <= g < h
-    assert 0.0 <= sim.event_log.time[k] - t_d <= 0.2
+    assert -0.03 <= sim.event_log.time[k] - t_d <= 0.2
 
 
 def test_approach_fraction_budget():
