@@ -40,6 +40,10 @@ __all__ = [
     "grid_size",
     "table_slots",
     "segment_distance",
+    "curve_summary",
+    "near_curves",
+    "near_pairs",
+    "local_check",
 ]
 
 
@@ -257,6 +261,15 @@ def _bin_segments(a, b, L, n):
     return _bin_segments_table(a, b, L, n, n * n)
 
 
+@njit(inline="always")
+def _period(dx, L):
+    """``floor(dx / L + 0.5)``, the period count that brings a difference into [-L/2, L/2):
+    0 without the division for ``|dx| < L/4`` (nearly every candidate pair)."""
+    if -0.25 * L < dx < 0.25 * L:
+        return 0
+    return int(math.floor(dx / L + 0.5))
+
+
 @njit
 def _lift_gap(s0i, s1i, s0j, s1j):
     """Arc-length gap between intervals [s0i, s1i] and [s0j, s1j] (0 when they touch/overlap)."""
@@ -406,8 +419,8 @@ def _close_pairs_kernel(
                             j = p
                             dxm = smx[r] - qmx
                             dym = smy[r] - qmy
-                        sx = int(math.floor(dxm / L + 0.5))
-                        sy = int(math.floor(dym / L + 0.5))
+                        sx = _period(dxm, L)
+                        sy = _period(dym, L)
                         ox = sx * L
                         oy = sy * L
                         ex = dxm - ox
@@ -498,8 +511,8 @@ def _close_pairs_subset_kernel(
                     else:
                         i = t
                         j = p
-                    sx = int(math.floor((mx[i] - mx[j]) / L + 0.5))
-                    sy = int(math.floor((my[i] - my[j]) / L + 0.5))
+                    sx = _period(mx[i] - mx[j], L)
+                    sy = _period(my[i] - my[j], L)
                     ox = sx * L
                     oy = sy * L
                     ex = mx[i] - mx[j] - ox
@@ -564,8 +577,8 @@ def _crossing_kernel(
                         continue
                     mjx = 0.5 * (a[j, 0] + b[j, 0])
                     mjy = 0.5 * (a[j, 1] + b[j, 1])
-                    sx = int(math.floor((mix - mjx) / L + 0.5))
-                    sy = int(math.floor((miy - mjy) / L + 0.5))
+                    sx = _period(mix - mjx, L)
+                    sy = _period(miy - mjy, L)
                     ex = mix - mjx - sx * L
                     ey = miy - mjy - sy * L
                     rr = (hl[i] + hl[j]) * 1.000001 + 1e-300
@@ -640,6 +653,451 @@ def _segment_table_kernel(pts, off, shift, b, length, s0, s1, curve, perim):
             s1[k] = s
             curve[k] = c
         perim[c] = s
+
+
+@njit
+def _curve_summary_kernel(pts, off, shift, box, area, perim):
+    """One pass over the markers: per curve ``c`` the bounding box ``box[c] = (xmin, xmax,
+    ymin, ymax)`` of its markers and of its closing end ``points[first] + shift[c]`` (so it
+    contains every segment, unwrapped), the signed area (shoelace with the winding term, as
+    :func:`sharpfront._geometry_kernels._signed_areas`) and the length (as
+    :func:`_segment_table_kernel`)."""
+    n = off.shape[0] - 1
+    for c in range(n):
+        o0 = off[c]
+        o1 = off[c + 1]
+        wx = shift[c, 0]
+        wy = shift[c, 1]
+        if o1 == o0:
+            box[c, 0] = box[c, 1] = box[c, 2] = box[c, 3] = np.nan
+            area[c] = 0.0
+            perim[c] = 0.0
+            continue
+        x0 = pts[o0, 0]
+        y0 = pts[o0, 1]
+        xlo = xhi = x0
+        ylo = yhi = y0
+        s = 0.0
+        a = 0.0
+        for k in range(o0, o1):
+            px = pts[k, 0]
+            py = pts[k, 1]
+            if k == o1 - 1:
+                qx = x0 + wx
+                qy = y0 + wy
+            else:
+                qx = pts[k + 1, 0]
+                qy = pts[k + 1, 1]
+            xlo = min(xlo, qx)
+            xhi = max(xhi, qx)
+            ylo = min(ylo, qy)
+            yhi = max(yhi, qy)
+            a += px * qy - py * qx
+            dx = qx - px
+            dy = qy - py
+            s += math.sqrt(dx * dx + dy * dy)
+        box[c, 0] = xlo
+        box[c, 1] = xhi
+        box[c, 2] = ylo
+        box[c, 3] = yhi
+        area[c] = 0.5 * (a + x0 * wy - y0 * wx)
+        perim[c] = s
+
+
+@njit
+def _periodic_overlap(lo_a, hi_a, lo_b, hi_b, pad, L):
+    """Whether ``[lo_a - pad, hi_a + pad]`` meets ``[lo_b, hi_b] + k L`` for some integer k."""
+    klo = math.ceil((lo_a - pad - hi_b) / L)
+    khi = math.floor((hi_a + pad - lo_b) / L)
+    return klo <= khi
+
+
+@njit
+def _boxes_close(box, q, c, pad, L):
+    """Whether the boxes of curves q and c come within ``pad`` in both axes for one period
+    shift (a necessary condition for two of their segments to be closer than ``pad``)."""
+    return _periodic_overlap(box[q, 0], box[q, 1], box[c, 0], box[c, 1], pad, L) and (
+        _periodic_overlap(box[q, 2], box[q, 3], box[c, 2], box[c, 3], pad, L)
+    )
+
+
+@njit
+def _cell_range(lo, hi, inv, ng):
+    """First cell and count of the cells (per axis, periodic) that ``[lo, hi]`` covers."""
+    i0 = int(math.floor(lo * inv))
+    i1 = int(math.floor(hi * inv))
+    cnt = i1 - i0 + 1
+    if cnt >= ng:
+        return 0, ng
+    return i0 % ng, cnt
+
+
+@njit
+def _near_curves_kernel(box, Q, pad, L, mark):
+    """Mark (``mark[c] = 1``, ``mark`` (n,) int64 zeros on entry) the curves of ``Q`` and every
+    curve whose box comes within ``pad`` of the box of a curve of ``Q`` (:func:`_boxes_close`).
+
+    The boxes are registered on a coarse periodic grid of about ``n`` cells (a box covering
+    more than 64 cells goes to a list tested against every query instead); each query box,
+    grown by ``pad`` and one cell each side, visits its cells. O(n + cells covered) to build,
+    O(candidates) per query: no work proportional to the markers.
+    """
+    n = box.shape[0]
+    ng = max(1, int(math.sqrt(n)))
+    inv = ng / L
+    big_cells = 64
+    cnt = np.zeros(ng * ng + 1, np.int64)
+    bx0 = np.empty(n, np.int64)
+    bnx = np.empty(n, np.int64)
+    by0 = np.empty(n, np.int64)
+    bny = np.empty(n, np.int64)
+    n_big = 0
+    for c in range(n):
+        if not (box[c, 0] <= box[c, 1]):  # empty curve
+            bnx[c] = 0
+            bny[c] = 0
+            continue
+        bx0[c], bnx[c] = _cell_range(box[c, 0], box[c, 1], inv, ng)
+        by0[c], bny[c] = _cell_range(box[c, 2], box[c, 3], inv, ng)
+        if bnx[c] * bny[c] > big_cells:
+            n_big += 1
+            continue
+        for u in range(bny[c]):
+            iy = (by0[c] + u) % ng
+            for v in range(bnx[c]):
+                cnt[iy * ng + (bx0[c] + v) % ng + 1] += 1
+    start = np.empty(ng * ng + 1, np.int64)
+    start[0] = 0
+    for k in range(ng * ng):
+        start[k + 1] = start[k] + cnt[k + 1]
+    fill = start[:-1].copy()
+    items = np.empty(start[ng * ng], np.int64)
+    big = np.empty(n_big, np.int64)
+    nb = 0
+    for c in range(n):
+        if bnx[c] * bny[c] == 0:
+            continue
+        if bnx[c] * bny[c] > big_cells:
+            big[nb] = c
+            nb += 1
+            continue
+        for u in range(bny[c]):
+            iy = (by0[c] + u) % ng
+            for v in range(bnx[c]):
+                k = iy * ng + (bx0[c] + v) % ng
+                items[fill[k]] = c
+                fill[k] += 1
+    for t in range(Q.shape[0]):
+        mark[Q[t]] = 1
+    for t in range(Q.shape[0]):
+        q = Q[t]
+        if not (box[q, 0] <= box[q, 1]):
+            continue
+        s = 1.0 / inv
+        qx0, qnx = _cell_range(box[q, 0] - pad - s, box[q, 1] + pad + s, inv, ng)
+        qy0, qny = _cell_range(box[q, 2] - pad - s, box[q, 3] + pad + s, inv, ng)
+        if qnx * qny >= n:
+            for c in range(n):
+                if mark[c] == 0 and bnx[c] * bny[c] > 0 and _boxes_close(box, q, c, pad, L):
+                    mark[c] = 1
+            continue
+        for u in range(qny):
+            iy = (qy0 + u) % ng
+            for v in range(qnx):
+                k = iy * ng + (qx0 + v) % ng
+                for r in range(start[k], start[k + 1]):
+                    c = items[r]
+                    if mark[c] == 0 and _boxes_close(box, q, c, pad, L):
+                        mark[c] = 1
+        for r in range(nb):
+            c = big[r]
+            if mark[c] == 0 and _boxes_close(box, q, c, pad, L):
+                mark[c] = 1
+
+
+@njit
+def _gather_segments_kernel(pts, off, shift, S, a, b, curve, s0, s1, perim, glob):
+    """The rows of :func:`_segment_table_kernel` for the curves ``S`` (increasing) only, packed:
+    ``a``, ``b`` (k, 2), ``curve`` (k,) (global curve index), ``s0``, ``s1`` (k,), ``glob``
+    (k,) the global segment index of each row (increasing); ``perim`` (n,) gets the lengths of
+    the curves of ``S``. Same arithmetic as the full table (bit-identical rows). Returns the
+    largest segment length."""
+    r = 0
+    lmax = 0.0
+    for t in range(S.shape[0]):
+        c = S[t]
+        o0 = off[c]
+        o1 = off[c + 1]
+        s = 0.0
+        for k in range(o0, o1):
+            if k == o1 - 1:
+                bx = pts[o0, 0] + shift[c, 0]
+                by = pts[o0, 1] + shift[c, 1]
+            else:
+                bx = pts[k + 1, 0]
+                by = pts[k + 1, 1]
+            a[r, 0] = pts[k, 0]
+            a[r, 1] = pts[k, 1]
+            b[r, 0] = bx
+            b[r, 1] = by
+            dx = bx - pts[k, 0]
+            dy = by - pts[k, 1]
+            ell = math.sqrt(dx * dx + dy * dy)
+            if ell > lmax:
+                lmax = ell
+            s0[r] = s
+            s += ell
+            s1[r] = s
+            curve[r] = c
+            glob[r] = k
+            r += 1
+        perim[c] = s
+    return lmax
+
+
+@njit
+def _local_limits_kernel(
+    a,
+    b,
+    seg_curve,
+    s0,
+    s1,
+    perim,
+    winding,
+    L,
+    n,
+    start,
+    order,
+    cell,
+    dist,
+    arc_min,
+    sub,
+    in_sub,
+    d,
+    sgn,
+    esc_mode,
+    window,
+    floor_,
+    U,
+    lim,
+    out_i,
+    out_j,
+    out_s,
+    out_d,
+):
+    """The pair loop of :func:`_close_pairs_subset_kernel` (all directions) with the limit
+    update of :meth:`sharpfront.topology.Topology.check_local` as its sink, so that the pairs
+    within ``dist`` (= R) need not be returned: for every pair (curves x, y, gap g)
+
+    ``lim[z] = min(lim[z], U[z] + max(s, floor_))``, z = x, y, with ``s = (g - d/2)/2``, and
+    ``s = min(s, (g - d)/2)`` for a *selected* pair at ``g >= window`` (``esc_mode`` 1: facing
+    pairs of two different curves with ``sgn[x] sgn[y] < 0`` (closed loops of opposite
+    orientation; ``sgn`` is 0 on wrapping curves); 2: every facing pair; 0: none).
+
+    Only the facing pairs with ``g < window`` (contacts and the escape window, which the caller
+    refines) are written to ``out_*`` (the first ``len(out_i)``); returns their number. The
+    updates are minima, so a second call (after an overflow) changes nothing more. (The pair
+    test is written out as in the other pair kernels: a helper returning a tuple costs 2x.)
+    """
+    m = a.shape[0]
+    T = start.shape[0] - 1
+    d2max = dist * dist
+    hl = np.empty(m)
+    mx = np.empty(m)
+    my = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
+        mx[k] = 0.5 * (a[k, 0] + b[k, 0])
+        my[k] = 0.5 * (a[k, 1] + b[k, 1])
+    cnt = 0
+    for q0 in range(sub.shape[0]):
+        p = sub[q0]
+        ci = cell[p]
+        cix = ci % n
+        ciy = ci // n
+        for dyc in range(-1, 2):
+            ny = (ciy + dyc) % n
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                key = ny * n + nx
+                sl = _bucket(nx, ny, n, T)
+                for q in range(start[sl], start[sl + 1]):
+                    t = order[q]
+                    if t == p or cell[t] != key:
+                        continue
+                    if in_sub[t] and t < p:
+                        continue
+                    if p < t:
+                        i = p
+                        j = t
+                    else:
+                        i = t
+                        j = p
+                    sx = _period(mx[i] - mx[j], L)
+                    sy = _period(my[i] - my[j], L)
+                    ox = sx * L
+                    oy = sy * L
+                    ex = mx[i] - mx[j] - ox
+                    ey = my[i] - my[j] - oy
+                    rr = hl[i] + hl[j] + dist
+                    e2 = ex * ex + ey * ey
+                    if e2 >= rr * rr:
+                        continue
+                    x = seg_curve[i]
+                    y = seg_curve[j]
+                    dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
+                        b[j, 1] - a[j, 1]
+                    )
+                    facing = dot <= 0.0
+                    sel = facing and (
+                        esc_mode == 2 or (esc_mode == 1 and x != y and sgn[x] * sgn[y] < 0.0)
+                    )
+                    # a pair that can lower neither limit nor come back is skipped before its
+                    # exact distance: g >= gb, the distance of the two segments' boxes, and
+                    # s >= (gb - d/2)/2 ((gb - d)/2 when selected), floored (same results)
+                    gx = max(
+                        min(a[i, 0], b[i, 0]) - max(a[j, 0], b[j, 0]) - ox,
+                        min(a[j, 0], b[j, 0]) + ox - max(a[i, 0], b[i, 0]),
+                        0.0,
+                    )
+                    gy = max(min(a[i, 1], b[i, 1]) - max(a[j, 1], b[j, 1]) - oy,
+                             min(a[j, 1], b[j, 1]) + oy - max(a[i, 1], b[i, 1]), 0.0)  # fmt: skip
+                    gb = math.sqrt(gx * gx + gy * gy) * (1.0 - 1e-12)
+                    if not (facing and gb < window):
+                        slb = 0.5 * (gb - d) if sel else 0.5 * (gb - 0.5 * d)
+                        if slb < floor_:
+                            slb = floor_
+                        if U[x] + slb >= lim[x] and U[y] + slb >= lim[y]:
+                            continue
+                    if x == y:
+                        g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
+                        if g < arc_min:
+                            continue
+                    d2 = _seg_seg_dist2(
+                        a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                    )  # fmt: skip
+                    if d2 >= d2max:
+                        continue
+                    g = math.sqrt(d2)
+                    s = 0.5 * (g - 0.5 * d)
+                    if sel and g >= window:
+                        s = min(s, 0.5 * (g - d))
+                    if s < floor_:
+                        s = floor_
+                    v = U[x] + s
+                    if v < lim[x]:
+                        lim[x] = v
+                    v = U[y] + s
+                    if v < lim[y]:
+                        lim[y] = v
+                    if facing and g < window:
+                        if cnt < out_i.shape[0]:
+                            out_i[cnt] = i
+                            out_j[cnt] = j
+                            out_s[cnt, 0] = sx
+                            out_s[cnt, 1] = sy
+                            out_d[cnt] = g
+                        cnt += 1
+    return cnt
+
+
+@njit
+def _grid_size_k(L, cell_min):
+    """:func:`grid_size` (no cap argument), compiled."""
+    n = int(math.floor(L / cell_min))
+    if n < 1:
+        n = 1
+    return min(n, 1 << 26)
+
+
+@njit
+def _table_slots_k(n, m):
+    """:func:`table_slots`, compiled."""
+    if n * n <= 8 * m + 4096:
+        return n * n
+    T = 64
+    while T < 2 * m:
+        T *= 2
+    return T
+
+
+@njit
+def _local_check_kernel(
+    pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
+    out_i, out_j, out_s, out_d, out_c,
+):  # fmt: skip
+    """The whole of :func:`local_check` in one call (see there): writes ``area``/``perim``
+    (n,), updates ``lim``, and writes the facing pairs below ``window`` (global segment
+    indices, shift, gap, curves) into ``out_*``; returns their number (-1: box too small)."""
+    n = off.shape[0] - 1
+    shift = np.empty((n, 2))
+    for c in range(n):
+        shift[c, 0] = L * winding[c, 0]
+        shift[c, 1] = L * winding[c, 1]
+    box = np.empty((n, 4))
+    _curve_summary_kernel(pts, off, shift, box, area, perim)
+    sgn = np.zeros(n)
+    for c in range(n):
+        if winding[c, 0] == 0 and winding[c, 1] == 0:
+            if area[c] > 0.0:
+                sgn[c] = 1.0
+            elif area[c] < 0.0:
+                sgn[c] = -1.0
+    mark = np.zeros(n, np.int64)
+    pad = R * (1.0 + 1e-9) + 1e-9 * L
+    _near_curves_kernel(box, Q, pad, L, mark)
+    ns = 0
+    k = 0
+    for c in range(n):
+        if mark[c]:
+            ns += 1
+            k += off[c + 1] - off[c]
+    if k == 0:
+        return 0
+    S = np.empty(ns, np.int64)
+    t = 0
+    for c in range(n):
+        if mark[c]:
+            S[t] = c
+            t += 1
+    a = np.empty((k, 2))
+    b = np.empty((k, 2))
+    seg_curve = np.empty(k, np.int64)
+    s0 = np.empty(k)
+    s1 = np.empty(k)
+    glob = np.empty(k, np.int64)
+    perim_s = np.zeros(n)
+    lmax = _gather_segments_kernel(pts, off, shift, S, a, b, seg_curve, s0, s1, perim_s, glob)
+    ng = _grid_size_k(L, lmax + R)
+    if ng < 3:
+        return -1
+    cell, start, order = _bin_segments_table(a, b, L, ng, _table_slots_k(ng, k))
+    inq = np.zeros(n, np.int64)
+    for t in range(Q.shape[0]):
+        inq[Q[t]] = 1
+    in_sub = np.empty(k, np.int64)
+    nsub = 0
+    for r in range(k):
+        in_sub[r] = inq[seg_curve[r]]
+        nsub += in_sub[r]
+    sub = np.empty(nsub, np.int64)
+    t = 0
+    for r in range(k):
+        if in_sub[r]:
+            sub[t] = r
+            t += 1
+    cnt = _local_limits_kernel(
+        a, b, seg_curve, s0, s1, perim_s, winding, L, ng, start, order, cell, R, arc_min, sub,
+        in_sub, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d,
+    )  # fmt: skip
+    for r in range(min(cnt, out_i.shape[0])):
+        li = out_i[r]
+        lj = out_j[r]
+        out_c[r, 0] = seg_curve[li]
+        out_c[r, 1] = seg_curve[lj]
+        out_i[r] = glob[li]
+        out_j[r] = glob[lj]
+    return cnt
 
 
 # ---------------------------------------------------------------------- public wrappers
@@ -812,6 +1270,266 @@ def close_segment_pairs(
     return tuple(np.ascontiguousarray(x[srt]) for x in out)
 
 
+def curve_summary(front):
+    """Per-curve bounding boxes, signed areas and lengths in one compiled pass (O(M), a few ns
+    per marker: no segment table).
+
+    Parameters
+    ----------
+    front : FrontState
+
+    Returns
+    -------
+    summary : dict
+        ``box`` : ndarray, shape (n, 4) — ``(xmin, xmax, ymin, ymax)`` of the curve's
+        (unwrapped) markers and closing end ``points[first] + L * winding``, so it contains
+        every segment of the curve; ``area`` : ndarray, shape (n,) — signed area
+        (:meth:`FrontState.signed_areas`, up to round-off); ``perimeter`` : ndarray, shape (n,).
+    """
+    pts = np.ascontiguousarray(front.points, dtype=np.float64)
+    off = np.ascontiguousarray(front.offsets, dtype=np.int64)
+    n = off.size - 1
+    shift = np.ascontiguousarray(front.L * front.winding, dtype=np.float64).reshape(n, 2)
+    box = np.empty((n, 4))
+    area = np.empty(n)
+    perim = np.empty(n)
+    _curve_summary_kernel(pts, off, shift, box, area, perim)
+    return {"box": box, "area": area, "perimeter": perim}
+
+
+def near_curves(front, curves, distance, summary=None):
+    """The curves ``curves`` and every curve that may have a segment closer than ``distance``
+    to one of theirs (bounding boxes within ``distance`` in both axes for one period shift).
+
+    Parameters
+    ----------
+    front : FrontState
+    curves : array_like of int
+        Curve indices.
+    distance : float
+        ``>= 0``.
+    summary : dict, optional
+        A :func:`curve_summary` of ``front``.
+
+    Returns
+    -------
+    ndarray, shape (k,), int64
+        Sorted curve indices (a superset of ``curves``). O(n_curves) plus the candidates.
+    """
+    dd = float(distance)
+    if not (np.isfinite(dd) and dd >= 0):
+        raise ValueError(f"distance = {distance!r}; allowed range: finite distance >= 0")
+    n = front.n_curves
+    cv = np.unique(np.asarray(curves, dtype=np.int64).ravel())
+    if cv.size and (cv[0] < 0 or cv[-1] >= n):
+        raise ValueError(f"curves must be curve indices in [0, {n}); got {cv[[0, -1]]}")
+    if cv.size == 0:
+        return cv
+    if summary is None:
+        summary = curve_summary(front)
+    L = float(front.L)
+    # a margin far above the round-off of the boxes and of the distances (never tighter)
+    pad = dd * (1.0 + 1e-9) + 1e-9 * L
+    mark = np.zeros(n, np.int64)
+    _near_curves_kernel(summary["box"], cv, pad, L, mark)
+    return np.flatnonzero(mark).astype(np.int64)
+
+
+def _local_segments(front, curves, dist, summary):
+    """Segment table and hash of the curves near ``curves`` (within ``dist``), packed; None when
+    there is nothing to query. Returns ``(args, glob, a, b, seg_curve)``: ``args`` the first 17
+    arguments of :func:`_close_pairs_subset_kernel` up to ``in_sub`` with ``antiparallel_only``
+    left out (inserted by the caller), ``glob`` (k,) the global index of each packed segment."""
+    n = front.n_curves
+    if summary is None:
+        summary = curve_summary(front)
+    S = near_curves(front, curves, dist, summary)
+    if S.size == 0 or front.n_markers == 0:
+        return None
+    L = float(front.L)
+    off = np.ascontiguousarray(front.offsets, dtype=np.int64)
+    k = int((off[S + 1] - off[S]).sum())
+    if k == 0:
+        return None
+    pts = np.ascontiguousarray(front.points, dtype=np.float64)
+    shift = np.ascontiguousarray(front.L * front.winding, dtype=np.float64).reshape(n, 2)
+    a = np.empty((k, 2))
+    b = np.empty((k, 2))
+    seg_curve = np.empty(k, np.int64)
+    s0 = np.empty(k)
+    s1 = np.empty(k)
+    glob = np.empty(k, np.int64)
+    perim = np.zeros(n)
+    lmax = _gather_segments_kernel(pts, off, shift, S, a, b, seg_curve, s0, s1, perim, glob)
+    ng = grid_size(L, float(lmax) + dist)
+    if ng < 3:
+        raise ValueError(
+            f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
+            f"(longest segment + contact distance) = {3 * (float(lmax) + dist)!r}"
+        )
+    cell, start, order = _bin_segments_table(a, b, L, ng, table_slots(ng, k))
+    inq = np.zeros(n, np.int64)
+    inq[np.asarray(curves, dtype=np.int64).ravel()] = 1
+    in_sub = inq[seg_curve]
+    sub = np.flatnonzero(in_sub).astype(np.int64)
+    winding = np.ascontiguousarray(front.winding, dtype=np.int64)
+    args = (a, b, seg_curve, s0, s1, perim, winding, L, ng, start, order, cell, sub, in_sub)
+    return args, glob
+
+
+def _check_dist(distance, arc_min):
+    d = float(distance)
+    if not (np.isfinite(d) and d > 0):
+        raise ValueError(f"distance = {distance!r}; allowed range: finite distance > 0")
+    am = 2.0 * d if arc_min is None else float(arc_min)
+    if not (np.isfinite(am) and am >= 0):
+        raise ValueError(f"arc_min = {arc_min!r}; allowed range: finite arc_min >= 0")
+    return d, am
+
+
+def near_pairs(front, distance, curves, arc_min=None, antiparallel_only=False, summary=None):
+    r"""The pairs of :func:`close_segment_pairs` with a segment on one of ``curves``, found
+    without the table of all segments: O(n_curves) for the candidate curves (bounding boxes,
+    :func:`near_curves`) plus O(markers of ``curves`` and of the candidates).
+
+    Parameters
+    ----------
+    front : FrontState
+    distance, arc_min, antiparallel_only
+        As in :func:`close_segment_pairs`.
+    curves : array_like of int
+        Curve indices (the query set).
+    summary : dict, optional
+        A :func:`curve_summary` of ``front`` (boxes).
+
+    Returns
+    -------
+    i, j : ndarray, shape (K,), int64
+        Segment (global marker) indices, ``i < j``, in the canonical order of
+        :func:`close_segment_pairs` (by ``i``, then ``j``, then shift): the same pairs.
+    shift : ndarray, shape (K, 2), int64
+    dist : ndarray, shape (K,)
+    curve_i, curve_j : ndarray, shape (K,), int64
+        Curve of each segment.
+    dot : ndarray, shape (K,)
+        Dot product of the two segments' direction vectors (:math:`\le 0`: facing).
+    """
+    d, am = _check_dist(distance, arc_min)
+    e_i = np.zeros(0, np.int64)
+    empty = (e_i, e_i, np.zeros((0, 2), np.int64), np.zeros(0), e_i, e_i, np.zeros(0))
+    loc = _local_segments(front, curves, d, summary)
+    if loc is None:
+        return empty
+    (a, b, seg_curve, s0, s1, perim, winding, L, ng, start, order, cell, sub, in_sub), glob = loc
+    args = (a, b, seg_curve, s0, s1, perim, winding, L, ng, start, order, cell, d, am)
+    args = args + (bool(antiparallel_only), sub, in_sub)
+    cap = max(256, 16 * sub.size)
+    bufs = _pair_buffers(cap)
+    cnt = _close_pairs_subset_kernel(*args, True, *bufs)
+    if cnt > cap:
+        bufs = _pair_buffers(cnt)
+        _close_pairs_subset_kernel(*args, True, *bufs)
+    li, lj, osh, od = (x[:cnt] for x in bufs)
+    srt = np.lexsort((osh[:, 1], osh[:, 0], lj, li))  # glob is increasing: same order
+    li, lj = li[srt], lj[srt]
+    ta = b[li] - a[li]
+    tb = b[lj] - a[lj]
+    dot = ta[:, 0] * tb[:, 0] + ta[:, 1] * tb[:, 1]
+    return (
+        glob[li],
+        glob[lj],
+        np.ascontiguousarray(osh[srt]),
+        np.ascontiguousarray(od[srt]),
+        seg_curve[li],
+        seg_curve[lj],
+        dot,
+    )
+
+
+def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, floor):
+    r"""The limit update of a local contact check in one compiled call, without the table of
+    all segments: per-curve boxes, areas and lengths (one O(M) pass, a few ns per marker), the
+    candidate curves (:func:`near_curves`), the packed segments of those and of ``curves``,
+    their hash, and the pairs within ``radius`` (:math:`R`) with a segment on one of
+    ``curves``, reduced to the limits inside the pair loop: for every such pair (curves x, y,
+    gap g)
+
+    .. math::
+
+        \Lambda_z \leftarrow \min(\Lambda_z,\ U_z + \max(s, \mathrm{floor})),\quad
+        s = (g - d/2)/2 \ \ (\min(s, (g - d)/2) \text{ for a selected pair at } g \ge
+        \mathrm{window})
+
+    for z = x, y (selected: ``esc_mode`` 1, facing pairs of two closed loops of opposite
+    orientation; 2, every facing pair; 0, none). The caller sets the limits of ``curves``
+    themselves first. The same pairs and gaps as :func:`near_pairs` (tested).
+
+    Parameters
+    ----------
+    front : FrontState
+    radius : float
+        :math:`R > 0`.
+    curves : ndarray of int64
+        Sorted, unique, valid curve indices (the caller validates).
+    U : ndarray, shape (n,)
+        Cumulative displacements.
+    lim : ndarray, shape (n,), float64, contiguous
+        Limits, updated in place.
+    d, arc_min, window, floor : float
+        Contact distance, arc criterion of distant parts, escape window, slack floor.
+    esc_mode : {0, 1, 2}
+
+    Returns
+    -------
+    pairs : tuple
+        ``(i, j, shift, dist, curve_i, curve_j)``: the *facing* pairs with ``g < window``
+        (contacts and the escape window), global segment indices ``i < j``, canonical order
+        (by i, then j, then shift).
+    area, perimeter : ndarray, shape (n,)
+        Signed area and length of every curve.
+    """
+    R, am = _check_dist(radius, arc_min)
+    n = front.n_curves
+    if lim.shape != (n,) or lim.dtype != np.float64 or not lim.flags.c_contiguous:
+        raise ValueError(f"lim must be a contiguous float64 array of shape ({n},)")
+    if esc_mode not in (0, 1, 2):
+        raise ValueError(f"esc_mode = {esc_mode!r}; allowed values: 0, 1, 2")
+    pts = np.ascontiguousarray(front.points, dtype=np.float64)
+    off = np.ascontiguousarray(front.offsets, dtype=np.int64)
+    winding = np.ascontiguousarray(front.winding, dtype=np.int64)
+    L = float(front.L)
+    Q = np.ascontiguousarray(curves, dtype=np.int64)
+    Uc = np.ascontiguousarray(U, dtype=np.float64)
+    area = np.empty(n)
+    perim = np.empty(n)
+    cap = 64
+    while True:
+        bufs = _check_buffers(cap)
+        cnt = _local_check_kernel(
+            pts, off, winding, L, Q, Uc, lim, R, float(d), am, int(esc_mode), float(window),
+            float(floor), area, perim, *bufs,
+        )  # fmt: skip
+        if cnt <= cap:
+            break
+        cap = cnt  # the limits are minima: a rerun changes nothing more
+    if cnt < 0:
+        raise ValueError(
+            f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
+            f"(longest segment + distance {R!r})"
+        )
+    oi, oj, osh, od, oc = bufs[0][:cnt], bufs[1][:cnt], bufs[2][:cnt], bufs[3][:cnt], bufs[4]
+    srt = np.lexsort((osh[:, 1], osh[:, 0], oj, oi))
+    pairs = (
+        oi[srt],
+        oj[srt],
+        np.ascontiguousarray(osh[srt]),
+        od[srt],
+        oc[:cnt, 0][srt],
+        oc[:cnt, 1][srt],
+    )
+    return pairs, area, perim
+
+
 def _subset_segments(front, curves):
     """Validated curve subset -> (sorted segment indices (k,), in_sub (M,) int64)."""
     m = front.n_markers
@@ -892,6 +1610,11 @@ def _local_subset_query(front, table, curves, cell_min, d, am, antiparallel_only
 
 def _pair_buffers(k):
     return (np.empty(k, np.int64), np.empty(k, np.int64), np.empty((k, 2), np.int64), np.empty(k))
+
+
+def _check_buffers(k):
+    """:func:`_pair_buffers` plus the two curves of each pair, shape (k, 2)."""
+    return _pair_buffers(k) + (np.empty((k, 2), np.int64),)
 
 
 def _dummy_outputs():

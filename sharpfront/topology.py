@@ -451,33 +451,30 @@ class Topology:
         if Q.size and (Q[0] < 0 or Q[-1] >= n):
             raise ValueError(f"curves must be curve indices in [0, {n}); got {Q[[0, -1]]}")
         R = self.local_radius * d
-        table = _spatial.segment_table(front)
-        areas = _curve_areas(front, table)
-        if Q.size:
-            ci, cj, cs, cg = _spatial.close_segment_pairs(
-                front, R, self.arc_factor * d, antiparallel_only=False, table=table, curves=Q
-            )
-        else:
-            ci = cj = np.zeros(0, np.int64)
-            cs, cg = np.zeros((0, 2), np.int64), np.zeros(0)
-        lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
-        ca, cb = table["curve"][ci], table["curve"][cj]
-        ta = table["b"][ci] - table["a"][ci]
-        tb = table["b"][cj] - table["a"][cj]
-        facing = ta[:, 0] * tb[:, 0] + ta[:, 1] * tb[:, 1] <= 0.0
-        slack = 0.5 * (cg - 0.5 * d)
+        # no table of all segments: boxes and areas in one O(M) compiled pass (a few ns per
+        # marker), then the pairs from the segments of Q and of the curves whose boxes come
+        # within R of theirs, reduced to the limits in the pair loop itself (O(those
+        # markers) + O(curves)); only the facing pairs below the escape window come back
         frac = self.approach_fraction
+        esc_mode = 0
+        window = d
         if frac is not None or self.escape_fraction is not None:
-            if frac is not None:
-                sel = facing.copy()
-            else:
-                frac = self.escape_fraction
-                closed = ~np.any(front.winding != 0, axis=1)
-                sel = facing & (ca != cb) & closed[ca] & closed[cb] & (areas[ca] * areas[cb] < 0)
+            esc_mode = 2 if frac is not None else 1
+            frac = frac if frac is not None else self.escape_fraction
             window = (1.0 + 2.0 * self.check_fraction) * d
-            far = sel & (cg >= window)
-            slack[far] = np.minimum(slack[far], 0.5 * (cg[far] - d))
-            k = np.flatnonzero(sel & (cg >= d) & (cg < window))
+        floor = 1e-3 * d
+        lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
+        (ci, cj, cs, cg, ca, cb), areas, perims = _spatial.local_check(
+            front, R, Q, U, lim, d, self.arc_factor * d, esc_mode, window, floor
+        )
+        if esc_mode:
+            # the escape refinement inside the window [d, window): per pair of loops (few)
+            sel = cg >= d
+            if esc_mode == 1:
+                closed = ~np.any(front.winding != 0, axis=1)
+                sgn = np.where(closed, np.sign(areas), 0.0)
+                sel &= (ca != cb) & (sgn[ca] * sgn[cb] < 0)
+            k = np.flatnonzero(sel)
             if k.size:
                 ia, ib = front.ids[ca[k]], front.ids[cb[k]]
                 lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
@@ -492,16 +489,17 @@ class Topology:
                     if key in prev and gk < prev[key]:
                         grp = k[q : (first[first > q][0] if np.any(first > q) else k.size)]
                         b = max(frac * d, 0.5 * (gk - d))
-                        slack[grp] = np.minimum(slack[grp], b)
+                        sl = np.maximum(np.minimum(0.5 * (cg[grp] - 0.5 * d), b), floor)
+                        np.minimum.at(lim, ca[grp], U[ca[grp]] + sl)
+                        np.minimum.at(lim, cb[grp], U[cb[grp]] + sl)
                     prev[key] = gk
-        slack = np.maximum(slack, 1e-3 * d)
-        np.minimum.at(lim, ca, U[ca] + slack)
-        np.minimum.at(lim, cb, U[cb] + slack)
-        if self._vanish_candidates(front, areas, table, r_round, r_forced).size:
-            self._remember(front, d, table, None)
+        if self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size:
+            # the surgery needs the table of all segments (apply reuses it)
+            self._remember(front, d, _spatial.segment_table(front), None)
             return True
-        near = facing & (cg < d)
+        near = cg < d  # facing pairs only come back
         if np.any(near):
+            table = _spatial.segment_table(front)
             self._remember(front, d, table, (ci[near], cj[near], cs[near], cg[near]))
             return True
         return False
