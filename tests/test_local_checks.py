@@ -314,3 +314,107 @@ def test_growing_circle_is_promoted_before_it_touches():
     assert sim.event_log.kind[:2] == ["promote", "merge"]
     gap = float(sim.event_log.info[0].split("gap=")[1])
     assert 0.0 < gap < 0.5 * h
+
+
+# ---------------------------------------------------------------------------- the compiled check
+# seeds of _scene's random_scene with many curves (3, 11, 14), holes (5, 11, 14) and wrapping
+# stripes (19, 23, 26, 34)
+SEEDS = [3, 5, 11, 14, 19, 23, 26, 34]
+
+
+def _scene(seed, move=True):
+    """A random scene (stripes in some), with one curve moved by whole periods (its unwrapped
+    markers far outside [0, L)) so that the boxes' period shifts are exercised (``move``; the
+    brute-force pairs of tests/naive_topology.py try the shifts -1, 0, 1 only)."""
+    rng = np.random.default_rng(2000 + seed)
+    f, _ = random_scene(rng, L=40.0, h=1.0, n_max=7, max_overlap=0.2)
+    if not move:
+        return f, rng
+    pts = f.points.copy()
+    c = int(rng.integers(0, f.n_curves))
+    pts[f.offsets[c] : f.offsets[c + 1]] += f.L * np.array([2.0, -1.0])
+    return FrontState(pts, f.offsets, f.L, f.winding, f.ids, f.background, f.next_id), rng
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_curve_summary_and_near_curves_match_reference(seed):
+    from naive_local_checks import naive_boxes, naive_near_curves
+
+    f, rng = _scene(seed)
+    s = _spatial.curve_summary(f)
+    np.testing.assert_array_equal(s["box"], naive_boxes(f))
+    np.testing.assert_allclose(s["area"], f.signed_areas(), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(s["perimeter"], f.perimeters(), rtol=1e-12)
+    for pad in (0.5, 3.0, 12.0):
+        for Q in ([0], list(rng.choice(f.n_curves, 2)), list(range(f.n_curves))):
+            got = _spatial.near_curves(f, Q, pad, s)
+            assert np.all(np.diff(got) > 0)
+            # the kernel pads by a relative 1e-9 (never tighter): compare with both margins
+            lo = naive_near_curves(f, np.unique(Q), pad)
+            hi = naive_near_curves(f, np.unique(Q), pad * (1 + 1e-6) + 1e-6)
+            assert lo <= set(got.tolist()) <= hi
+            # every curve with a segment within pad of a curve of Q is among them (necessity)
+            if pad <= 3.0:
+                tab = _spatial.segment_table(f)
+                ci, cj = _spatial.close_segment_pairs(f, pad, 0.0, table=tab, curves=Q)[:2]
+                assert set(tab["curve"][ci]) | set(tab["curve"][cj]) <= set(got.tolist())
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_near_pairs_equal_the_full_query(seed):
+    """Same pairs, shifts, distances and order as the table of all segments restricted to Q."""
+    f, rng = _scene(seed)
+    tab = _spatial.segment_table(f)
+    for dist, anti in ((1.0, True), (3.0, False)):
+        full = _spatial.close_segment_pairs(f, dist, 2.0, antiparallel_only=anti, table=tab)
+        for Q in ([0], sorted(set(rng.choice(f.n_curves, 3).tolist())), range(f.n_curves)):
+            Q = list(Q)
+            keep = np.isin(tab["curve"][full[0]], Q) | np.isin(tab["curve"][full[1]], Q)
+            got = _spatial.near_pairs(f, dist, Q, 2.0, antiparallel_only=anti)
+            for w, g in zip(full, got[:4]):
+                np.testing.assert_array_equal(w[keep], g)
+            np.testing.assert_array_equal(got[4], tab["curve"][got[0]])
+            np.testing.assert_array_equal(got[5], tab["curve"][got[1]])
+            t = tab["b"] - tab["a"]
+            np.testing.assert_allclose(got[6], np.sum(t[got[0]] * t[got[1]], axis=1), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("esc_mode", [0, 1, 2])
+def test_local_check_matches_reference(seed, esc_mode):
+    """The compiled limit update (pairs reduced inside the pair loop, pairs skipped by their
+    boxes' distance) against the pair-by-pair formula over brute-force pairs; the facing
+    pairs below the window it returns; areas and lengths."""
+    from naive_local_checks import naive_local_check
+
+    f, rng = _scene(seed, move=False)
+    n = f.n_curves
+    d, R = 1.0, 3.0
+    window = 1.5 * d if esc_mode else d
+    U = rng.uniform(0.0, 5.0, n)
+    lim0 = U + rng.uniform(0.0, 2.0, n)
+    Q = np.flatnonzero(rng.uniform(size=n) < 0.5)
+    if Q.size == 0:
+        Q = np.array([0])
+    lim = lim0.copy()
+    lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
+    want_lim, want = naive_local_check(f, Q, U, lim, d, R, 2.0 * d, esc_mode, window, 1e-3 * d)
+    assert np.any(want_lim < lim)  # some pair tightens a limit
+    pairs, area, perim = _spatial.local_check(
+        f, R, Q, U, lim, d, 2.0 * d, esc_mode, window, 1e-3 * d
+    )
+    np.testing.assert_allclose(lim, want_lim, rtol=0, atol=1e-12)
+    got = {(int(i), int(j), int(s[0]), int(s[1])): g for i, j, s, g in zip(*pairs[:4])}
+    assert set(got) == set(want)
+    for k, g in want.items():
+        assert got[k] == pytest.approx(g, rel=1e-10, abs=1e-12)
+    assert list(got) == sorted(got)  # canonical order (by i, j, shift)
+    tab = _spatial.segment_table(f)
+    np.testing.assert_array_equal(pairs[4], tab["curve"][pairs[0]])
+    np.testing.assert_array_equal(pairs[5], tab["curve"][pairs[1]])
+    np.testing.assert_allclose(area, f.signed_areas(), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(perim, f.perimeters(), rtol=1e-12)
+    # a second call on the limits it left changes nothing (the overflow rerun relies on it)
+    lim2 = lim.copy()
+    _spatial.local_check(f, R, Q, U, lim2, d, 2.0 * d, esc_mode, window, 1e-3 * d)
+    np.testing.assert_array_equal(lim2, lim)
