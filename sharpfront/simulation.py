@@ -385,6 +385,14 @@ class Simulation:
                     if _gather_curves(st.Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
                         raise RuntimeError("keep_prev maps curves of different sizes")
                     st.has_prev[c] = old.has_prev[oc]
+                    cache = getattr(old, "_strain", None)
+                    if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
+                        # the step strain (the BDF2 switch) of a kept curve is that of its
+                        # unchanged X, Xp; a new curve has no previous step (has_prev 0), so
+                        # its value is not read: the stepper need not recompute it (O(M))
+                        strain = np.zeros((2, st.offsets.size - 1))
+                        strain[:, c] = cache[0][:, oc]
+                        st._strain = (strain, st.X, st.Xp)
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
@@ -465,10 +473,14 @@ class Simulation:
             rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
         return rho
 
-    def _raw_area(self) -> float:
-        from ._geometry_kernels import _signed_areas
+    def _raw_area(self, areas=None) -> float:
+        """Signed polygon areas plus the signed circles' (``areas``: the curves' signed
+        areas of the current state, (n,), when the caller has them)."""
+        if areas is None:
+            from ._geometry_kernels import _signed_areas
 
-        s = float(np.sum(_signed_areas(self.state.X, self.state.offsets, self.state.shift)))
+            areas = _signed_areas(self.state.X, self.state.offsets, self.state.shift)
+        s = float(np.sum(areas))
         return s + math.pi * float(np.sum(self.state.csign * self.state.S))
 
     def _compute_kA(self, A_true) -> int:
@@ -529,7 +541,7 @@ class Simulation:
             "clusters": int(cl.size),
             "holes": holes,
             "bands": int(np.sum(~closed)),
-            "area": self.area,
+            "area": self._raw_area(a) + self._kA * self.params.box_area,
             "perimeter": float(P.sum() + np.sum(2 * math.pi * r)),
             "mean_radius": float(cl.mean()) if cl.size else math.nan,
             "n_markers": int(X.shape[0]),
@@ -648,8 +660,11 @@ class Simulation:
         st.csign, st.chas_prev = st.csign[keep].copy(), st.chas_prev[keep].copy()
         self._centers, self._cids = self._centers[keep].copy(), self._cids[keep].copy()
 
-    def _add_circles(self, c):
-        c = _check_circles(c, self._L)
+    def _add_circles(self, c, trusted=False):
+        """Append signed circles; ``trusted``: arrays built by the library (the Topology
+        hook's hand-offs), already of the right dtypes and shapes, not re-validated."""
+        if not trusted:
+            c = _check_circles(c, self._L)
         if not c["radii"].size:
             return
         st = self.state
@@ -709,9 +724,15 @@ class Simulation:
     def _apply_topology(self, contacts: bool = True) -> None:
         from .topology import Topology
 
-        A = self.area
+        # the area before the surgery fixes the box-area multiple when the front wraps
+        # afterwards (_compute_kA): taken now if it wraps already, else from the old arrays
+        # (the hook does not write into them) only if the surgery made a wrapping curve
+        old = self.state
+        A = self.area if np.any(self._winding != 0) else None
+        kA_old = self._kA
         keep = None
-        if isinstance(self.topology, Topology):
+        trusted = isinstance(self.topology, Topology)
+        if trusted:
             # contacts=False after a small-loop stop: the check that follows finds contacts.
             # The hook only reads the front (no copy); it reports which input curve each
             # output curve is, unchanged (``kept``), so no marker comparison is needed.
@@ -747,8 +768,14 @@ class Simulation:
             _vertex_geometry(np.ascontiguousarray(st.X[idx]), off, st.shift[made], nrm, curv, w)
             f = abs(self._f) if math.isfinite(self._f) else 0.0
             self._disp_rate = max(self._disp_rate, float(np.abs(curv).max()) + f)
+        if A is None and np.any(self._winding != 0):
+            from ._geometry_kernels import _signed_areas
+
+            raw = float(np.sum(_signed_areas(old.X, old.offsets, old.shift)))
+            raw += math.pi * float(np.sum(old.csign * old.S))
+            A = raw + kA_old * self.params.box_area
         if new_circles:
-            self._add_circles(new_circles)
+            self._add_circles(new_circles, trusted=trusted)
         self._kA = self._compute_kA(A)
 
     def _vanish_circles(self, dt_max: float, kw: dict) -> bool:

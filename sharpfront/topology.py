@@ -307,6 +307,51 @@ class Topology:
             front, np.asarray(areas), {"perimeter": np.asarray(perimeters)}, r_round, r_forced
         )
 
+    def _vanish_due_subset(self, front, r_round, r_forced):
+        """The loops of ``front`` due for the circle law, found without the whole front's
+        segment table: ``(due, areas, perimeters)``, ``due`` sorted indices (k,), ``areas``
+        and ``perimeters`` (n,) exact (as :func:`_curve_areas` and the segment table give
+        them) at ``due`` and NaN elsewhere.
+
+        The compiled areas and perimeters (:mod:`sharpfront._geometry_kernels`, other
+        summation order) select the loops that can be due with a relative margin of 1e-6
+        (their difference from the table's values is round-off, ~1e-15 relative); the test
+        of :meth:`_vanish_candidates` is then made with the exact values of those loops,
+        taken from a front of those loops alone.
+        """
+        from sharpfront import _spatial
+        from sharpfront._geometry_kernels import _perimeters, _signed_areas
+
+        n = front.n_curves
+        shift = front.L * front.winding.astype(np.float64)
+        a0 = np.abs(_signed_areas(front.points, front.offsets, shift))
+        p0 = _perimeters(front.points, front.offsets, shift)
+        closed = ~np.any(front.winding != 0, axis=1)
+        sizes = front.curve_sizes()
+        slack = 1.0 + 1e-6
+        iso = np.where(p0 > 0, 4.0 * math.pi * a0 / np.maximum(p0, 1e-300) ** 2, 0.0)
+        cand = np.flatnonzero(
+            closed
+            & (
+                (a0 < math.pi * r_forced**2 * slack + 1e-9)
+                | ((a0 < math.pi * r_round**2 * slack + 1e-9) & (iso * slack >= self.roundness))
+                | (sizes < self.min_markers)
+            )
+        )
+        areas, perim = np.full(n, np.nan), np.full(n, np.nan)
+        if cand.size == 0:
+            return cand, areas, perim
+        mask = np.zeros(n, bool)
+        mask[cand] = True
+        sub = Topology._drop(front, mask, front.next_id)
+        tab = _spatial.segment_table(sub)
+        a_sub = _curve_areas(sub, tab)
+        d_sub = self._vanish_candidates(sub, a_sub, tab, r_round, r_forced)
+        due = cand[d_sub]
+        areas[due] = a_sub[d_sub]
+        perim[due] = tab["perimeter"][d_sub]
+        return due, areas, perim
+
     def _vanish_candidates(self, front, areas, table, r_round, r_forced):
         sizes = front.curve_sizes()
         closed = ~np.any(front.winding != 0, axis=1)
@@ -693,9 +738,16 @@ class Topology:
                 break
         # ---- vanishing loops -> circles
         if front.n_curves:
-            table = table_now if table_now is not None else _spatial.segment_table(front)
-            areas = _curve_areas(front, table)
-            due = self._vanish_candidates(front, areas, table, r_round, r_forced)
+            if table_now is not None:
+                table = table_now
+                areas, perim = _curve_areas(front, table), table["perimeter"]
+                due = self._vanish_candidates(front, areas, table, r_round, r_forced)
+            else:
+                # no segment table of this front yet: the loops that may be due (compiled
+                # areas and perimeters, with a margin far above their round-off), then the
+                # exact values and test on those loops only (the same formulas as on the
+                # whole table, so the same loops, radii and log), not the whole front
+                due, areas, perim = self._vanish_due_subset(front, r_round, r_forced)
             if due.size:
                 cen = self._centroids(front, due)
                 for q, c in enumerate(due):
@@ -705,7 +757,7 @@ class Topology:
                     circ["radii"].append(math.sqrt(abs(a) / math.pi))
                     circ["ids"].append(cid)
                     circ["sign"].append(1 if a > 0 else -1)
-                    P = float(table["perimeter"][c])
+                    P = float(perim[c])
                     log.append(
                         t,
                         "demote",
@@ -792,6 +844,24 @@ class Topology:
             return FrontState._trusted(
                 pts, offsets, front.L, winding, ids, front.background, next_id
             )
+        # the kept curves are valid; the new pieces are checked here (O(their markers)):
+        # >= 3 markers each, finite, ids above every old one (unique), windings summing to
+        # those of the curves they replace (total winding stays zero)
+        k0 = int(offsets[which.size])
+        ok = (
+            all(c.p.shape[0] >= 3 for c in extra)
+            and bool(np.all(np.isfinite(pts[k0:])))
+            and (which.size == 0 or min(c.id for c in extra) > int(ids[: which.size].max()))
+            and len({c.id for c in extra}) == len(extra)
+            and next_id > max(c.id for c in extra)
+            and np.array_equal(
+                front.winding[~keepmask].sum(axis=0), winding[which.size :].sum(axis=0)
+            )
+        )
+        if ok:
+            return FrontState._trusted(
+                pts, offsets, front.L, winding, ids, front.background, next_id
+            )
         return FrontState(pts, offsets, front.L, winding, ids, front.background, next_id)
 
     @staticmethod
@@ -800,7 +870,7 @@ class Topology:
         L = front.L
         for q, c in enumerate(idx):
             p = front.curve(c)
-            r = np.roll(p, -1, axis=0)
+            r = np.concatenate((p[1:], p[:1]))  # np.roll(p, -1, axis=0)
             cr = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]
             A = 0.5 * cr.sum()
             if A != 0.0:
