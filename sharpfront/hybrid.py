@@ -217,16 +217,8 @@ def boundary_gaps(
     precipitate for a hole, sign -1): the smallest gap the pair can have after ``w`` if no
     interface moves faster than its speed; ``effective_partner`` (q,) — its id.
     """
-    from ._hybrid_kernels import _boundary_gaps, _gap_targets
-
     if not isinstance(front, FrontState):
         raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
-    L = front.L
-    cc = np.asarray(circles["centers"], dtype=np.float64).reshape(-1, 2)
-    cr = np.asarray(circles["radii"], dtype=np.float64).reshape(-1)
-    k = cr.size
-    cids = np.asarray(circles.get("ids", np.arange(k)), dtype=np.int64).reshape(-1)
-    csign = np.asarray(circles.get("sign", np.ones(k)), dtype=np.int64).reshape(-1)
     if isinstance(cut, bool) or not isinstance(cut, (int, float, np.integer, np.floating)):
         raise TypeError(f"cut must be a real number >= 0, got {type(cut).__name__}")
     cutv = float(cut)
@@ -235,7 +227,22 @@ def boundary_gaps(
     w = _real("horizon", horizon, "horizon >= 0")
     if not w >= 0:
         raise ValueError(f"horizon = {horizon!r}; allowed range: horizon >= 0")
-    # targets: the circles, then one segment per marker (compiled assembly)
+    tg = _gap_target_arrays(front, circles, speeds)
+    return _gaps_from_targets(tg, queries, cutv, w, speeds)
+
+
+def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
+    """The targets of :func:`boundary_gaps` (the circles, then one segment per marker, with
+    their closing speeds), assembled in one compiled pass; reusable for several queries of
+    the same front, circles and speeds."""
+    from ._hybrid_kernels import _gap_targets
+
+    L = front.L
+    cc = np.asarray(circles["centers"], dtype=np.float64).reshape(-1, 2)
+    cr = np.asarray(circles["radii"], dtype=np.float64).reshape(-1)
+    k = cr.size
+    cids = np.asarray(circles.get("ids", np.arange(k)), dtype=np.int64).reshape(-1)
+    csign = np.asarray(circles.get("sign", np.ones(k)), dtype=np.int64).reshape(-1)
     P = front.points
     n = front.n_curves
     M = P.shape[0]
@@ -261,6 +268,23 @@ def boundary_gaps(
         float(L),
         tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, tid,
     )  # fmt: skip
+    return {
+        "L": float(L), "cc": cc, "cr": cr, "cu": cu, "csign": csign,
+        "tx": tx, "ty": ty, "te": te, "tkind": tkind, "tdx": tdx, "tdy": tdy, "town": town,
+        "tgas": tgas, "tprec": tprec, "tid": tid,
+    }  # fmt: skip
+
+
+def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) -> dict:
+    """:func:`boundary_gaps` for the targets ``tg`` of :func:`_gap_target_arrays` (``cut``
+    and ``horizon`` already validated)."""
+    from ._hybrid_kernels import _boundary_gaps
+
+    L = tg["L"]
+    cc, cr, cu, csign = tg["cc"], tg["cr"], tg["cu"], tg["csign"]
+    tx, te, tgas, tprec, tid = tg["tx"], tg["te"], tg["tgas"], tg["tprec"], tg["tid"]
+    k = cr.size
+    sp = {} if speeds is None else speeds
     if queries is None:
         qc, qr, qown, qsign = cc, cr, -1 - np.arange(k, dtype=np.int64), csign
         qdef = cu[np.arange(k), (qsign < 0).astype(np.int64)] if k else np.zeros(0)
@@ -294,15 +318,15 @@ def boundary_gaps(
             np.ascontiguousarray(qown),
             np.ascontiguousarray(qu),
             qph,
-            np.ascontiguousarray(tx),
-            np.ascontiguousarray(ty),
-            np.ascontiguousarray(te),
-            tkind,
-            np.ascontiguousarray(tdx),
-            np.ascontiguousarray(tdy),
-            town,
-            np.ascontiguousarray(tgas),
-            np.ascontiguousarray(tprec),
+            tx,
+            tg["ty"],
+            te,
+            tg["tkind"],
+            tg["tdx"],
+            tg["tdy"],
+            tg["town"],
+            tgas,
+            tprec,
             float(L),
             float(cut_k),
             float(w),
@@ -360,25 +384,26 @@ def closing_speeds(sim, f_slack: float = 0.5) -> dict:
     dict with ``circles`` (k, 2) and ``curves`` (n, 2) (columns gas, precipitate), ``f_lo``,
     ``f_hi``.
     """
-    from .geometry import vertex_geometry
+    from ._geometry_kernels import _vertex_geometry
 
     fs = _real("f_slack", f_slack, "f_slack >= 0")
     if not fs >= 0:
         raise ValueError(f"f_slack = {f_slack!r}; allowed range: f_slack >= 0")
     f = sim._f if math.isfinite(sim._f) else 0.0
     f_hi, f_lo = f + fs * abs(f), f - fs * abs(f)
-    c = sim.circles
-    r = np.maximum(c["radii"], 1e-300)
-    Kc = c["sign"] / r
+    st = sim.state  # the stepper's arrays, read only (no FrontState copy)
+    r = np.sqrt(np.maximum(st.S, 0.0))
+    Kc = st.csign / np.maximum(r, 1e-300)
     circ = np.column_stack([np.maximum(f_hi - Kc, 0.0), np.maximum(Kc - f_lo, 0.0)])
-    fr = sim.front
-    n = fr.n_curves
+    n = st.offsets.size - 1
     curv = np.zeros((n, 2))
-    if fr.n_markers:
-        _, K, _ = vertex_geometry(fr)
-        st = fr.offsets[:-1]
-        curv[:, 0] = np.maximum(np.maximum.reduceat(f_hi - K, st), 0.0)
-        curv[:, 1] = np.maximum(np.maximum.reduceat(K - f_lo, st), 0.0)
+    M = st.X.shape[0]
+    if M:
+        K = np.empty(M)
+        _vertex_geometry(st.X, st.offsets, st.shift, np.empty((M, 2)), K, np.empty(M))
+        first = st.offsets[:-1]
+        curv[:, 0] = np.maximum(np.maximum.reduceat(f_hi - K, first), 0.0)
+        curv[:, 1] = np.maximum(np.maximum.reduceat(K - f_lo, first), 0.0)
     return {"circles": circ.reshape(-1, 2), "curves": curv, "f_lo": f_lo, "f_hi": f_hi}
 
 
@@ -578,7 +603,16 @@ class ModelSwitcher(Tracker):
         (before switching). Below the topology's contact distance a contact was missed.
     n_f_violations : int
         Checks at which :math:`f` had left the range assumed at the previous check.
+    full_contact_check : bool
+        Class attribute, False: the run loop need not run the local contact check of every
+        curve when a chunk stops at one of this tracker's checks (it stores nothing; a
+        curve it promotes is new and is checked before the next step, one it demotes is
+        gone). Stops at other trackers' times, snapshots and ``t_end`` still check every
+        curve.
     """
+
+    #: the run loop's full local contact check is not needed at this tracker's stops
+    full_contact_check = False
 
     def __init__(
         self,
@@ -777,8 +811,12 @@ class ModelSwitcher(Tracker):
         promoted: list[int] = []
         demoted: list[int] = []
         c = sim.circles
+        # the gap targets (circles and segments with their speeds) of this front, shared by
+        # the promotion and the demotion query unless a promotion changes the front
+        tg = None
         if c["radii"].size:
-            g = boundary_gaps(sim.front, c, cut=margin, horizon=w, speeds=sp)
+            tg = _gap_target_arrays(sim._front_view(), c, sp)
+            g = _gaps_from_targets(tg, None, margin, w, sp)
             if g["gap"].size:
                 self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
             if self.promote:
@@ -786,18 +824,19 @@ class ModelSwitcher(Tracker):
                 if due.size:
                     promoted = promote_circles(sim, due, gaps=g["gap"][due])
                     sp = closing_speeds(sim, self.f_slack)
+                    tg = None
         se = None
         if self._shaped is None:
             # the first check of a fresh run: loops whose shape the scene imposed stay polygons
             self._shaped = frozenset()
             if self.keep_shaped is not None and sim.state.X.shape[0]:
-                fr = sim.front
+                fr = sim._front_view()
                 se = shape_errors(fr)
                 m = np.diff(fr.offsets)
                 lim = self.keep_shaped * shape_floor(m)
                 self._shaped = frozenset(int(i) for i in fr.ids[se["error"] > lim])
         if self.demote and sim.state.X.shape[0]:
-            fr = sim.front
+            fr = sim._front_view()
             se = shape_errors(fr) if se is None else se
             ok_kind = se["area"] > 0 if not self.demote_holes else np.ones(se["area"].size, bool)
             cand = np.flatnonzero((se["error"] <= self.tolerance) & ok_kind)
@@ -814,9 +853,9 @@ class ModelSwitcher(Tracker):
                     "sign": sgn,
                 }
                 qs = dict(sp, queries=sp["curves"][cand, (sgn < 0).astype(np.int64)])
-                g = boundary_gaps(
-                    fr, sim.circles, queries=q, cut=dm, horizon=self.hysteresis * w, speeds=qs
-                )
+                if tg is None:
+                    tg = _gap_target_arrays(fr, sim.circles, sp)
+                g = _gaps_from_targets(tg, q, dm, self.hysteresis * w, qs)
                 ok = (g["effective_gap"] >= dm) & (g["inside"] == 0)
                 sel = cand[ok]
                 if sel.size:

@@ -989,6 +989,14 @@ class Simulation:
             t_next = min([t_end, *next_t, *(snaps[si : si + 1])])
             if t_next <= self.t:
                 t_next = t_end
+            # the stops after which every curve is checked (a stored state ends checked); a
+            # tracker that stores nothing (the model switcher) says so by full_contact_check
+            t_full = min(
+                [t_end, *(snaps[si : si + 1])]
+                + [x for x, tr in zip(next_t, trackers) if getattr(tr, "full_contact_check", True)]
+            )
+            if t_full <= self.t:
+                t_full = t_end
             M = self.state.X.shape[0]
             if M == 0 and self.state.S.size == 0:
                 # nothing moves: jump
@@ -1200,13 +1208,13 @@ class Simulation:
                     # while none grows) runs after every chunk; promoted curves are new, so
                     # they are checked before the next step
                     self._promote_touching_circles()
-                if status == "finished" and (force or self.t >= t_next or lc_due is not None):
-                    # at t_next (interrupts, snapshots, t_end) every curve is checked, so
+                if status == "finished" and (force or self.t >= t_full or lc_due is not None):
+                    # at t_full (interrupts, snapshots, t_end) every curve is checked, so
                     # every stored state ends checked and restarts stay bit-identical
                     self._lc_sync()
                     q = (
                         None
-                        if (force or self.t >= t_next)
+                        if (force or self.t >= t_full)
                         else self._due_after_chunk(lc_due, 2.0 * dt_eff)
                     )
                     st2 = self._check_topology(curves=np.arange(self._ids.size) if q is None else q)

@@ -28,7 +28,10 @@ which f had left the range the speed bounds assumed.
 
 Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 300 clusters to t = 300.
 ``HYBRID_PROFILE=1``: also profile one default auto run (cProfile on the thread CPU clock;
-``profile_auto.txt`` in the output folder).
+``profile_auto.txt`` in the output folder). ``HYBRID_SPLIT=1``: also split the thread CPU time
+of one default auto run, one all-polygons run and one ``model="circles"`` run (no coalescence:
+the circle floor) by part of the run loop — compiled chunks, local contact checks (full and
+partial), surgery, switcher checks, records — with counts (``cost_split.json``).
 """
 
 from __future__ import annotations
@@ -152,6 +155,86 @@ def profile_auto(params, front, t_end, out_dir):
     st.sort_stats("cumulative").print_stats(40)
     (Path(out_dir) / "profile_auto.txt").write_text(buf.getvalue())
     print("\n".join(buf.getvalue().splitlines()[:40]))
+
+
+def _split_one(params, front, model, t_end, times):
+    """One run of ``model`` with thread-CPU accumulators wrapped around the run loop's parts
+    (removed afterwards)."""
+    import collections
+
+    from sharpfront import hybrid, simulation, stepper, topology
+
+    acc = collections.defaultdict(float)
+    cnt = collections.Counter()
+    flags = collections.Counter()
+    saved = []
+
+    def wrap(cls, name, key, classify=None):
+        fn = getattr(cls, name)
+        saved.append((cls, name, fn))
+
+        def timed(*args, **kwargs):
+            t0 = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                part = classify(args) if classify else key
+                acc[part] += time.thread_time() - t0
+                cnt[part] += 1
+
+        setattr(cls, name, timed)
+
+    def full_or_partial(args):
+        # Topology.check_local(self, front, spacing, curves, U, lim)
+        q = np.unique(np.asarray(args[3]))
+        return "contact check, full" if q.size == args[1].n_curves else "contact check, partial"
+
+    wrap(stepper.StepperState, "advance", "compiled chunks (advance)")
+    timed_adv = stepper.StepperState.advance
+
+    def adv_flag(self, *args, **kwargs):
+        out = timed_adv(self, *args, **kwargs)
+        flags[stepper.Flag.NAMES[out[1]]] += 1
+        return out
+
+    stepper.StepperState.advance = adv_flag
+    wrap(topology.Topology, "check_local", None, full_or_partial)
+    wrap(simulation.Simulation, "_apply_topology", "surgery (apply)")
+    wrap(hybrid.ModelSwitcher, "check", "switcher checks")
+    wrap(simulation.Simulation, "observables", "records (observables)")
+    try:
+        c0 = time.thread_time()
+        r = run_model(params, front, model, t_end, times)
+        total = time.thread_time() - c0
+    finally:
+        for cls, name, fn in reversed(saved):
+            setattr(cls, name, fn)
+    parts = {p: {"cpu_s": acc[p], "calls": cnt[p]} for p in sorted(acc)}
+    return {
+        "total_cpu_s": total,
+        "n_steps": r["n_steps"],
+        "chunks": int(sum(flags.values())),
+        "chunks_by_flag": dict(flags),
+        "mean_markers": r["mean_markers"],
+        "parts": parts,
+    }
+
+
+def cost_split(params, front, t_end, times, out_dir):
+    """Thread-CPU split of one run per model (auto, polygons, circles) by part of the run
+    loop: ``cost_split.json`` in ``out_dir``, printed."""
+    rows = {}
+    for model in ("auto", "polygons", "circles"):
+        row = rows[model] = _split_one(params, front, model, t_end, times)
+        print(f"cost split, {model}: {row['total_cpu_s']:.3f} s thread CPU, {row['n_steps']} "
+              f"steps, {row['chunks']} chunks {row['chunks_by_flag']}, mean markers "
+              f"{row['mean_markers']:.0f}")  # fmt: skip
+        for part, v in row["parts"].items():
+            ms = 1e3 * v["cpu_s"] / max(v["calls"], 1)
+            print(f"    {part:28s} {v['cpu_s']:.3f} s  {v['calls']:5d} calls  {ms:.3f} ms each")
+        print("    (the contact checks include the surgery they trigger)")
+    write_json(out_dir, "cost_split", rows)
+    return rows
 
 
 def cluster_steps(res, log):
@@ -334,6 +417,8 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     )
     if __import__("os").environ.get("HYBRID_PROFILE") == "1":
         profile_auto(params, front, t_end, out_dir)
+    if __import__("os").environ.get("HYBRID_SPLIT") == "1":
+        cost_split(params, front, t_end, times, out_dir)
     figs = [figure_path(out_dir, "comparison"), figure_path(out_dir, "tolerance_tradeoff")]
     det = (
         f"{n_clusters} clusters, t_end {t_end}, grid of 41 times, N >= {n_floor}; "
