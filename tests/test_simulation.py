@@ -397,3 +397,101 @@ def test_polygon_holes_in_box_filling_precipitate():
     r = np.sqrt(np.abs(res.snapshots[5.0].signed_areas()) / np.pi)
     np.testing.assert_allclose(r, sol.y[:, -1], rtol=1e-4)
     assert r[0] < r0[0] and r[1] > r0[1]  # the small hole shrinks, the large one grows
+
+
+def _coarsening_sim(N, seed=7):
+    """N random circles (R 2.5 ... 4.5, area fraction 0.2, h = 1), area closure, the
+    Topology hook with its default per-curve checks, polygons only."""
+    from sharpfront import scenes
+    from sharpfront.topology import Topology
+
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(2.5, 4.5, N)
+    L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
+    front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    return Simulation(front, p, closure="area", spacing=1.0, topology=Topology(), model="polygons")
+
+
+def test_coarsening_wastes_no_steps_and_checks_once_per_step(monkeypatch):
+    """Cost guard of the run loop with local contact checks (100 clusters, t = 0 -> 20, 80+
+    events): a compiled step is computed and thrown away (too far for a curve's limit) at
+    most twice (before the curves about to pass their limits were checked ahead of the
+    step: 13 of 54 chunks), and there are at most 0.75 local checks per step (before: 1.07;
+    now 0.6: the chunk's flagged curves and the ones the next step would carry past their
+    limits go into one check). The area closure holds to 1e-12."""
+    import sharpfront.stepper as stepper
+    from sharpfront.topology import Topology
+
+    calls = {"chunks": 0, "wasted": 0, "checks": 0}
+    adv, chk = stepper.StepperState.advance, Topology.check_local
+
+    def advance(self, *a, **k):
+        r = adv(self, *a, **k)
+        calls["chunks"] += 1
+        calls["wasted"] += r[0] == 0
+        return r
+
+    def check_local(self, *a, **k):
+        calls["checks"] += 1
+        return chk(self, *a, **k)
+
+    monkeypatch.setattr(stepper.StepperState, "advance", advance)
+    monkeypatch.setattr(Topology, "check_local", check_local)
+    sim = _coarsening_sim(100)
+    A0 = sim.area
+    r = sim.run(20.0)
+    assert r.success and len(sim.event_log) > 80
+    assert calls["wasted"] <= 2, calls
+    assert calls["checks"] <= 0.75 * r.n_steps, (calls, r.n_steps)
+    assert abs(sim.area - A0) <= 1e-12 * A0
+
+
+def test_step_strain_kept_across_events_is_exact(monkeypatch):
+    """The stepper's per-curve step strain (the BDF2 switch) is carried over for the curves
+    an event keeps instead of being recomputed: a run that throws it away after every
+    change of the front gives the same event log and the same final state, bit for bit."""
+    runs = []
+    for drop in (False, True):
+        sim = _coarsening_sim(40, seed=3)
+        spliced = [0]
+        orig = Simulation._set_front
+
+        def set_front(self, *a, _orig=orig, _drop=drop, _n=spliced, **k):
+            _orig(self, *a, **k)
+            if getattr(self.state, "_strain", None) is not None:
+                _n[0] += 1
+                if _drop:
+                    self.state._strain = None
+
+        monkeypatch.setattr(Simulation, "_set_front", set_front)
+        sim.run(15.0)
+        monkeypatch.undo()
+        runs.append((sim, spliced[0]))
+    (a, n_a), (b, n_b) = runs
+    assert n_a > 10 and n_b == n_a  # the kept strain was used after many events
+    assert list(a.event_log.rows()) == list(b.event_log.rows())
+    assert np.array_equal(a.state.X, b.state.X) and np.array_equal(a.state.Xp, b.state.Xp)
+    assert np.array_equal(a.state.S, b.state.S) and a._f == b._f and a.t == b.t
+
+
+def test_due_after_chunk_keeps_curves_by_id():
+    """The curves a chunk flags are carried by id through the event handling (a demote
+    drops curves and shifts indices) and merged with the predicted ones."""
+    sim = _coarsening_sim(12, seed=1)
+    sim.run(0.5)
+    sim._lc_sync()
+    n = sim._ids.size
+    ids = sim._ids
+    sim._disp_rate = 1.0
+    sim._lc_U = np.full(n, 1.0)
+    sim._lc_U0 = np.zeros(n)
+    sim._lc_lim = np.full(n, 10.0)
+    sim._lc_rate = np.zeros(n)
+    flagged = np.array([ids[3], ids[7], 10**9])  # the last one is gone
+    assert sim._due_after_chunk(flagged, 0.5).tolist() == [3, 7]
+    sim._lc_rate[5] = 20.0  # 1 + 1.5 * 20 * 0.5 > 10: predicted
+    sim._lc_rate[6] = 20.0
+    sim._lc_U0[6] = 1.0  # ... unless checked since it last moved
+    assert sim._due_after_chunk(flagged, 0.5).tolist() == [3, 5, 7]
+    assert sim._due_after_chunk(None, 0.5).tolist() == [5]

@@ -607,3 +607,83 @@ def test_growing_circle_is_promoted_and_merges():
     cons = r.area + r.ng * L**2
     assert np.max(np.abs(cons - cons[0])) <= 1e-11 * cons[0]
     assert check_front(sim.front) == []
+
+
+def _loops_near_threshold(rng, n=60):
+    """Loops of radius 0.8 ... 3 (some round, some squashed, some with few markers), CCW and
+    CW, scattered in the box: many close to the hand-off thresholds."""
+    curves = []
+    for k in range(n):
+        r = rng.uniform(0.8, 3.0)
+        m = int(rng.integers(4, 30))
+        t = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
+        ax = rng.uniform(0.4, 1.0)
+        c = (10.0 + 80.0 * (k % 8) / 7.0, 10.0 + 80.0 * (k // 8) / 7.0)
+        p = np.c_[c[0] + r * np.cos(t), c[1] + ax * r * np.sin(t)]
+        curves.append(p[::-1] if k % 5 == 0 else p)
+    return FrontState.from_curves(curves, L)
+
+
+def test_vanish_due_subset_matches_the_whole_table(rng):
+    """The vanishing stage's shortcut (compiled areas/perimeters select the loops that can
+    be due, exact values on those only) gives the same loops, areas and perimeters, bit for
+    bit, as the test on the whole front's segment table; and the same loops as a plain
+    numpy evaluation (FrontState.signed_areas / perimeters) where no loop is within 1e-9 of a
+    threshold."""
+    from sharpfront import _spatial
+    from sharpfront.topology import _curve_areas
+
+    top = Topology()
+    n_due = 0
+    for _ in range(4):
+        f = _loops_near_threshold(rng)
+        for r_round, r_forced in ((2.0, 1.0), (2.5, 1.6), (1.2, 0.5), (3.1, 2.9)):
+            tab = _spatial.segment_table(f)
+            a = _curve_areas(f, tab)
+            d1 = top._vanish_candidates(f, a, tab, r_round, r_forced)
+            d2, a2, p2 = top._vanish_due_subset(f, r_round, r_forced)
+            assert np.array_equal(d1, d2)
+            assert np.array_equal(a[d1], a2[d2]) and np.array_equal(tab["perimeter"][d1], p2[d2])
+            assert np.all(np.isnan(np.delete(a2, d2)))
+            # plain numpy
+            A, P = np.abs(f.signed_areas()), f.perimeters()
+            iso = 4 * np.pi * A / P**2
+            ref = np.flatnonzero(
+                (A < np.pi * r_forced**2)
+                | ((A < np.pi * r_round**2) & (iso >= top.roundness))
+                | (f.curve_sizes() < top.min_markers)
+            )
+            near = (
+                np.minimum(np.abs(A - np.pi * r_forced**2), np.abs(A - np.pi * r_round**2))
+                < 1e-9 * A
+            )
+            if not np.any(near):
+                assert np.array_equal(ref, d2)
+            n_due += d2.size
+    assert n_due > 50  # the thresholds were exercised
+
+
+def test_drop_validates_only_new_pieces():
+    """Topology._drop with new pieces: a valid result equals the validating constructor's
+    front; invalid pieces (too few markers, NaN, a reused id, a winding that does not add up)
+    are refused with the constructor's ValueError."""
+    from sharpfront.topology import _Curve
+
+    f = FrontState.from_curves([circle((30, 30), 5), circle((70, 70), 6), circle((20, 80), 4)], L)
+    keep = np.array([True, False, True])
+    new = [_Curve(circle((70, 70), 6.5), (0, 0), 3), _Curve(circle((80, 20), 3), (0, 0), 4)]
+    g = Topology._drop(f, keep, 5, new)
+    ref = FrontState(g.points, g.offsets, L, g.winding, g.ids, 0, 5)
+    assert np.array_equal(g.points, ref.points) and np.array_equal(g.ids, [0, 2, 3, 4])
+    assert np.array_equal(g.offsets, ref.offsets) and g.next_id == 5
+    assert check_front(g) == []
+    with pytest.raises(ValueError, match="fewer than 3 markers"):
+        Topology._drop(f, keep, 5, [_Curve(circle((70, 70), 6)[:2], (0, 0), 3)])
+    bad = circle((70, 70), 6)
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        Topology._drop(f, keep, 5, [_Curve(bad, (0, 0), 3)])
+    with pytest.raises(ValueError, match="unique"):
+        Topology._drop(f, keep, 5, [_Curve(circle((70, 70), 6), (0, 0), 2)])
+    with pytest.raises(ValueError, match="total winding"):
+        Topology._drop(f, keep, 5, [_Curve(circle((70, 70), 6), (1, 0), 3)])
