@@ -526,11 +526,12 @@ class Simulation:
 
     def observables(self) -> dict:
         """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``."""
-        from ._geometry_kernels import _perimeters, _signed_areas
+        from ._bookkeeping_kernels import _perimeter_total
+        from ._geometry_kernels import _signed_areas
 
         X, off, sh = self.state.X, self.state.offsets, self.state.shift
         a = _signed_areas(X, off, sh)
-        P = _perimeters(X, off, sh)
+        P = _perimeter_total(X, off, sh)
         closed = np.all(self._winding == 0, axis=1)
         r = np.sqrt(np.maximum(self.state.S, 0.0))
         cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])
@@ -542,7 +543,7 @@ class Simulation:
             "holes": holes,
             "bands": int(np.sum(~closed)),
             "area": self._raw_area(a) + self._kA * self.params.box_area,
-            "perimeter": float(P.sum() + np.sum(2 * math.pi * r)),
+            "perimeter": float(P + np.sum(2 * math.pi * r)),
             "mean_radius": float(cl.mean()) if cl.size else math.nan,
             "n_markers": int(X.shape[0]),
             "n_circles": int(self.state.S.size),

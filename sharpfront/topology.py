@@ -352,6 +352,57 @@ class Topology:
         perim[due] = tab["perimeter"][d_sub]
         return due, areas, perim
 
+    def _vanish_due_subset(self, front, r_round, r_forced):
+        """The loops of ``front`` due for the circle law, found without the whole front's
+        segment table: ``(due, areas, perimeters)``, ``due`` sorted indices (k,), ``areas``
+        and ``perimeters`` (n,) exact (as :func:`_curve_areas` and the segment table give
+        them) at ``due`` and NaN elsewhere.
+
+        The compiled areas (:mod:`sharpfront._geometry_kernels`, another summation order)
+        select the loops that can be due (area below the larger hand-off radius with a
+        relative margin of 1e-6, far above their round-off difference from the table's
+        values, ~1e-15; or too few markers); the test of :meth:`_vanish_candidates` is then
+        made with the exact values of those loops, from a front of those loops alone.
+        """
+        from sharpfront import _spatial
+        from sharpfront._geometry_kernels import _signed_areas
+
+        n = front.n_curves
+        off = front.offsets
+        shift = front.L * front.winding.astype(np.float64)
+        a0 = np.abs(_signed_areas(front.points, off, shift))
+        sizes = off[1:] - off[:-1]
+        r2 = max(r_round, r_forced) ** 2
+        # the roundness test only narrows the area test: no perimeters needed to select
+        cand = np.flatnonzero(
+            ((a0 < math.pi * r2 * (1.0 + 1e-6) + 1e-9) | (sizes < self.min_markers))
+            & ~np.any(front.winding != 0, axis=1)
+        )
+        areas, perim = np.full(n, np.nan), np.full(n, np.nan)
+        if cand.size == 0:
+            return cand, areas, perim
+        # the candidate loops alone, as a front (same markers, so the same table values)
+        start, size = off[cand], sizes[cand]
+        sub_off = np.zeros(cand.size + 1, np.int64)
+        np.cumsum(size, out=sub_off[1:])
+        idx = np.repeat(start - sub_off[:-1], size) + np.arange(int(sub_off[-1]))
+        sub = FrontState._trusted(
+            front.points[idx],
+            sub_off,
+            front.L,
+            front.winding[cand],
+            front.ids[cand],
+            front.background,
+            front.next_id,
+        )
+        tab = _spatial.segment_table(sub)
+        a_sub = _curve_areas(sub, tab)
+        d_sub = self._vanish_candidates(sub, a_sub, tab, r_round, r_forced)
+        due = cand[d_sub]
+        areas[due] = a_sub[d_sub]
+        perim[due] = tab["perimeter"][d_sub]
+        return due, areas, perim
+
     def _vanish_candidates(self, front, areas, table, r_round, r_forced):
         sizes = front.curve_sizes()
         closed = ~np.any(front.winding != 0, axis=1)
