@@ -313,51 +313,6 @@ class Topology:
         and ``perimeters`` (n,) exact (as :func:`_curve_areas` and the segment table give
         them) at ``due`` and NaN elsewhere.
 
-        The compiled areas and perimeters (:mod:`sharpfront._geometry_kernels`, other
-        summation order) select the loops that can be due with a relative margin of 1e-6
-        (their difference from the table's values is round-off, ~1e-15 relative); the test
-        of :meth:`_vanish_candidates` is then made with the exact values of those loops,
-        taken from a front of those loops alone.
-        """
-        from sharpfront import _spatial
-        from sharpfront._geometry_kernels import _perimeters, _signed_areas
-
-        n = front.n_curves
-        shift = front.L * front.winding.astype(np.float64)
-        a0 = np.abs(_signed_areas(front.points, front.offsets, shift))
-        p0 = _perimeters(front.points, front.offsets, shift)
-        closed = ~np.any(front.winding != 0, axis=1)
-        sizes = front.curve_sizes()
-        slack = 1.0 + 1e-6
-        iso = np.where(p0 > 0, 4.0 * math.pi * a0 / np.maximum(p0, 1e-300) ** 2, 0.0)
-        cand = np.flatnonzero(
-            closed
-            & (
-                (a0 < math.pi * r_forced**2 * slack + 1e-9)
-                | ((a0 < math.pi * r_round**2 * slack + 1e-9) & (iso * slack >= self.roundness))
-                | (sizes < self.min_markers)
-            )
-        )
-        areas, perim = np.full(n, np.nan), np.full(n, np.nan)
-        if cand.size == 0:
-            return cand, areas, perim
-        mask = np.zeros(n, bool)
-        mask[cand] = True
-        sub = Topology._drop(front, mask, front.next_id)
-        tab = _spatial.segment_table(sub)
-        a_sub = _curve_areas(sub, tab)
-        d_sub = self._vanish_candidates(sub, a_sub, tab, r_round, r_forced)
-        due = cand[d_sub]
-        areas[due] = a_sub[d_sub]
-        perim[due] = tab["perimeter"][d_sub]
-        return due, areas, perim
-
-    def _vanish_due_subset(self, front, r_round, r_forced):
-        """The loops of ``front`` due for the circle law, found without the whole front's
-        segment table: ``(due, areas, perimeters)``, ``due`` sorted indices (k,), ``areas``
-        and ``perimeters`` (n,) exact (as :func:`_curve_areas` and the segment table give
-        them) at ``due`` and NaN elsewhere.
-
         The compiled areas (:mod:`sharpfront._geometry_kernels`, another summation order)
         select the loops that can be due (area below the larger hand-off radius with a
         relative margin of 1e-6, far above their round-off difference from the table's
