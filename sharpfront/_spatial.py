@@ -1502,7 +1502,8 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
     Uc = np.ascontiguousarray(U, dtype=np.float64)
     area = np.empty(n)
     perim = np.empty(n)
-    cap = 64
+    # room for a few returned pairs per segment of Q (a rerun redoes the whole call)
+    cap = max(256, 4 * int(np.sum(off[Q + 1] - off[Q])))
     while True:
         bufs = _check_buffers(cap)
         cnt = _local_check_kernel(
