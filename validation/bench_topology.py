@@ -13,6 +13,15 @@ circle vanishing mode; ``BENCH_TOPOLOGY_LOCAL=0``/``1`` switches the local (per-
 contact checks off/on (``Topology(local_checks=...)``, default on; docs/topology.md section 2). Also reported: marker-steps computed by the compiled stepper (every
 ``StepperState.advance`` call, trial steps of ``exact``/``step`` included) per CPU second. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
 and reports how far it got if the target count is not reached by then.
+
+``BENCH_TOPOLOGY_QUIET=1``: instead, the rate with and without topology events on one front
+(:func:`quiet_window`): the N0 scene (default 1000 here) at t = 5, (a) as it is over
+``t = 5 -> 5 + W`` (coarsening, ~25 events per unit time at N0 = 1000) and (b) without the
+curves that have an event up to ``t = 5 + W + 5`` in (a) and without its circles, over a window
+``W`` (after a 0.5 warm-up) in which nothing happens, with the hook and without one;
+``BENCH_TOPOLOGY_QUIET_W`` (default 10) and ``BENCH_TOPOLOGY_QUIET_REPEATS`` (default 3,
+interleaved) set the window and the repeats. Reported per case: marker-steps per thread-CPU s
+of the whole ``Simulation.run`` and of the compiled chunks alone, steps, chunks, events.
 """
 
 from __future__ import annotations
@@ -67,11 +76,140 @@ def _timed_topology():
     return TimedTopology(local_checks=flag == "1")
 
 
+def quiet_window(out_dir: Path) -> dict:
+    """Marker-steps per CPU s of ``Simulation.run`` on the same front with and without
+    topology events (see the module docstring, ``BENCH_TOPOLOGY_QUIET=1``)."""
+    import matplotlib.pyplot as plt
+
+    from sharpfront import Params, Simulation, scenes
+    from sharpfront.front import FrontState
+    from sharpfront.stepper import StepperState
+    from sharpfront.topology import Topology
+
+    N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000))
+    W = float(os.environ.get("BENCH_TOPOLOGY_QUIET_W", 10.0))
+    repeats = int(os.environ.get("BENCH_TOPOLOGY_QUIET_REPEATS", 3))
+    rng = np.random.default_rng(44)
+    radii = rng.uniform(2.5, 4.5, N0)
+    L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
+    opts = dict(closure="area", spacing=1.0, model="polygons")
+    sim = Simulation(front, p, topology=Topology(), **opts)
+    sim.run(5.0)
+    snap = sim.snapshot_arrays()
+    f5 = sim.front
+    probe = Simulation.from_snapshot_arrays(snap, p, topology=Topology(), **opts)
+    n_ev = len(probe.event_log)
+    probe.run(5.0 + W + 5.0)
+    busy = set()
+    for row in list(probe.event_log.rows())[n_ev:]:
+        busy.update(row[2])
+        busy.update(row[3])
+    keep = [c for c in range(f5.n_curves) if int(f5.ids[c]) not in busy]
+    quiet = FrontState.from_curves(
+        [f5.curve(c) for c in keep], L, f5.winding[keep], f5.ids[keep], f5.background
+    )
+    acc = {"chunk_cpu": 0.0, "marker_steps": 0, "chunks": 0}
+    advance = StepperState.advance
+
+    def counted(self, *a, **kw):
+        c0 = time.thread_time()
+        r = advance(self, *a, **kw)
+        acc["chunk_cpu"] += time.thread_time() - c0
+        acc["marker_steps"] += r[0] * self.X.shape[0]
+        acc["chunks"] += 1
+        return r
+
+    def case(label):
+        if label == "coarsening (hook)":
+            s = Simulation.from_snapshot_arrays(snap, p, topology=Topology(), **opts)
+            t0, t1 = s.t, s.t + W
+        else:
+            topo = Topology() if label == "quiet (hook)" else None
+            s = Simulation(quiet, p, topology=topo, **opts)
+            s.run(0.5)  # start-up ramp and the first check of every curve
+            t0, t1 = 0.5, 0.5 + W
+        for k in acc:
+            acc[k] = 0
+        e0 = len(s.event_log)
+        c0 = time.thread_time()
+        r = s.run(t1)
+        cpu = time.thread_time() - c0
+        return {
+            "case": label,
+            "t0": t0,
+            "t1": t1,
+            "cpu_s": cpu,
+            "chunk_cpu_s": acc["chunk_cpu"],
+            "steps": r.n_steps,
+            "chunks": acc["chunks"],
+            "marker_steps": acc["marker_steps"],
+            "rate_M": acc["marker_steps"] / max(cpu, 1e-300) / 1e6,
+            "chunk_rate_M": acc["marker_steps"] / max(acc["chunk_cpu"], 1e-300) / 1e6,
+            "events": len(s.event_log) - e0,
+            "status": r.status,
+        }
+
+    labels = ("coarsening (hook)", "quiet (hook)", "quiet (no hook)")
+    rows = []
+    StepperState.advance = counted
+    try:
+        for _ in range(repeats):
+            for lab in labels:
+                rows.append(case(lab))
+                x = rows[-1]
+                print(
+                    f"{lab:18s} t {x['t0']:.1f}->{x['t1']:.1f}: {x['cpu_s']:.3f} s CPU, "
+                    f"{x['steps']} steps / {x['chunks']} chunks, {x['events']} events, "
+                    f"{x['rate_M']:.2f} M marker-steps per CPU s "
+                    f"(compiled chunks alone {x['chunk_rate_M']:.1f} M/s)",
+                    flush=True,
+                )
+    finally:
+        StepperState.advance = advance
+    med = {
+        lab: {
+            k: float(np.median([r[k] for r in rows if r["case"] == lab]))
+            for k in ("cpu_s", "rate_M", "chunk_rate_M", "events", "steps")
+        }
+        for lab in labels
+    }
+    fig = figure_path(out_dir, "bench_topology_quiet")
+    fg, ax = plt.subplots(figsize=(6.5, 3.2))
+    y = np.arange(len(labels))
+    ax.barh(y - 0.2, [med[k]["rate_M"] for k in labels], 0.4, label="Simulation.run")
+    ax.barh(y + 0.2, [med[k]["chunk_rate_M"] for k in labels], 0.4, label="compiled chunks")
+    ax.set_yticks(y, labels)
+    ax.axvline(10.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("M marker-steps per CPU s (median)")
+    ax.legend(fontsize=8)
+    fg.suptitle(f"N0 = {N0} front at t = 5, window {W:g}", fontsize=9)
+    fg.tight_layout()
+    fg.savefig(fig, dpi=110)
+    plt.close(fg)
+    return {
+        "mode": "quiet_window",
+        "N0": N0,
+        "window": W,
+        "repeats": repeats,
+        "curves_t5": int(f5.n_curves),
+        "markers_t5": int(f5.n_markers),
+        "curves_quiet": int(quiet.n_curves),
+        "markers_quiet": int(quiet.n_markers),
+        "median": med,
+        "rows": rows,
+        "loadavg": os.getloadavg(),
+    }
+
+
 def bench(quick: bool, out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
 
     from sharpfront import Params, Simulation, scenes
 
+    if os.environ.get("BENCH_TOPOLOGY_QUIET") == "1":
+        return quiet_window(out_dir)
     N0 = int(os.environ.get("BENCH_TOPOLOGY_N0", 1000 if quick else 10_000))
     target = N0 // 100
     vanish = os.environ.get("BENCH_TOPOLOGY_VANISH", "ode")
