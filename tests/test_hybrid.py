@@ -660,3 +660,43 @@ def test_restart_with_the_default_model_continues_the_snapshot_model(rng):
         assert b.keys() == c.keys()
         for k in b:
             np.testing.assert_array_equal(b[k], c[k], err_msg=f"{model}: {k}")
+
+
+def test_switcher_stops_do_not_force_full_contact_checks(rng, monkeypatch):
+    """A chunk that stops at a switcher check runs no local contact check of every curve
+    (ModelSwitcher.full_contact_check = False): full checks come only from the run start, the
+    other trackers' times and t_end. With the attribute set back to True (the behaviour of
+    any other tracker) every switcher stop adds one; the switches stay safe either way."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=150.0)
+    fr = scenes.random_circles(
+        p.L, area_fraction=0.15, radius_sampler=lambda r, n: r.uniform(3.0, 8.0, n), rng=rng,
+        min_gap=1.0, spacing=1.0,
+    )  # fmt: skip
+    grid = [10.0, 20.0, 30.0]
+    orig = Topology.check_local
+    counts = {}
+
+    def counting(self, front, spacing, curves, U, lim):
+        full = np.unique(np.asarray(curves)).size == front.n_curves
+        counts["full"] = counts.get("full", 0) + full
+        return orig(self, front, spacing, curves, U, lim)
+
+    monkeypatch.setattr(Topology, "check_local", counting)
+    out = {}
+    for flag in (False, True):
+        monkeypatch.setattr(ModelSwitcher, "full_contact_check", flag)
+        counts.clear()
+        sim = Simulation(fr, p, "area", spacing=1.0, topology=Topology(), model="auto")
+        res = sim.run(40.0, trackers=[_Snapshot(grid)])
+        assert res.success, res.message
+        sw = sim.switcher
+        assert sw.n_checks > 2 * len(grid) and sw.n_promoted + sw.n_demoted > 10
+        assert sw.min_circle_gap > Topology().distances(1.0)[0] and sw.n_f_violations == 0
+        out[flag] = (counts.get("full", 0), sw.n_checks)
+    n_stops = 1 + len(grid) + 1  # run start, the tracker's times, t_end
+    full_off = out[False][0]
+    full_on, checks_on = out[True]
+    # measured (this seed): 7 full checks against 28. Besides the stops, a check of the due
+    # curves covers every curve by coincidence when only one or two polygons are left (2 here)
+    assert full_off <= n_stops + 2
+    assert full_on >= full_off + checks_on // 2
