@@ -763,9 +763,14 @@ def _near_curves_kernel(box, Q, pad, L, mark):
             n_big += 1
             continue
         for u in range(bny[c]):
-            iy = (by0[c] + u) % ng
+            iy = by0[c] + u
+            if iy >= ng:
+                iy -= ng
             for v in range(bnx[c]):
-                cnt[iy * ng + (bx0[c] + v) % ng + 1] += 1
+                ix = bx0[c] + v
+                if ix >= ng:
+                    ix -= ng
+                cnt[iy * ng + ix + 1] += 1
     start = np.empty(ng * ng + 1, np.int64)
     start[0] = 0
     for k in range(ng * ng):
@@ -782,9 +787,14 @@ def _near_curves_kernel(box, Q, pad, L, mark):
             nb += 1
             continue
         for u in range(bny[c]):
-            iy = (by0[c] + u) % ng
+            iy = by0[c] + u
+            if iy >= ng:
+                iy -= ng
             for v in range(bnx[c]):
-                k = iy * ng + (bx0[c] + v) % ng
+                ix = bx0[c] + v
+                if ix >= ng:
+                    ix -= ng
+                k = iy * ng + ix
                 items[fill[k]] = c
                 fill[k] += 1
     for t in range(Q.shape[0]):
@@ -802,9 +812,14 @@ def _near_curves_kernel(box, Q, pad, L, mark):
                     mark[c] = 1
             continue
         for u in range(qny):
-            iy = (qy0 + u) % ng
+            iy = qy0 + u
+            if iy >= ng:
+                iy -= ng
             for v in range(qnx):
-                k = iy * ng + (qx0 + v) % ng
+                ix = qx0 + v
+                if ix >= ng:
+                    ix -= ng
+                k = iy * ng + ix
                 for r in range(start[k], start[k + 1]):
                     c = items[r]
                     if mark[c] == 0 and _boxes_close(box, q, c, pad, L):
@@ -1002,6 +1017,124 @@ def _local_limits_kernel(
 
 
 @njit
+def _full_limits_kernel(
+    a, b, seg_curve, s0, s1, perim, winding, L, n, start, order, cell, dist, arc_min, d, sgn,
+    esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d,
+):  # fmt: skip
+    """:func:`_local_limits_kernel` with every segment in the query set, on a dense table
+    (``start`` has ``n * n + 1`` entries): the cell pairs of the half stencil of
+    :func:`_close_pairs_kernel` (each segment pair once, cell-sorted copies of what the
+    candidate test reads), the same pair test, the same limit sink and the same returned
+    pairs (in another order; the caller sorts). The check of every curve (start of a run,
+    interrupts) costs about half the subset loop's."""
+    m = a.shape[0]
+    d2max = dist * dist
+    smx = np.empty(m)
+    smy = np.empty(m)
+    shl = np.empty(m)
+    stx = np.empty(m)
+    sty = np.empty(m)
+    for q in range(m):
+        p = order[q]
+        smx[q] = 0.5 * (a[p, 0] + b[p, 0])
+        smy[q] = 0.5 * (a[p, 1] + b[p, 1])
+        stx[q] = b[p, 0] - a[p, 0]
+        sty[q] = b[p, 1] - a[p, 1]
+        shl[q] = 0.5 * math.sqrt(stx[q] * stx[q] + sty[q] * sty[q])
+    offx = np.array([0, 1, -1, 0, 1])
+    offy = np.array([0, 0, 1, 1, 1])
+    cnt = 0
+    for cy in range(n):
+        for cx in range(n):
+            c0 = cy * n + cx
+            lo0 = start[c0]
+            hi0 = start[c0 + 1]
+            if lo0 == hi0:
+                continue
+            for kk in range(5):
+                c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
+                hi1 = start[c1 + 1]
+                for q in range(lo0, hi0):
+                    p = order[q]
+                    r0 = q + 1 if kk == 0 else start[c1]
+                    for r in range(r0, hi1):
+                        t = order[r]
+                        if p < t:
+                            i = p
+                            j = t
+                            dxm = smx[q] - smx[r]
+                            dym = smy[q] - smy[r]
+                        else:
+                            i = t
+                            j = p
+                            dxm = smx[r] - smx[q]
+                            dym = smy[r] - smy[q]
+                        sx = _period(dxm, L)
+                        sy = _period(dym, L)
+                        ox = sx * L
+                        oy = sy * L
+                        ex = dxm - ox
+                        ey = dym - oy
+                        rr = shl[q] + shl[r] + dist
+                        if ex * ex + ey * ey >= rr * rr:
+                            continue
+                        x = seg_curve[i]
+                        y = seg_curve[j]
+                        dot = stx[q] * stx[r] + sty[q] * sty[r]
+                        facing = dot <= 0.0
+                        sel = facing and (
+                            esc_mode == 2 or (esc_mode == 1 and x != y and sgn[x] * sgn[y] < 0.0)
+                        )
+                        gx = max(
+                            min(a[i, 0], b[i, 0]) - max(a[j, 0], b[j, 0]) - ox,
+                            min(a[j, 0], b[j, 0]) + ox - max(a[i, 0], b[i, 0]),
+                            0.0,
+                        )
+                        gy = max(
+                            min(a[i, 1], b[i, 1]) - max(a[j, 1], b[j, 1]) - oy,
+                            min(a[j, 1], b[j, 1]) + oy - max(a[i, 1], b[i, 1]),
+                            0.0,
+                        )
+                        gb = math.sqrt(gx * gx + gy * gy) * (1.0 - 1e-12)
+                        if not (facing and gb < window):
+                            slb = 0.5 * (gb - d) if sel else 0.5 * (gb - 0.5 * d)
+                            if slb < floor_:
+                                slb = floor_
+                            if U[x] + slb >= lim[x] and U[y] + slb >= lim[y]:
+                                continue
+                        if x == y:
+                            g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
+                            if g < arc_min:
+                                continue
+                        d2 = _seg_seg_dist2(
+                            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+                        )  # fmt: skip
+                        if d2 >= d2max:
+                            continue
+                        g = math.sqrt(d2)
+                        s = 0.5 * (g - 0.5 * d)
+                        if sel and g >= window:
+                            s = min(s, 0.5 * (g - d))
+                        if s < floor_:
+                            s = floor_
+                        v = U[x] + s
+                        if v < lim[x]:
+                            lim[x] = v
+                        v = U[y] + s
+                        if v < lim[y]:
+                            lim[y] = v
+                        if facing and g < window:
+                            if cnt < out_i.shape[0]:
+                                out_i[cnt] = i
+                                out_j[cnt] = j
+                                out_s[cnt, 0] = sx
+                                out_s[cnt, 1] = sy
+                                out_d[cnt] = g
+                            cnt += 1
+    return cnt
+
+
+@njit
 def _grid_size_k(L, cell_min):
     """:func:`grid_size` (no cap argument), compiled."""
     n = int(math.floor(L / cell_min))
@@ -1086,10 +1219,17 @@ def _local_check_kernel(
         if in_sub[r]:
             sub[t] = r
             t += 1
-    cnt = _local_limits_kernel(
-        a, b, seg_curve, s0, s1, perim_s, winding, L, ng, start, order, cell, R, arc_min, sub,
-        in_sub, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d,
-    )  # fmt: skip
+    if nsub == k and start.shape[0] == ng * ng + 1 and ng >= 3:
+        # every segment is queried (the check of all curves): each pair once, dense table
+        cnt = _full_limits_kernel(
+            a, b, seg_curve, s0, s1, perim_s, winding, L, ng, start, order, cell, R, arc_min,
+            d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d,
+        )  # fmt: skip
+    else:
+        cnt = _local_limits_kernel(
+            a, b, seg_curve, s0, s1, perim_s, winding, L, ng, start, order, cell, R, arc_min,
+            sub, in_sub, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d,
+        )  # fmt: skip
     for r in range(min(cnt, out_i.shape[0])):
         li = out_i[r]
         lj = out_j[r]

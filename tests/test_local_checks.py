@@ -381,10 +381,12 @@ def test_near_pairs_equal_the_full_query(seed):
 
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("esc_mode", [0, 1, 2])
-def test_local_check_matches_reference(seed, esc_mode):
+@pytest.mark.parametrize("every", [False, True])
+def test_local_check_matches_reference(seed, esc_mode, every):
     """The compiled limit update (pairs reduced inside the pair loop, pairs skipped by their
-    boxes' distance) against the pair-by-pair formula over brute-force pairs; the facing
-    pairs below the window it returns; areas and lengths."""
+    boxes' distance; ``every``: all curves due, the half-stencil loop over the dense table)
+    against the pair-by-pair formula over brute-force pairs; the facing pairs below the
+    window it returns; areas and lengths."""
     from naive_local_checks import naive_local_check
 
     f, rng = _scene(seed, move=False)
@@ -396,6 +398,8 @@ def test_local_check_matches_reference(seed, esc_mode):
     Q = np.flatnonzero(rng.uniform(size=n) < 0.5)
     if Q.size == 0:
         Q = np.array([0])
+    if every:
+        Q = np.arange(n)
     lim = lim0.copy()
     lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
     want_lim, want = naive_local_check(f, Q, U, lim, d, R, 2.0 * d, esc_mode, window, 1e-3 * d)
