@@ -544,8 +544,8 @@ class ModelSwitcher(Tracker):
         Largest shape error :math:`e = |P\triangle D|/|P|` (relative symmetric-difference area
         against the equal-area disc at the centroid) at which a loop is demoted,
         ``0 <= tolerance < 2`` (default 0.2: on the 10^3-cluster ripening scene N(t) and <R>(t)
-        within 0.35 % of all-polygons at ~7x less CPU; docs/hybrid.md gives the measured
-        error/speed trade-off). It must exceed the discretisation floor of a round loop at the marker
+        within 0.3 % of all-polygons at 3-4x less CPU than all-polygons; docs/hybrid.md gives
+        the measured error/speed trade-off). It must exceed the discretisation floor of a round loop at the marker
         spacing, :math:`e_{floor} = 4\pi^2/(9\sqrt3\,m^2)` for an equal-area regular m-gon
         (0.0025 at m = 32), else nothing is ever demoted.
     margin : float, optional
