@@ -39,7 +39,7 @@ import numpy as np
 from sharpfront.events import EventLog
 from sharpfront.front import FrontState
 
-__all__ = ["Topology", "empty_circles"]
+__all__ = ["ContactRefusedError", "Topology", "empty_circles"]
 
 
 def empty_circles() -> dict:
@@ -701,37 +701,62 @@ class Topology:
             touched = np.zeros(front.n_curves, bool)
             new_curves: list[_Curve] = []
             did = 0
-            for k in order:
-                i, j = int(ci[k]), int(cj[k])
-                a, b = int(table["curve"][i]), int(table["curve"][j])
-                if touched[a] or touched[b]:
-                    continue
-                key = (
-                    int(front.ids[a]),
-                    int(front.ids[b]),
-                    i - int(front.offsets[a]),
-                    j - int(front.offsets[b]),
-                )
-                if key in failed:
-                    continue
-                res = self._reconnect(front, table, i, j, cs[k], d, h, refused[1])
-                if res is None:
-                    failed.add(key)
-                    continue
-                touched[a] = touched[b] = True
-                pieces, kind, where, info = res
-                children = []
-                for pc in pieces:
-                    pc.id = next_id[0]
-                    next_id[0] += 1
-                    children.append(pc.id)
-                    new_curves.append(pc)
-                parents = (int(front.ids[a]),) if a == b else (int(front.ids[a]), int(front.ids[b]))
-                x, y = (float(v) - L * math.floor(float(v) / L) for v in where)
-                info = (info + f" gap={float(cd[k])!r}").strip()
-                log.append(t, kind, parents, children, x, y, info)
-                did += 1
-                n_events += 1
+            # the reconnection move on every pair first (closest first); the contacts it
+            # refuses go to the morphological fallback afterwards, if their curves are still
+            # untouched (another pair of the same curves may have been reconnected meanwhile)
+            deferred: dict = {}
+            n_refused: dict = {}  # refusals of the move per pair of curves
+            for stage in (0, 1):
+                for k in order if stage == 0 else list(deferred):
+                    i, j = int(ci[k]), int(cj[k])
+                    a, b = int(table["curve"][i]), int(table["curve"][j])
+                    if touched[a] or touched[b]:
+                        continue
+                    key = (
+                        int(front.ids[a]),
+                        int(front.ids[b]),
+                        i - int(front.offsets[a]),
+                        j - int(front.offsets[b]),
+                    )
+                    if key in failed:
+                        continue
+                    if stage == 0:
+                        ab = (min(a, b), max(a, b))
+                        if n_refused.get(ab, 0) >= _MOVE_TRIES:
+                            # the move refused this pair of curves often enough: growing
+                            # zone after zone along a zigzag costs O(m^2) apiece
+                            deferred[k] = f"move refused {_MOVE_TRIES} times"
+                            continue
+                        res = self._reconnect(front, table, i, j, cs[k], d, h, refused[1])
+                        if isinstance(res, str):
+                            n_refused[ab] = n_refused.get(ab, 0) + 1
+                            deferred[k] = res
+                            continue
+                    else:
+                        res = self._fallback(
+                            front, table, i, j, cs[k], d, h, refused[1], touched, deferred[k]
+                        )
+                    if res is None:
+                        failed.add(key)
+                        continue
+                    pieces, kind, where, info = res[:4]
+                    # the fallback may replace further loops of the contact group
+                    consumed = res[4] if len(res) > 4 else (a, b)
+                    touched[list(consumed)] = True
+                    children = []
+                    for pc in pieces:
+                        pc.id = next_id[0]
+                        next_id[0] += 1
+                        children.append(pc.id)
+                        new_curves.append(pc)
+                    parents = tuple(int(front.ids[c]) for c in dict.fromkeys(consumed))
+                    x, y = (float(v) - L * math.floor(float(v) / L) for v in where)
+                    info = (info + f" gap={float(cd[k])!r}").strip()
+                    log.append(t, kind, parents, children, x, y, info)
+                    did += 1
+                    n_events += 1
+                    if n_events >= self.max_events:
+                        break
                 if n_events >= self.max_events:
                     break
             if did == 0:
@@ -888,6 +913,53 @@ class Topology:
         return out
 
     def _reconnect(self, front, table, i, j, shift, d, h, refused=None):
+        """The reconnection move at the segment pair (i, j + L*shift): ``(pieces, kind, where,
+        info)``; None when the pair is no contact (or lies in a zone refused in this pass);
+        a str (the reason) when the move refuses the contact: :meth:`apply` then hands the
+        pair to :meth:`_fallback` once every other pair of the pass has been tried.
+        ``refused`` (list) is the memo of this pass (same segment table)."""
+        if refused is None:
+            refused = []
+        return self._reconnect_move(front, table, i, j, shift, d, h, refused)
+
+    def _fallback(self, front, table, i, j, shift, d, h, refused, touched, reason):
+        """The morphological fallback (:mod:`sharpfront._surgery_boolean`) for a contact the
+        move refused (``reason``): ``(pieces, kind, where, info, consumed)``, ``consumed`` the
+        curve indices replaced (the contact's curves and any loop added to the group), or
+        None. Raises :class:`ContactRefusedError` when it refuses too and the gap is below
+        ``REFUSED_GAP * d``. ``touched`` (n,) bool: the curves already replaced in this pass.
+        """
+        from sharpfront import _surgery_boolean as sb
+
+        a = int(table["curve"][i])
+        b = int(table["curve"][j])
+        key = ("morph", min(a, b), max(a, b))
+        if key in refused:
+            return None
+        S = np.asarray(shift, np.int64)
+        group, shifts = ([a], [np.zeros(2)]) if a == b else ([a, b], [np.zeros(2), S])
+        try:
+            if a == b and np.any(S != 0):
+                raise sb.Refusal("a loop meeting its own periodic image")
+            rings, consumed, info = sb.resolve(
+                front, table, group, shifts, d, h, self.arc_factor, touched, reason=reason
+            )
+        except sb.Refusal as exc:
+            refused.append(key)
+            _raise_if_too_close(front, table, i, j, S, d, f"{reason}; fallback: {exc}")
+            return None
+        L = front.L
+        out = []
+        for p in rings:
+            sh = L * np.floor(p[0] / L)
+            out.append(_Curve(p - sh, np.zeros(2, np.int64), -1))
+        kind = _classify_morph(front, consumed, out, L)
+        pa0 = front.points[i]
+        pb0 = front.points[j] + L * S
+        where = 0.5 * (pa0 + pb0)
+        return out, kind, where, info, consumed
+
+    def _reconnect_move(self, front, table, i, j, shift, d, h, refused=None):
         """One reconnection at the segment pair (i, j + L*shift); None if it cannot be done.
 
         ``refused`` (list, appended to): the zones this pass has refused on the same segment
@@ -909,7 +981,10 @@ class Topology:
         # its hundreds of pairs cost ~0.5 s apiece
         if refused is None:
             refused = []
-        for a_, b_, lo_a, n_a, lo_b, n_b in refused:
+        for z in refused:
+            if len(z) != 6:
+                continue
+            a_, b_, lo_a, n_a, lo_b, n_b = z
             if a_ == a and b_ == b and (i - fa - lo_a) % ma <= n_a and (j - fb - lo_b) % mb <= n_b:
                 return None
 
@@ -942,7 +1017,7 @@ class Topology:
                 same_lift = not np.any(S != 0)
             D = lb - la
             if not (0 < D < m):
-                return None
+                return "strand order"
         base_a = np.zeros(2)
         # arc positions of lifted segments
         s0a = table["s0"][fa : fa + ma]
@@ -977,29 +1052,18 @@ class Topology:
                 B0 = coords(pb, mb, wb, ib, baseB)
                 B1 = coords(pb, mb, wb, ib + 1, baseB)
             nA, nB = ia.size, ib.size
-            from sharpfront._spatial import segment_distance
+            from sharpfront._surgery_kernels import window_min_distances
 
-            IA = np.repeat(np.arange(nA), nB)
-            IB = np.tile(np.arange(nB), nA)
-            dist = segment_distance(A0[IA], A1[IA], B0[IB], B1[IB]).reshape(nA, nB)
+            # each segment's distance to the other strand (pairs of one lift of one curve
+            # closer than arc_factor * d along it skipped): compiled, no (nA, nB) matrices
             if same and same_lift:
                 sa0, sa1 = arcs(s0a, s1a, Pa, ma, ia)
                 sb0, sb1 = arcs(s0a, s1a, Pa, ma, ib)
-                g = np.maximum(
-                    np.maximum(sb0[None, :] - sa1[:, None], sa0[:, None] - sb1[None, :]), 0
+                dA, dB = window_min_distances(
+                    A0, A1, B0, B1, (sa0, sa1, sb0, sb1), Pa, self.arc_factor * d, closed_a
                 )
-                if closed_a:
-                    for kP in (-Pa, Pa):
-                        g2 = np.maximum(
-                            np.maximum(
-                                sb0[None, :] + kP - sa1[:, None], sa0[:, None] - sb1[None, :] - kP
-                            ),
-                            0,
-                        )
-                        g = np.minimum(g, g2)
-                dist = np.where(g < self.arc_factor * d, np.inf, dist)
-            dA = dist.min(axis=1)
-            dB = dist.min(axis=0)
+            else:
+                dA, dB = window_min_distances(A0, A1, B0, B1)
             c0A, c0B = KA, KB  # window index of la, lb
             if not (dA[c0A] < d and dB[c0B] < d):
                 return None
@@ -1022,10 +1086,23 @@ class Topology:
                 or (fB == KB and KB < (m if same else mb))
             )
             if hit_edge and K < 4 * max(ma, mb):
+                if closed_a and not np.any(wb != 0) and K >= (m // 2 if same else max(ma, mb)):
+                    # the windows cover every marker of the loop(s) and the zone still runs
+                    # into their edges: it holds a whole loop (a zigzag loop thinner than d),
+                    # which no reconnection resolves (each doubling costs O(K^2))
+                    return "zone covers a whole loop"
                 K *= 2
                 continue
             break
         zone = (bA, fA, bB, fB)  # as grown (the memo of refused zones covers all of it)
+
+        def refuse(why):
+            """Remember the whole grown zone as refused in this pass, return the reason."""
+            gA, hA, gB, hB = zone
+            zb = ((lb if same else j - fb) - gB) % (ma if same else mb)
+            refused.append((a, b, (la - gA) % ma, gA + hA + 1, zb, gB + hB + 1))
+            return why
+
         # ---- trim so every chain keeps markers
         if same:
             # chain1: markers la+fA+1 .. lb-bB  (count D - fA - bB)
@@ -1049,7 +1126,7 @@ class Topology:
         )
         j_max = 2.0 * (d + seg_max)
         if max(np.hypot(*(Q_end - P_start)), np.hypot(*(P_end - Q_start))) > j_max:
-            return None
+            return refuse("junction edge too long")
         # removed strips (window coordinates), for the exact area defect
         stripA = coords(pa, ma, wa, np.arange(la - bA, la + fA + 2), base_a)
         stripB = coords(pp, mm, ww, np.arange(lbb - bB, lbb + fB + 2), baseB)
@@ -1072,7 +1149,7 @@ class Topology:
             W = (end - newp[0]) / L
             Wi = np.rint(W).astype(np.int64)
             if np.max(np.abs(W - Wi)) > 1e-6:
-                return None
+                return refuse("non-integer winding")
             pieces = [(newp, Wi, [chainA.shape[0] - 1, chainA.shape[0], newp.shape[0] - 1, 0])]
         else:
             ch1 = coords(pa, ma, wa, np.arange(la + fA + 1, lb - bB + 1), base_a)
@@ -1084,15 +1161,15 @@ class Topology:
                 W = (end - ch[0]) / L
                 Wi = np.rint(W).astype(np.int64)
                 if np.max(np.abs(W - Wi)) > 1e-6:
-                    return None
+                    return refuse("non-integer winding")
                 pieces.append((ch, Wi, [ch.shape[0] - 1, 0]))
         # ---- drop degenerate pieces (< 3 markers; their area is counted in the defect)
         kept = [(p, w, jn) for (p, w, jn) in pieces if p.shape[0] >= 3]
         for p, w, _ in pieces:
             if p.shape[0] < 3 and np.any(w != 0):
-                return None  # a wrapping curve cannot degenerate
+                return refuse("degenerate wrapping piece")  # a wrapping curve cannot degenerate
         if not kept:
-            return None
+            return refuse("no piece left")
         # exact change of the precipitate area (mod L^2: the sum of curve areas may jump by a
         # multiple of L^2 when the wrapping state changes; the background fix-up handles that)
         old = _curve_area(pa, L * wa) + (0.0 if same else _curve_area(pb, L * wb))
@@ -1102,7 +1179,7 @@ class Topology:
         defect_f -= L2 * round(defect_f / L2)
         if abs(defect_f - defect) > 1e-6 * max(abs(defect), h * h):
             # the local polygon and the curve-area formula must agree; if not, do nothing
-            return None
+            return refuse("area defect mismatch")
         # ---- restore the precipitate area: -defect spread near the junctions
         before = [p.copy() for (p, _, _) in kept]
         _compensate(kept, -defect_f, max(self.spread * zone_len, 4.0 * h), L)
@@ -1114,17 +1191,106 @@ class Topology:
         # ... and a junction edge that crosses the other one or a segment next to it (zone ends
         # paired across a zigzag of the strands: an X-shaped reconnection) is refused too
         for (p, w, jn), q in zip(kept, before):
-            if float(np.max(np.hypot(*(p - q).T))) > d or _junction_crosses(p, L * w, jn):
-                gA, hA, gB, hB = zone
-                zb = (lbb - gB) % (ma if same else mb)
-                refused.append((a, b, (la - gA) % ma, gA + hA + 1, zb, gB + hB + 1))
-                return None
+            big = float(np.max(np.hypot(*(p - q).T))) > d
+            if big or _junction_crosses(p, L * w, jn):
+                return refuse("area move > d" if big else "junction edges cross")
+        # checked before it is committed: no piece may cross itself or another piece (a
+        # crossing made by the cut or by the area move; O(piece markers))
+        if _pieces_cross(kept, before, L):
+            return refuse("a new piece crosses itself")
         out = []
         for p, w, _ in kept:
             sh = L * np.floor(p[0] / L)
             out.append(_Curve(p - sh, w, -1))
         kind, info = _classify(front, a, b, same, out, S, L)
         return out, kind, where, info
+
+
+def _pieces_cross(pieces, before, L):
+    """Whether the surgery made a crossing: a junction edge or a segment with a marker moved
+    by the area restoration that crosses any segment of the new pieces (on the torus; the
+    O(markers) crossing kernel of :mod:`sharpfront._spatial`).
+
+    ``pieces``: ``[(p (m, 2), w (2,), junction), ...]`` with ``junction`` the marker indices
+    whose consecutive pairs are the junction edges; ``before``: the markers before the area
+    move, same shapes. Crossings between two untouched segments were there before the surgery
+    (parents that overlap, e.g. an initial scene) and do not count."""
+    from sharpfront import _spatial
+
+    pts = np.ascontiguousarray(np.concatenate([p for p, _, _ in pieces]), dtype=np.float64)
+    sizes = [p.shape[0] for p, _, _ in pieces]
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    w = np.array([np.asarray(w, np.int64) for _, w, _ in pieces], np.int64).reshape(-1, 2)
+    tmp = FrontState._trusted(pts, off, L, w, np.arange(len(pieces), dtype=np.int64), 0, 0)
+    ci, cj, _ = _spatial.crossing_segment_pairs(tmp)
+    if ci.size == 0:
+        return False
+    new = np.zeros(pts.shape[0], bool)
+    for q, ((p, _, jn), p0) in enumerate(zip(pieces, before)):
+        moved = np.any(p != p0, axis=1)
+        seg_new = moved | np.roll(moved, -1)  # segment k: markers k and k + 1
+        for e in list(jn)[0::2]:
+            seg_new[int(e)] = True
+        new[off[q] : off[q + 1]] = seg_new
+    return bool(np.any(new[ci] | new[cj]))
+
+
+def _classify_morph(front, consumed, out, L):
+    """Event kind of a morphological resolution of the loops ``consumed`` into ``out``."""
+    par = [_curve_area(front.curve(c), L * front.winding[c]) for c in consumed]
+    ch = [_curve_area(c.p, L * c.w) for c in out]
+    npos_p = sum(1 for x in par if x > 0)
+    nneg_p = len(par) - npos_p
+    npos_c = sum(1 for x in ch if x > 0)
+    nneg_c = len(ch) - npos_c
+    if len(par) >= 2 and len(ch) < len(par):
+        if npos_p and nneg_p:
+            return "hole_escape" if nneg_c < nneg_p else "merge"
+        return "merge"
+    if len(ch) > len(par):
+        if nneg_c > nneg_p and npos_p >= nneg_p:
+            return "merge_hole"
+        return "split"
+    return "other"
+
+
+#: Reconnection moves tried per pair of curves in one pass after which their remaining
+#: contact pairs go straight to the morphological fallback.
+_MOVE_TRIES = 3
+
+
+class ContactRefusedError(RuntimeError):
+    """A contact that neither the reconnection move nor its morphological fallback could
+    resolve, with its gap below ``REFUSED_GAP * d`` (it kept approaching after the refusal)."""
+
+
+#: A refused contact whose gap is below this fraction of d stops the run (see
+#: :class:`ContactRefusedError`): contacts are found at gaps >= d/2 (docs/topology.md section
+#: 2), so a refused pair this close went on approaching (or crossed from the start).
+REFUSED_GAP = 0.25
+
+
+def _raise_if_too_close(front, table, i, j, S, d, why):
+    """Raise :class:`ContactRefusedError` naming the curve ids and the gap when segment i and
+    segment j (shifted by ``L * S``) are closer than ``REFUSED_GAP * d``."""
+    from sharpfront._spatial import segment_distance
+
+    sh = front.L * np.asarray(S, float)
+    g = float(
+        segment_distance(
+            table["a"][i : i + 1],
+            table["b"][i : i + 1],
+            table["a"][j : j + 1] + sh,
+            table["b"][j : j + 1] + sh,
+        )[0]
+    )
+    if g < REFUSED_GAP * d:
+        ia = int(front.ids[int(table["curve"][i])])
+        ib = int(front.ids[int(table["curve"][j])])
+        raise ContactRefusedError(
+            f"contact between curve ids {ia} and {ib} (segments {i}, {j}) at gap {g:.4g} "
+            f"(< {REFUSED_GAP} d = {REFUSED_GAP * d:.4g}) cannot be resolved: {why}"
+        )
 
 
 def _proper_cross(a, b, c, e):

@@ -154,7 +154,7 @@ def precipitate_area_raster(front, n=400):
 
 
 # ---------------------------------------------------------------------- random scenes
-def _closed(c, R, n, kind, rng, cw=False):
+def _closed(c, R, n, kind, rng, cw=False, jitter=0.05):
     t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False) + rng.uniform(0, 2 * np.pi)
     if kind == "circle":
         r = np.full(n, R)
@@ -175,24 +175,30 @@ def _closed(c, R, n, kind, rng, cw=False):
         p = c + pts
         return p[::-1].copy() if cw else p
     else:  # random convex-ish polygon: jittered angles
-        r = R * (1.0 + 0.05 * rng.uniform(-1, 1, n))
+        r = R * (1.0 + jitter * rng.uniform(-1, 1, n))
     p = np.c_[c[0] + r * np.cos(t), c[1] + r * np.sin(t)]
     return p[::-1].copy() if cw else p
 
 
-def random_scene(rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_stripe=True):
+def random_scene(
+    rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_stripe=True, kinds=None, jitter=0.05
+):
     """A random front rich in contacts: clusters (circles, wobbly, squares, polygons) placed at
     random or snapped next to each other (gap in ``[-max_overlap, 1.5]`` times d, across the
     periodic boundary too), holes near their cluster's rim, optionally a stripe, optionally
     inverted (holes in a box-filling precipitate).
 
     Returns ``(front, info)``; shallow overlaps (depth <= max_overlap * d) make the initial front
-    cross itself on purpose: the surgery must resolve them.
+    cross itself on purpose: the surgery must resolve them. ``kinds`` (default all four) limits
+    the cluster kinds drawn; ``jitter`` is the relative radial jitter of the "polygon" kind
+    (default 0.05: at h << d both sides of such a loop are within d nearly everywhere). With
+    the defaults the random stream is the one of the earlier sessions.
     """
     from sharpfront.front import FrontState
 
     d = h if d is None else d
-    kinds = ("circle", "wobbly", "square", "polygon")
+    all_kinds = ("circle", "wobbly", "square", "polygon")
+    kinds = all_kinds if kinds is None else tuple(kinds)
     placed = []  # (center, R_outer_max)
     curves = []
     winding = []
@@ -212,7 +218,7 @@ def random_scene(rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_str
     for _ in range(60):
         if len(placed) >= n_cl:
             break
-        kind = kinds[int(rng.integers(0, 4))]
+        kind = kinds[int(rng.integers(0, len(kinds)))]
         R = rng.uniform(2.0, 0.2 * L)
         Rmax = R * (1.16 if kind == "wobbly" else 1.06)
         if placed and rng.uniform() < 0.6:
@@ -240,7 +246,7 @@ def random_scene(rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_str
         if not ok:
             continue
         n = max(8, int(2 * np.pi * R / (h * rng.uniform(0.7, 1.3))))
-        curves.append(_closed(c, R, n, kind, rng))
+        curves.append(_closed(c, R, n, kind, rng, jitter=jitter))
         winding.append([0, 0])
         placed.append((c, Rmax))
         if R > 4.0 and rng.uniform() < 0.35 and kind != "square":
@@ -266,3 +272,28 @@ def random_scene(rng, L=60.0, h=1.0, d=None, n_max=8, max_overlap=0.4, allow_str
         curves, L, winding=np.array(winding).reshape(-1, 2), background=bg
     )
     return front, {"stripe": bool(stripe), "inverted": invert, "n_clusters": len(placed)}
+
+
+# ---------------------------------------------------------------------- surgery windows
+def window_min_distances(A0, A1, B0, B1, arcs=None, perimeter=0.0, arc_min=0.0, closed=False):
+    """Numpy reference of ``sharpfront._surgery_kernels.window_min_distances``: the full
+    (nA, nB) distance matrix (brute force ``seg_dist``), pairs of one curve closer than
+    ``arc_min`` along it masked, then row and column minima."""
+    A0, A1, B0, B1 = (np.asarray(x, float) for x in (A0, A1, B0, B1))
+    nA, nB = A0.shape[0], B0.shape[0]
+    dist = np.empty((nA, nB))
+    for p in range(nA):
+        for q in range(nB):
+            dist[p, q] = seg_dist(A0[p], A1[p], B0[q], B1[q])
+    if arcs is not None:
+        sa0, sa1, sb0, sb1 = (np.asarray(x, float) for x in arcs)
+        g = np.maximum(np.maximum(sb0[None, :] - sa1[:, None], sa0[:, None] - sb1[None, :]), 0)
+        if closed:
+            for kP in (-perimeter, perimeter):
+                g2 = np.maximum(
+                    np.maximum(sb0[None, :] + kP - sa1[:, None], sa0[:, None] - sb1[None, :] - kP),
+                    0,
+                )
+                g = np.minimum(g, g2)
+        dist = np.where(g < arc_min, np.inf, dist)
+    return dist.min(axis=1), dist.min(axis=0)

@@ -263,7 +263,7 @@ def test_random_scenes_surgery(seed, overlap):
     assert check_front(g) == []
     assert not top.needs_surgery(g, H)
     assert np.unique(np.concatenate([g.ids, circ["ids"]])).size == g.n_curves + circ["ids"].size
-    assert all(k in ("merge", "hole_escape", "split", "merge_hole", "demote", "wrap", "unwrap")
+    assert all(k in ("merge", "hole_escape", "split", "merge_hole", "demote", "wrap", "unwrap", "other")
                for k in log.kind)  # fmt: skip
 
 

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sharpfront.events import EventLog
+from sharpfront.events import EVENT_KINDS, EventLog
 from sharpfront.front import FrontState
 from sharpfront.topology import Topology
 from sharpfront.validity import check_front
@@ -135,18 +135,24 @@ def test_zigzag_contacts_give_a_valid_front(seed):
     could be paired across a zig, so the two junction edges crossed (an X-shaped merge whose
     crossing later splits carried along: "segments 998 and 1000 of curve 5 intersect"), and a
     zone that swallowed a whole thin loop left 3-marker pieces asked to absorb its area
-    (segments of hundreds of units, the spatial hash raised). Such reconnections are now
-    refused (junction edges crossing each other or a nearby segment; any marker moved by more
-    than d by the area restoration). The front after apply is valid and the area is kept."""
+    (segments of hundreds of units, the spatial hash raised). Such reconnections are refused
+    (junction edges crossing each other or a nearby segment; any marker moved by more than d
+    by the area restoration) and, since the fourth session, resolved by the morphological
+    fallback instead (the third session left them as contacts). After one apply the front is
+    valid, no contact is left, the area is kept and every event names its curves."""
     f, h = _jittered_scene(seed)
     assert check_front(f) == []
     top = Topology(contact_distance=1.0)
     log = EventLog()
     A0 = f.precipitate_area()
     g, circ = top.apply(f, 0.0, log, spacing=h)
-    assert len(log.kind) >= 10  # a cascade of events
+    assert len(log.kind) >= 1
     assert check_front(g) == []
+    assert not top.needs_surgery(g, h)
     assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+    for kind, par, ch in zip(log.kind, log.parents, log.children):
+        assert kind in EVENT_KINDS and len(par) >= 1
+        assert kind == "demote" or len(ch) >= 1
 
 
 def test_junction_crossing_helper():

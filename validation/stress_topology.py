@@ -16,18 +16,20 @@ Two phases, each over ``N`` scenes:
    each scene goes through many events (merges, pinches, escapes, vanishings). A failure is an
    exception, a status other than "finished", or a drift of the conserved quantity above 1e-10.
 
-Opt-in (``STRESS_FINE=1``, not in the suite: it does not pass yet, docs/topology.md §10):
 3. **fine** — the surgery phase at a contact distance of many spacings, d = 1 with h = d/8,
    d/4, d/2 (by seed), where the jittered polygons have both sides within d nearly
-   everywhere; the same failure criteria, and a clean scene whose ``apply`` took over 5 s
-   counts as a failure too. Third session (seeds 0-299 without 72, which alone takes ~60 s):
-   216 clean, 17 invalid, 3 exceptions (spatial hash), 63 with a (refused) contact left; 8
-   applies took over 5 s (up to 64 s).
+   everywhere (seeds 0-599; 100 with ``--quick``); the same failure criteria, and an
+   ``apply`` that took over 5 s of CPU counts as a failure too (the JSON has the largest CPU
+   time and the count over 2 s). Third session (817f793, seeds 0-299): 216 clean, 17
+   invalid, 3 exceptions (spatial hash), 64 with a refused contact left, 11 applies over 2 s
+   CPU (up to 74 s); seeds 300-599: 225 clean, 17 invalid, 58 contacts, 7 over 2 s (up to
+   97 s). Fourth session, with the morphological fallback (docs/topology.md section 11):
+   600 of 600 clean. It was opt-in (``STRESS_FINE=1``) until then; the variable is no
+   longer needed.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 import traceback
@@ -64,7 +66,7 @@ def _surgery(seed, h=1.0):
 
 
 def _surgery_fine(seed):
-    """The surgery phase at h = d/8, d/4, d/2 (d = 1) for ``STRESS_FINE=1``."""
+    """The surgery phase at h = d/8, d/4, d/2 (d = 1): the fine phase."""
     import naive_topology as naive
 
     from sharpfront.events import EventLog
@@ -77,20 +79,26 @@ def _surgery_fine(seed):
         rng, L=60.0, h=h, d=1.0, max_overlap=float(rng.choice([0.0, 0.2, 0.4]))
     )
     top = Topology(contact_distance=1.0)
+    log = EventLog()
     A0 = f.precipitate_area()
-    t0 = time.perf_counter()
-    g, c = top.apply(f, 0.0, EventLog(), spacing=h)
-    wall = time.perf_counter() - t0
+    t0 = time.process_time()
+    g, c = top.apply(f, 0.0, log, spacing=h)
+    cpu = time.process_time() - t0
+    _FINE_CPU.append(cpu)
     A1 = g.precipitate_area() + float(np.sum(c["sign"] * np.pi * c["radii"] ** 2))
-    slow = f" (apply took {wall:.1f} s)" if wall > 5.0 else ""
+    slow = f" (apply took {cpu:.1f} s CPU)" if cpu > 5.0 else ""
     probs = check_front(g)
     if probs:
-        return "invalid: " + "; ".join(probs[:3]) + slow, []
+        return "invalid: " + "; ".join(probs[:3]) + slow, log.kind
     if top.needs_surgery(g, h):
-        return "contact still due after apply" + slow, []
+        return "contact still due after apply" + slow, log.kind
     if abs(A1 - A0) > 1e-12 * max(A0, 1.0):
-        return f"area changed by {abs(A1 - A0) / max(A0, 1.0):.3g} relative" + slow, []
-    return (f"slow: apply took {wall:.1f} s" if slow else None), []
+        return f"area changed by {abs(A1 - A0) / max(A0, 1.0):.3g} relative" + slow, log.kind
+    kinds = [("morph " + k) if "morphological" in i else k for k, i in zip(log.kind, log.info)]
+    return (f"slow: apply took {cpu:.1f} s CPU" if slow else None), kinds
+
+
+_FINE_CPU: list = []  # CPU seconds of every fine-phase apply (the JSON reports the largest)
 
 
 def _dynamics(seed, h=1.0, t_end=300.0):
@@ -142,13 +150,23 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     n = 200 if quick else 1000
     seeds = np.arange(n) + 7_000_000
     res = {}
-    phases = [("surgery", _surgery, seeds), ("dynamics", _dynamics, seeds)]
-    if os.environ.get("STRESS_FINE") == "1":
-        phases.append(("fine", _surgery_fine, np.arange(300)))
+    fine_seeds = np.arange(100 if quick else 600)
+    phases = [
+        ("surgery", _surgery, seeds),
+        ("dynamics", _dynamics, seeds),
+        ("fine", _surgery_fine, fine_seeds),
+    ]
     for name, fn, sd in phases:
         fails, kinds, wall = _phase(fn, sd)
         res[name] = {"n": len(sd), "failures": fails, "events": kinds, "wall_s": wall}
         print(f"{name}: {len(fails)} failures of {len(sd)} scenes in {wall:.1f} s; events {kinds}")
+    cpu = np.asarray(_FINE_CPU)
+    res["fine"]["apply_cpu_max_s"] = float(cpu.max()) if cpu.size else 0.0
+    res["fine"]["apply_cpu_over_2s"] = int(np.sum(cpu > 2.0))
+    print(
+        f"fine: largest apply {res['fine']['apply_cpu_max_s']:.2f} s CPU, "
+        f"{res['fine']['apply_cpu_over_2s']} over 2 s"
+    )
     fig = figure_path(out_dir, "stress_events")
     fg, axes = plt.subplots(1, len(res), figsize=(4.5 * len(res), 3.2))
     for ax, name in zip(axes, res):

@@ -1,0 +1,396 @@
+r"""Morphological fallback of the contact surgery (shapely; loaded lazily by the topology hook).
+
+When the reconnection move of :mod:`sharpfront.topology` cannot resolve a contact safely (a
+zone that swallows most of a loop, zone ends paired across a zigzag, a piece that would cross
+itself or another curve, ...: docs/topology.md sections 3 and 11), the contact is resolved on
+the *involved closed loops only* by a morphological operation at the contact resolution
+:math:`d`:
+
+1. the loops are placed in one local unwrapped patch (the lift of the contact, periodic images
+   of further loops moved next to it) and the local phase field is built with shapely: loops of
+   the outer phase's sign are united, the others subtracted, largest first;
+2. gaps of empty plate narrower than :math:`d` are closed and precipitate necks narrower than
+   :math:`d` opened: ``closing = buffer(+r).buffer(-r)``, ``opening = buffer(-r).buffer(+r)``
+   with :math:`r = (1/2 + m) d` (margin :math:`m`, so that the result's facing gaps are
+   :math:`\ge (1 + 2m) d` and the detection does not trip on it again); for a loop group whose
+   outer phase is precipitate (a hole rim outermost) the same is done on the empty region;
+3. the area is brought back by one offset ``buffer(delta)`` (secant on :math:`\delta`), the rings
+   are resampled at spacing ``h`` (outer rims with the precipitate on the left, holes the other
+   way round) and the remaining defect (resampling, round-off) is restored exactly by one smooth
+   normal move of all markers (:func:`sharpfront.topology._compensate`);
+4. the result is accepted only when its rings are simple, cross no other curve, and have no
+   facing pair closer than :math:`d` (among themselves or with a nearby loop: a nearby closed
+   loop within :math:`d` is added to the group and the whole is redone).
+
+Curves that wrap round the torus are not handled (the fallback refuses them and says so in
+the returned reason).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__: list[str] = []
+
+_RADII = (0.6, 0.75, 0.9, 1.1)  # smoothing radii tried, units of d
+_QUAD_SEGS = 8  # buffer arcs: segments per quarter circle (an arc of radius r: ~0.2 r each)
+_MAX_GROUP = 8  # loops in one fallback at most
+
+
+class Refusal(Exception):
+    """The fallback cannot resolve this contact (reason in the message)."""
+
+
+def _signed_area(p):
+    q = np.roll(p, -1, axis=0)
+    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
+
+
+def _region(loops, outer_positive):
+    """Phase region (shapely) of ``loops``: list of (points (m, 2), signed area).
+
+    ``outer_positive``: the region is the precipitate (positive loops add, negative subtract);
+    otherwise it is the empty plate (negative loops add, positive subtract). Largest first.
+    """
+    import shapely
+    from shapely.geometry import Polygon
+
+    R = None
+    for p, a in sorted(loops, key=lambda x: -abs(x[1])):
+        poly = Polygon(p)
+        if not poly.is_valid:
+            poly = shapely.make_valid(poly)
+            poly = shapely.union_all(
+                [
+                    g
+                    for g in getattr(poly, "geoms", [poly])
+                    if g.geom_type in ("Polygon", "MultiPolygon")
+                ]
+            )
+        add = (a > 0) == outer_positive
+        if R is None:
+            R = poly if add else None
+            if R is None:
+                raise Refusal("the largest loop of the group is not of the outer phase")
+            continue
+        R = R.union(poly) if add else R.difference(poly)
+    return R
+
+
+def _smooth(R, r, precipitate, order):
+    """Closing and opening of the precipitate at radius r, in the given order ("co": closing
+    first, "oc": opening first). ``R`` is the precipitate region when ``precipitate`` is
+    True, else the empty region (whose opening is the precipitate's closing)."""
+
+    q = _QUAD_SEGS
+
+    def close_p(G):
+        if precipitate:
+            return G.buffer(r, quad_segs=q).buffer(-r, quad_segs=q)
+        return G.buffer(-r, quad_segs=q).buffer(r, quad_segs=q)
+
+    def open_p(G):
+        if precipitate:
+            return G.buffer(-r, quad_segs=q).buffer(r, quad_segs=q)
+        return G.buffer(r, quad_segs=q).buffer(-r, quad_segs=q)
+
+    return open_p(close_p(R)) if order == "co" else close_p(open_p(R))
+
+
+def _fix_area(R, target, d):
+    """Offset ``R`` by the delta that makes its area ``target`` (secant; a few buffers)."""
+    A = R.area
+    if A <= 0.0:
+        return R
+    P = max(R.length, 1e-300)
+    lo_d, lo_f = 0.0, A - target
+    if lo_f == 0.0:
+        return R
+    delta = -lo_f / P
+    best = R
+    for _ in range(6):
+        delta = float(np.clip(delta, -0.45 * d, 0.45 * d))
+        G = R.buffer(delta, quad_segs=_QUAD_SEGS) if delta != 0.0 else R
+        f = G.area - target
+        best = G
+        if abs(f) <= 1e-9 * max(target, 1.0) or delta == lo_d:
+            break
+        if f == lo_f:
+            break
+        nd = delta - f * (delta - lo_d) / (f - lo_f)
+        lo_d, lo_f = delta, f
+        delta = nd
+    return best
+
+
+def _rings(G, precipitate):
+    """Oriented rings of a (multi)polygon: list of (points (m, 2) without the closing point).
+
+    For the precipitate region, exteriors CCW and interiors CW; for the empty region the
+    other way round (the precipitate lies on the left of every curve)."""
+    out = []
+    geoms = getattr(G, "geoms", [G])
+    for g in geoms:
+        if g.geom_type != "Polygon" or g.is_empty:
+            continue
+        for ring, is_ext in [(g.exterior, True), *((r, False) for r in g.interiors)]:
+            p = np.asarray(ring.coords)[:-1]
+            if p.shape[0] < 3:
+                continue
+            a = _signed_area(p)
+            want_ccw = is_ext == precipitate
+            if (a > 0) != want_ccw:
+                p = p[::-1]
+            out.append(np.ascontiguousarray(p, dtype=np.float64))
+    return out
+
+
+def _resample(p, h):
+    """Ring ``p`` (m, 2) resampled at uniform arc length, spacing close to ``h``."""
+    q = np.vstack([p, p[:1]])
+    seg = np.hypot(*np.diff(q, axis=0).T)
+    keep = np.r_[seg > 0]
+    if not np.all(keep):
+        q = np.vstack([p[keep], p[keep][:1]])
+        seg = np.hypot(*np.diff(q, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    P = float(s[-1])
+    n = max(int(math.ceil(P / h)), 3)
+    t = np.arange(n) * (P / n)
+    return np.ascontiguousarray(np.c_[np.interp(t, s, q[:, 0]), np.interp(t, s, q[:, 1])])
+
+
+def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=""):
+    """Resolve the contact between the closed loops ``group`` morphologically.
+
+    Parameters
+    ----------
+    front : FrontState
+    table : dict
+        Its :func:`sharpfront._spatial.segment_table`.
+    group : list of int
+        Curve indices (closed loops), at most two at the start (the contact's curves).
+    shifts : list of ndarray (2,)
+        The lift of each loop (units of L), e.g. ``[0, S]`` for the contact pair ``(i, j+S)``.
+    d, h : float
+        Contact distance and marker spacing.
+    arc_factor : float
+        Same-curve pairs closer than ``arc_factor * d`` along the curve are not contacts.
+    touched : ndarray of bool, optional
+        Curves already replaced in this pass (never added to the group).
+    reason : str
+        Why the reconnection move refused (for the event's info).
+
+    Returns
+    -------
+    pieces : list of ndarray (m, 2)
+        New closed loops (precipitate on the left), area restored exactly.
+    group : list of int
+        The curves they replace (the contact's curves plus any loop added).
+    info : str
+
+    Raises
+    ------
+    Refusal
+        When the contact cannot be resolved this way (a wrapping curve, a patch too large for
+        the box, a result that still crosses or touches, ...).
+    """
+    from sharpfront import _spatial
+
+    L = front.L
+    group = [int(c) for c in group]
+    shifts = [np.asarray(s, float) for s in shifts]
+    if len(set(group)) != len(group):
+        raise Refusal("a loop meeting its own periodic image")
+    for _attempt in range(_MAX_GROUP):
+        for c in group:
+            if np.any(front.winding[c] != 0):
+                raise Refusal(f"curve id {int(front.ids[c])} wraps round the box")
+        lifted = [front.curve(c) + L * s for c, s in zip(group, shifts)]
+        allp = np.concatenate(lifted)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        if np.any(hi - lo > L - 4.0 * d):
+            raise Refusal("the loops span the box (patch larger than L - 4d)")
+        areas = [_signed_area(p) for p in lifted]
+        old = float(sum(areas))
+        big = int(np.argmax(np.abs(areas)))
+        outer_pos = areas[big] > 0
+        loops = list(zip(lifted, areas))
+        R = _region(loops, outer_pos)
+        target = abs(old)
+        if R is None or R.is_empty:
+            raise Refusal("empty region")
+        rings, r = _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor)
+        # ---- the acceptance check, on the rings and every loop near them
+        c0 = 0.5 * (lo + hi)
+        near, near_shift = _nearby(front, table, group, touched, lo - 2 * d, hi + 2 * d, c0)
+        curves = rings + [front.curve(c) + L * s for c, s in zip(near, near_shift)]
+        wind = [np.zeros(2, np.int64)] * len(rings) + [front.winding[c] for c in near]
+        tmp = _trusted_front(curves, wind, L)
+        tt = _spatial.segment_table(tmp)
+        nr = len(rings)
+        ci, cj, _ = _spatial.crossing_segment_pairs(tmp, tt)
+        ca, cb = tt["curve"][ci], tt["curve"][cj]
+        bad = (ca < nr) | (cb < nr)
+        pi, pj, _, pd = _spatial.close_segment_pairs(
+            tmp, d, arc_factor * d, antiparallel_only=True, table=tt
+        )
+        pa, pb = tt["curve"][pi], tt["curve"][pj]
+        badc = (pa < nr) | (pb < nr)
+        if not np.any(bad) and not np.any(badc):
+            info = (
+                f"morphological r={r / d:.2f}d loops={len(group)} ({reason})"
+                if reason
+                else f"morphological r={r / d:.2f}d loops={len(group)}"
+            )
+            return rings, group, info
+        # loops of the neighbourhood that the result crosses or touches join the group
+        others = set()
+        for x, y in zip(np.r_[ca[bad], pa[badc]], np.r_[cb[bad], pb[badc]]):
+            for z in (x, y):
+                if z >= nr:
+                    others.add(int(z) - nr)
+        if not others:
+            raise Refusal(
+                f"the smoothed loops still cross or touch themselves "
+                f"({int(np.sum(bad))} crossings, {int(np.sum(badc))} contacts)"
+            )
+        if len(group) + len(others) > _MAX_GROUP:
+            raise Refusal("too many loops in one contact group")
+        for z in sorted(others):
+            c = int(near[z])
+            if np.any(front.winding[c] != 0):
+                raise Refusal(f"curve id {int(front.ids[c])} (wrapping) touches the result")
+            group.append(c)
+            shifts.append(np.asarray(near_shift[z], float))
+    raise Refusal("group did not converge")
+
+
+def _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor):
+    """Smooth ``R`` (:func:`_smooth`), bring its area back to ``target`` by an offset, resample
+    the rings at ``h`` and restore the signed area ``old`` exactly; the first of a few radii
+    and orders (and up to three rounds of each: the offset can thin a neck or a gap below d
+    again) whose rings do not cross and have no facing pair closer than d wins.
+
+    Returns ``(rings, r)``: list of (m, 2), and the radius used; raises :class:`Refusal` when
+    none of them gives such rings. A gap just below d is bridged by the closing with a thin
+    bridge that the opening cuts again, and the offset moves it back: no single radius works
+    for every scene, but one of a handful does (docs/topology.md section 11)."""
+    from sharpfront import _spatial
+
+    for fac in _RADII:
+        r = fac * d
+        for order in ("co", "oc"):
+            G = R
+            for _ in range(3):
+                G = _smooth(G, r, outer_pos, order)
+                G = _fix_area(G, target, d)
+                if G.is_empty:
+                    break
+                rings = _rings(G, outer_pos)
+                if not rings:
+                    break
+                rings = [_resample(p, h) for p in rings]
+                _restore_area(rings, old, L)
+                tmp = _trusted_front(rings, [np.zeros(2, np.int64)] * len(rings), L)
+                tt = _spatial.segment_table(tmp)
+                if _spatial.crossing_segment_pairs(tmp, tt)[0].size:
+                    continue
+                if _spatial.close_segment_pairs(
+                    tmp, d, arc_factor * d, antiparallel_only=True, table=tt
+                )[0].size:
+                    continue
+                return rings, r
+    raise Refusal("no smoothing radius gives rings free of contacts")
+
+
+def _restore_area(rings, target, L):
+    r"""Move the markers of the closed ``rings`` (list of (m, 2), changed in place) so that
+    their signed areas sum to ``target`` exactly: one uniform normal move of every marker
+    along the unit normal of its chord :math:`p_{k+1} - p_{k-1}`, :math:`\alpha` the root of
+    the exact quadratic :math:`B\alpha + C\alpha^2 = \Delta`, then the round-off residual
+    through exact single-marker moves (:func:`sharpfront.topology._sequential_moves`)."""
+    from sharpfront.topology import _compensate, _sequential_moves
+
+    delta = target - sum(_signed_area(p) for p in rings)
+    if delta == 0.0:
+        return
+    D = []
+    B = C = 0.0
+    for p in rings:
+        c = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
+        cn = np.hypot(c[:, 0], c[:, 1])
+        cn[cn == 0.0] = np.inf
+        Dq = np.c_[c[:, 1] / cn, -c[:, 0] / cn]
+        pn, Dn = np.roll(p, -1, axis=0), np.roll(Dq, -1, axis=0)
+        B += 0.5 * float(
+            np.sum(
+                p[:, 0] * Dn[:, 1] - p[:, 1] * Dn[:, 0] + Dq[:, 0] * pn[:, 1] - Dq[:, 1] * pn[:, 0]
+            )
+        )
+        C += 0.5 * float(np.sum(Dq[:, 0] * Dn[:, 1] - Dq[:, 1] * Dn[:, 0]))
+        D.append(Dq)
+    disc = B * B + 4.0 * C * delta
+    pieces = [(p, np.zeros(2, np.int64), [0]) for p in rings]
+    if not (B > 0.0 and disc >= 0.0):
+        _compensate(pieces, delta, 1e300, L)  # the general path (no root: exact moves)
+        return
+    alpha = 2.0 * delta / (B + math.sqrt(disc))
+    for p, Dq in zip(rings, D):
+        p += alpha * Dq
+    # the residual (round-off of the move) on a few markers of the largest ring, exactly
+    rest = target - sum(_signed_area(p) for p in rings)
+    big = int(np.argmax([p.shape[0] for p in rings]))
+    m = rings[big].shape[0]
+    cand = [(big, int(k), 1.0) for k in np.linspace(0, m - 1, min(m, 4)).astype(int)]
+    _sequential_moves(pieces, cand, rest, L)
+
+
+def _nearby(front, table, group, touched, lo, hi, c0):
+    """Curves (not in ``group``, not ``touched``) with a segment in the box [lo, hi] (lifted
+    next to ``c0``), and the lift of each (units of L)."""
+    L = front.L
+    a, b = table["a"], table["b"]
+    mid = 0.5 * (a + b)
+    k = np.rint((mid - c0) / L)
+    aa, bb = a - L * k, b - L * k
+    inb = (
+        (np.minimum(aa[:, 0], bb[:, 0]) <= hi[0])
+        & (np.maximum(aa[:, 0], bb[:, 0]) >= lo[0])
+        & (np.minimum(aa[:, 1], bb[:, 1]) <= hi[1])
+        & (np.maximum(aa[:, 1], bb[:, 1]) >= lo[1])
+    )
+    cur = table["curve"][inb]
+    kk = k[inb]
+    gset = set(group)
+    out, sh = [], []
+    seen = {}
+    for c, kv in zip(cur.tolist(), kk.tolist()):
+        if c in gset or (touched is not None and touched[c]):
+            continue
+        if c in seen:
+            continue
+        if np.any(front.winding[c] != 0):
+            # a wrapping curve: its whole lift is used as is (the nearest lift of its start)
+            seen[c] = True
+            out.append(c)
+            sh.append(np.zeros(2))
+            continue
+        # one lift per loop: that of its first segment in the box
+        seen[c] = True
+        out.append(c)
+        sh.append(-np.asarray(kv, float))  # the segment was moved by -L k
+    return out, sh
+
+
+def _trusted_front(curves, winding, L):
+    """A FrontState of ``curves`` (list of (m, 2)) for the acceptance check only (no
+    validation: the total winding of a patch need not vanish)."""
+    from sharpfront.front import FrontState
+
+    pts = np.ascontiguousarray(np.concatenate(curves), dtype=np.float64)
+    off = np.concatenate([[0], np.cumsum([c.shape[0] for c in curves])]).astype(np.int64)
+    w = np.array(winding, np.int64).reshape(-1, 2)
+    return FrontState._trusted(pts, off, L, w, np.arange(len(curves), dtype=np.int64), 0, 0)

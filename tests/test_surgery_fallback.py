@@ -1,0 +1,293 @@
+"""The morphological fallback of the contact surgery (``sharpfront._surgery_boolean``) and the
+checks made before a reconnection is committed (docs/topology.md sections 3 and 11).
+
+The failing class of the third session: jittered polygons at h = d/8, d/4, d/2, loops whose two
+sides are within d nearly everywhere. One ``Topology.apply`` must leave a valid front with no
+contact, the precipitate area kept to 1e-12 relative, and every event logged.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sharpfront.events import EVENT_KINDS, EventLog
+from sharpfront.front import FrontState
+from sharpfront.topology import ContactRefusedError, Topology
+from sharpfront.validity import check_front
+
+D = 1.0
+
+
+def jittered_scene(seed):
+    """The recipe of the stress script's fine phase: ``random_scene`` at h = d/8, d/4, d/2."""
+    import naive_topology as naive
+
+    rng = np.random.default_rng(seed)
+    h = (0.125, 0.25, 0.5)[seed % 3]
+    mo = float(rng.choice([0.0, 0.2, 0.4]))
+    f, _ = naive.random_scene(rng, L=60.0, h=h, d=D, max_overlap=mo)
+    return f, h
+
+
+def total_area(front, circ):
+    return front.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
+
+
+def check_apply(f, h, d=D):
+    """One apply with every criterion of the fine phase; returns (front, circles, log)."""
+    top = Topology(contact_distance=d)
+    log = EventLog()
+    A0 = f.precipitate_area()
+    g, circ = top.apply(f, 0.0, log, spacing=h)
+    probs = check_front(g)
+    assert probs == [], probs[:3]
+    assert not top.needs_surgery(g, h)
+    assert abs(total_area(g, circ) - A0) <= 1e-12 * max(A0, 1.0)
+    ids_before = set(f.ids.tolist())
+    made = set()
+    for kind, par, ch, x, y in zip(log.kind, log.parents, log.children, log.x, log.y):
+        assert kind in EVENT_KINDS
+        assert len(par) >= 1 and (kind == "demote" or len(ch) >= 1)
+        assert all(p in ids_before or p in made for p in par)
+        assert math.isfinite(x) and math.isfinite(y) and 0 <= x < f.L and 0 <= y < f.L
+        if kind != "demote":
+            made.update(ch)
+    alive = set(g.ids.tolist()) | set(circ["ids"].tolist())
+    assert alive <= ids_before | made
+    return g, circ, log
+
+
+def jittered_loop(c, R, h, rng, jitter=0.05, cw=False):
+    n = max(8, int(2 * np.pi * R / h))
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    r = R * (1.0 + jitter * rng.uniform(-1, 1, n))
+    p = np.c_[c[0] + r * np.cos(t), c[1] + r * np.sin(t)]
+    return p[::-1].copy() if cw else p
+
+
+def phases_far_from_fronts(before, after, d, n=1500, seed=0):
+    """Phase (naive winding numbers) before and after at random points farther than 2 d
+    from every curve of both fronts: the surgery may change the phase only near a front."""
+    import naive_topology as naive
+    from shapely.geometry import LineString, Point
+
+    rng = np.random.default_rng(seed)
+    lines = [
+        LineString(np.vstack([c, c[:1]]))
+        for fr in (before, after)
+        for c in map(fr.curve, range(fr.n_curves))
+    ]
+    out = []
+    for x, y in rng.uniform(0.0, before.L, (n, 2)):
+        pt = Point(x, y)
+        if min(ln.distance(pt) for ln in lines) > 2.0 * d:
+            out.append((naive.phase_at(before, x, y), naive.phase_at(after, x, y)))
+    return np.array(out)
+
+
+# ---------------------------------------------------------------------- regressions by class
+# the third-session classes of the recipe, measured on 817f793 (seeds 0-299): invalid front
+# (25, 27, 33), spatial-hash ValueError from segments of hundreds of units (93, 165, 249),
+# refused contact left (0, 4, 18), one apply of 35-74 s CPU (105, 153, 216, 252); 72 was
+# skipped by the recipe; 207, 228, 177 needed the fallback's radius search or loops added
+# to its group (one of them across the periodic boundary)
+@pytest.mark.parametrize(
+    "seed", [25, 27, 33, 93, 165, 249, 0, 4, 18, 105, 153, 216, 252, 72, 207, 228, 177]
+)
+def test_jittered_regression_seeds(seed):
+    """Seeds of every third-session failure class (and a few that exercise the fallback's
+    radius search and group growth): one apply gives a valid front with no contact left, the
+    area to 1e-12 and every event logged."""
+    f, h = jittered_scene(seed)
+    check_apply(f, h)
+
+
+def test_two_jittered_loops_merge_into_one():
+    """Two jittered loops at a gap of 0.5 d (h = d/8): the zones swallow most of both loops,
+    the reconnection refuses, and the fallback merges them into one loop; the phase is the
+    same as before wherever both fronts are farther than 2 d away."""
+    rng = np.random.default_rng(5)
+    h = 0.125
+    a = jittered_loop((20.0, 30.0), 6.0, h, rng)
+    b = jittered_loop((32.8, 30.0), 6.0, h, rng)
+    f = FrontState.from_curves([a, b], 60.0)
+    g, circ, log = check_apply(f, h)
+    assert g.n_curves == 1 and g.signed_areas()[0] > 0
+    assert "merge" in log.kind
+    ph = phases_far_from_fronts(f, g, D)
+    assert ph.shape[0] > 50 and np.array_equal(ph[:, 0], ph[:, 1])
+
+
+def test_holes_in_precipitate_merge():
+    """The inverted scene (two jittered holes in a box-filling precipitate, background 1):
+    the fallback works on the empty region and gives one hole rim, clockwise."""
+    rng = np.random.default_rng(6)
+    h = 0.25
+    a = jittered_loop((20.0, 30.0), 5.0, h, rng, cw=True)
+    b = jittered_loop((30.6, 30.0), 5.0, h, rng, cw=True)
+    f = FrontState.from_curves([a, b], 60.0, background=1)
+    g, circ, log = check_apply(f, h)
+    assert g.n_curves == 1 and g.signed_areas()[0] < 0
+    ph = phases_far_from_fronts(f, g, D)
+    assert ph.shape[0] > 50 and np.array_equal(ph[:, 0], ph[:, 1])
+
+
+def test_resolve_directly_splits_a_thin_neck():
+    """``resolve`` on one loop with a neck 0.5 d wide (a dumbbell, h = d/8): two loops, the
+    signed area exact, each lobe's area close to its share (the neck, width < d, is gone)."""
+    from shapely.geometry import Point, box
+
+    from sharpfront import _spatial
+    from sharpfront import _surgery_boolean as sb
+
+    h = 0.125
+    shape = Point(20, 30).buffer(5.0, 64).union(Point(34, 30).buffer(5.0, 64))
+    shape = shape.union(box(24.0, 29.75, 30.0, 30.25))
+    ring = sb._resample(np.asarray(shape.exterior.coords)[:-1], h)
+    if sb._signed_area(ring) < 0:
+        ring = ring[::-1].copy()
+    f = FrontState.from_curves([ring], 60.0)
+    table = _spatial.segment_table(f)
+    rings, group, info = sb.resolve(f, table, [0], [np.zeros(2)], D, h, 2.0)
+    assert group == [0] and len(rings) == 2
+    areas = [sb._signed_area(p) for p in rings]
+    assert all(a > 0 for a in areas)
+    assert abs(sum(areas) - f.signed_areas()[0]) <= 1e-12 * f.signed_areas()[0]
+    lobe = math.pi * 25.0
+    assert all(abs(a - lobe) < 0.1 * lobe for a in areas)
+
+
+def test_resolve_refuses_wrapping_curves():
+    """A band (winding != 0) is refused with a reason naming the curve id."""
+    from sharpfront import _spatial
+    from sharpfront import _surgery_boolean as sb
+
+    x = np.linspace(0.0, 60.0, 240, endpoint=False)
+    bot = np.c_[x, 20.0 + 0.0 * x]
+    top = np.c_[60.0 - x, 20.6 + 0.0 * x]
+    f = FrontState.from_curves([bot, top], 60.0, winding=np.array([[1, 0], [-1, 0]]), ids=[7, 9])
+    table = _spatial.segment_table(f)
+    with pytest.raises(sb.Refusal, match="curve id 7 wraps"):
+        sb.resolve(f, table, [0, 1], [np.zeros(2), np.zeros(2)], D, 0.25, 2.0)
+
+
+def test_refused_contact_below_quarter_d_raises(monkeypatch):
+    """A contact that neither the move nor the fallback resolves: at a gap below d/4 apply
+    raises ContactRefusedError naming both curve ids and the gap; at a larger gap the front
+    comes back unchanged (the contact is kept for a later check)."""
+    from sharpfront import _surgery_boolean as sb
+
+    def refuse(*a, **k):
+        raise sb.Refusal("refused for the test")
+
+    monkeypatch.setattr(Topology, "_reconnect_move", lambda self, *a, **k: "forced")
+    monkeypatch.setattr(sb, "resolve", refuse)
+    t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    c1 = np.c_[20 + 5 * np.cos(t), 30 + 5 * np.sin(t)]
+    for gap, raises in ((0.1, True), (0.6, False)):
+        c2 = np.c_[30 + gap + 5 * np.cos(t), 30 + 5 * np.sin(t)]
+        f = FrontState.from_curves([c1, c2], 60.0, ids=[11, 12])
+        top = Topology(contact_distance=1.0)
+        if raises:
+            with pytest.raises(ContactRefusedError, match=r"curve ids 11 and 12 .* gap 0\.1"):
+                top.apply(f, 0.0, EventLog(), spacing=0.5)
+        else:
+            g, _ = top.apply(f, 0.0, EventLog(), spacing=0.5)
+            assert np.array_equal(g.points, f.points) and top.needs_surgery(g, 0.5)
+
+
+def test_pieces_cross_only_counts_new_segments():
+    """``_pieces_cross``: a crossing made by a junction edge or a moved marker counts; one
+    between untouched segments (overlapping parents) does not."""
+    from sharpfront.topology import _pieces_cross
+
+    sq = np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float)
+    dense = np.concatenate(
+        [np.linspace(sq[k], sq[(k + 1) % 4], 5, endpoint=False) for k in range(4)]
+    )
+    w = np.zeros(2, np.int64)
+    assert not _pieces_cross([(dense, w, [19, 0])], [dense.copy()], 60.0)
+    bad = dense.copy()
+    bad[7] = [2.0, -1.0]  # segments 6-7 and 7-8 now cross segments 0..3
+    # moved marker 7: its segments are new, so the crossing counts
+    assert _pieces_cross([(bad, w, [19, 0])], [dense], 60.0)
+    # the same crossing between untouched segments away from the junction does not
+    assert not _pieces_cross([(bad, w, [19, 0])], [bad.copy()], 60.0)
+
+
+# ---------------------------------------------------------------------- properties / CI sample
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    h=st.sampled_from([0.125, 0.25, 0.5]),
+    jitter=st.floats(0.02, 0.1),
+    overlap=st.sampled_from([0.0, 0.2, 0.4]),
+    n_max=st.integers(2, 6),
+)
+def test_jittered_fine_scenes_property(seed, h, jitter, overlap, n_max):
+    """Random scenes of jittered polygons only (jitter 2-10 % of the radius, h = d/8 ... d/2,
+    snapped next to each other with overlaps up to 0.4 d, holes, stripes, inverted): one apply
+    gives a valid front, no contact, the area to 1e-12 and every event logged."""
+    import naive_topology as naive
+
+    rng = np.random.default_rng(seed)
+    f, _ = naive.random_scene(
+        rng, L=60.0, h=h, d=D, n_max=n_max, max_overlap=overlap, kinds=("polygon",), jitter=jitter
+    )
+    check_apply(f, h)
+
+
+def test_hundred_fine_scenes_of_the_stress_recipe():
+    """CI sample of the stress script's fine phase: seeds 300-399 of the recipe (the fresh
+    range not used to tune the fallback; ~2 s), every criterion of the phase."""
+    for seed in range(300, 400):
+        f, h = jittered_scene(seed)
+        check_apply(f, h)
+
+
+def test_window_min_distances_against_numpy(rng):
+    """The compiled window minima against the brute-force shapely matrix of
+    ``naive_topology.window_min_distances``: random segments (every pair counts) and two
+    windows of one jittered loop with lifted indices running past its end (neighbours along
+    the loop masked, also once round it)."""
+    import naive_topology as naive
+
+    from sharpfront import _spatial
+    from sharpfront._surgery_kernels import window_min_distances
+
+    A0, B0 = rng.uniform(0, 5, (13, 2)), rng.uniform(0, 5, (9, 2))
+    A1, B1 = A0 + rng.normal(0, 0.5, (13, 2)), B0 + rng.normal(0, 0.5, (9, 2))
+    got = window_min_distances(A0, A1, B0, B1)
+    ref = naive.window_min_distances(A0, A1, B0, B1)
+    for g, r in zip(got, ref):
+        np.testing.assert_allclose(g, r, rtol=1e-12, atol=1e-12)
+    p = jittered_loop((10.0, 10.0), 3.0, 0.25, rng, jitter=0.1)
+    f = FrontState.from_curves([p], 60.0)
+    t = _spatial.segment_table(f)
+    m, P = p.shape[0], float(t["perimeter"][0])
+    for la, lb, K in ((5, 40, 8), (m - 3, m + 20, 16), (2, m // 2, m // 2)):
+        ia, ib = np.arange(la - K, la + K + 1), np.arange(lb - K, lb + K + 1)
+        ka, kb = np.floor_divide(ia, m), np.floor_divide(ib, m)
+        ra, rb = ia - ka * m, ib - kb * m
+        arcs = (
+            t["s0"][ra] + ka * P,
+            t["s1"][ra] + ka * P,
+            t["s0"][rb] + kb * P,
+            t["s1"][rb] + kb * P,
+        )
+        args = (p[ra], t["b"][ra], p[rb], t["b"][rb], arcs, P, 2.0 * D, True)
+        got = window_min_distances(*args)
+        ref = naive.window_min_distances(*args)
+        for g, r in zip(got, ref):
+            assert np.array_equal(np.isinf(g), np.isinf(r))
+            fin = np.isfinite(r)
+            np.testing.assert_allclose(g[fin], r[fin], rtol=1e-12, atol=1e-12)
+        plain = window_min_distances(*args[:4])  # no mask: neighbours along the loop count
+        assert np.all(got[0] >= plain[0])
+        if K == m // 2:  # overlapping windows: the mask removes the zero distances
+            assert np.any(got[0] > plain[0]) and np.all(plain[0] == 0.0)
+    with pytest.raises(ValueError, match="arc_min"):
+        window_min_distances(A0, A1, B0, B1, arc_min=-1.0)
