@@ -1241,12 +1241,18 @@ def _local_check_kernel(
 
 
 # ---------------------------------------------------------------------- public wrappers
-def segment_table(front):
+def segment_table(front, buffers=None):
     """Endpoints, curve index and arc-length interval of every segment of a front.
 
     Parameters
     ----------
     front : FrontState
+    buffers : dict, optional
+        Workspace owned by the caller (start with ``{}``): the arrays are views of buffers
+        kept there (grown by 1.25x when short), so repeated tables of a front of about the same
+        size reuse memory instead of touching fresh pages (at 10^5 markers the first touch of
+        new arrays costs several times the kernel). The views are valid until the next call
+        with the same ``buffers``.
 
     Returns
     -------
@@ -1262,12 +1268,28 @@ def segment_table(front):
     n = off.size - 1
     m = pts.shape[0]
     shift = np.ascontiguousarray(front.L * front.winding, dtype=np.float64).reshape(n, 2)
-    b = np.empty((m, 2))
-    length = np.empty(m)
-    s0 = np.empty(m)
-    s1 = np.empty(m)
-    curve = np.empty(m, np.int64)
-    perimeter = np.zeros(n)
+    if buffers is None:
+        b = np.empty((m, 2))
+        length = np.empty(m)
+        s0 = np.empty(m)
+        s1 = np.empty(m)
+        curve = np.empty(m, np.int64)
+        perimeter = np.zeros(n)
+    else:
+        if buffers.get("m", -1) < m:
+            cap = max(m, int(1.25 * buffers.get("m", 0)))
+            buffers.update(m=cap, b=np.empty((cap, 2)), length=np.empty(cap), s0=np.empty(cap),
+                           s1=np.empty(cap), curve=np.empty(cap, np.int64))  # fmt: skip
+        if buffers.get("n", -1) < n:
+            cap = max(n, int(1.25 * buffers.get("n", 0)))
+            buffers.update(n=cap, perimeter=np.empty(cap))
+        b = buffers["b"][:m]
+        length = buffers["length"][:m]
+        s0 = buffers["s0"][:m]
+        s1 = buffers["s1"][:m]
+        curve = buffers["curve"][:m]
+        perimeter = buffers["perimeter"][:n]
+        perimeter[:] = 0.0
     _segment_table_kernel(pts, off, shift, b, length, s0, s1, curve, perimeter)
     return {
         "a": pts,

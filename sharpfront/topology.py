@@ -218,6 +218,7 @@ class Topology:
         self._escape_prev = {}  # smallest gap per pair of loop ids (hole escapes), last check
         self._escape_out = np.zeros(0)  # the approaching gaps found at the last check
         self._last = None  # the last detection, reused by apply on the same front
+        self._work = {}  # workspace of check_local's tables (views valid until the next)
         self.kept = None  # after apply: input curve of each output curve (-1: new), (n_out,)
         if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)):
             raise TypeError("max_events must be an int >= 1")
@@ -545,12 +546,13 @@ class Topology:
                         np.minimum.at(lim, cb[grp], U[cb[grp]] + sl)
                     prev[key] = gk
         if self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size:
-            # the surgery needs the table of all segments (apply reuses it)
-            self._remember(front, d, _spatial.segment_table(front), None)
+            # the surgery needs the table of all segments (apply reuses it); kept in the
+            # hook's workspace (fresh O(M) arrays at every due check cost more than the table)
+            self._remember(front, d, _spatial.segment_table(front, self._work), None)
             return True
         near = cg < d  # facing pairs only come back
         if np.any(near):
-            table = _spatial.segment_table(front)
+            table = _spatial.segment_table(front, self._work)
             self._remember(front, d, table, (ci[near], cj[near], cs[near], cg[near]))
             return True
         return False
@@ -593,9 +595,17 @@ class Topology:
         return self._escape_out
 
     def _remember(self, front, d, table, pairs):
-        """Keep the last detection (with a copy of the markers) for the next :meth:`apply`."""
+        """Keep the last detection (with a copy of the markers, in the hook's workspace) for
+        the next :meth:`apply`."""
+        m = front.points.shape[0]
+        w = self._work
+        if w.get("pts_m", -1) < m:
+            w["pts_m"] = max(m, int(1.25 * w.get("pts_m", 0)))
+            w["pts"] = np.empty((w["pts_m"], 2))
+        pts = w["pts"][:m]
+        np.copyto(pts, front.points)
         self._last = (
-            front.points.copy(),
+            pts,
             front.offsets.copy(),
             front.winding.copy(),
             d,
