@@ -26,7 +26,10 @@ diagnostics of every auto run: the smallest raw gap between a circle and another
 seen at any check (must stay above the contact distance d = 1) and the number of checks at
 which f had left the range the speed bounds assumed.
 
-Full: 1000 clusters (L ~ 1107) to t = 400. --quick: 300 clusters to t = 300.
+Full: 1000 clusters (L ~ 1107) to t = 400; the speed claims (the issue's >= 10x) use the
+medians of ``TIMING_PAIRS`` alternating polygons/auto runs (one reference run scatters by up to
+2x on a loaded machine), the sweep's ratios that of the one reference. --quick: 300 clusters
+to t = 300 (no speed claims).
 ``HYBRID_PROFILE=1``: also profile one default auto run (cProfile on the thread CPU clock;
 ``profile_auto.txt`` in the output folder). ``HYBRID_SPLIT=1``: also split the thread CPU time
 of one default auto run, one all-polygons run and one ``model="circles"`` run (no coalescence:
@@ -56,6 +59,7 @@ DEFAULT_TOL = 0.2  # ModelSwitcher's default tolerance
 DEFAULT_MARGIN = 1.1  # ModelSwitcher's default margin_factor
 DEFAULT_SAFETY = 0.5  # ModelSwitcher's default safety (check cadence)
 VANISH = __import__("os").environ.get("HYBRID_VANISH", "ode")
+TIMING_PAIRS = 3  # alternating polygons/auto pairs behind the full mode's speed claims
 
 
 def make_scene(n_clusters, seed):
@@ -130,6 +134,34 @@ def run_model(
         "min_circle_gap": sw.min_circle_gap if sw else None,
         "n_f_violations": sw.n_f_violations if sw else None,
     }
+    return out
+
+
+def alternate_timing(params, front, t_end, times, pairs):
+    """``pairs`` runs of polygons and of the default auto, alternating; the ratios of the
+    median CPU (process) and wall times."""
+    t = {"polygons": {"cpu_s": [], "wall_s": []}, "auto": {"cpu_s": [], "wall_s": []}}
+    for _ in range(pairs):
+        for m in ("polygons", "auto"):
+            r = run_model(params, front, m, t_end, times)
+            t[m]["cpu_s"].append(r["cpu_s"])
+            t[m]["wall_s"].append(r["wall_s"])
+    med = {m: {k: float(np.median(v)) for k, v in t[m].items()} for m in t}
+    out = {
+        "pairs": pairs,
+        "runs": t,
+        "median": med,
+        "ratio_cpu": med["polygons"]["cpu_s"] / med["auto"]["cpu_s"],
+        "ratio_wall": med["polygons"]["wall_s"] / med["auto"]["wall_s"],
+    }
+    out["details"] = (
+        f"{pairs} alternating pairs: polygons CPU {np.round(t['polygons']['cpu_s'], 2).tolist()}"
+        f" s, auto CPU {np.round(t['auto']['cpu_s'], 2).tolist()} s; wall "
+        f"{np.round(t['polygons']['wall_s'], 2).tolist()} / "
+        f"{np.round(t['auto']['wall_s'], 2).tolist()} s"
+    )
+    print(f"alternating timing: CPU ratio {out['ratio_cpu']:.2f}, wall ratio "
+          f"{out['ratio_wall']:.2f}; {out['details']}")  # fmt: skip
     return out
 
 
@@ -350,6 +382,9 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
     sruns[DEFAULT_SAFETY] = runs[DEFAULT_TOL]
     aut = runs[DEFAULT_TOL]
     c = aut["cmp"]
+    # the speed claims: polygons and default auto alternating (one reference run scatters by
+    # up to 2x on a loaded machine), medians of TIMING_PAIRS pairs
+    timing = None if quick else alternate_timing(params, front, t_end, times, TIMING_PAIRS)
 
     fig, ax = plt.subplots(2, 2, figsize=(10, 8))
     for r, lab, st in ((ref, "polygons", "k-"), (aut, f"auto (tol {DEFAULT_TOL})", "r--")):
@@ -413,6 +448,7 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                 "margin_factor": DEFAULT_MARGIN,
                 "safety": DEFAULT_SAFETY,
             },
+            "timing_alternating": timing,
         },
     )
     if __import__("os").environ.get("HYBRID_PROFILE") == "1":
@@ -438,11 +474,14 @@ def run(quick: bool, out_dir: Path) -> list[Claim]:
                     figures=figs, details=det),
     ] + ([] if quick else [
         # speed is a benchmark, not a test: the quick mode (run by the test suite) reports the
-        # ratios in the details only; the full run claims the issue's goal
-        Claim.within("wall-time ratio polygons/auto", c["speedup"], 10.0, math.inf,
-                     figures=figs, details=det),
-        Claim.within("CPU-time ratio polygons/auto", c["speedup_cpu"], 10.0, math.inf,
-                     figures=figs, details=det),
+        # ratios in the details only; the full run claims the issue's goal on the medians of
+        # the alternating pairs
+        Claim.within("wall-time ratio polygons/auto (medians, alternating)",
+                     timing["ratio_wall"], 10.0, math.inf, figures=figs,
+                     details=det + "; " + timing["details"]),
+        Claim.within("CPU-time ratio polygons/auto (medians, alternating)",
+                     timing["ratio_cpu"], 10.0, math.inf, figures=figs,
+                     details=det + "; " + timing["details"]),
     ]) + [
         Claim.within("smallest circle gap at any check (contact distance 1)",
                      aut["min_circle_gap"], 1.0, math.inf, details=det),
