@@ -21,7 +21,9 @@ time being the fair single-core figure on a shared, loaded machine):
 
 * **detection study** (:func:`detection_study`; owner: topology): one ``needs_surgery`` call and
   ``close_segment_pairs`` alone on one curve of 10^3 ... 10^6 markers and on 10 ... 10^4
-  clusters, best of 5 CPU times, fitted exponents, ``detection_scaling.json`` / ``.png``.
+  clusters, and one local check of 8 due curves (``Topology.check_local``) next to the third
+  session's path for the same query (segment table + subset query), best of 5 CPU times,
+  fitted exponents, ``detection_scaling.json`` / ``.png``.
   ``BENCH_SCALING_PART=detection`` runs only this part (it then updates the ``detection`` key of
   an existing ``bench_scaling.json`` instead of replacing the file); ``BENCH_SCALING_PART=ensemble``
   likewise runs only the circle-ensemble study.
@@ -49,6 +51,7 @@ from sharpfront import Params, Simulation  # noqa: E402
 from sharpfront.front import FrontState  # noqa: E402
 
 H = 0.5  # marker spacing of every scene here
+LOCAL_Q = 8  # due curves of the timed local check (detection study)
 
 
 def _loop(c, R, m):
@@ -152,13 +155,33 @@ def detection_study(quick: bool, out_dir: Path) -> dict:
             5,
         )
         n = _spatial.grid_size(fr.L, float(tb["length"].max()) + H)
+        # the local (per-curve) check of a few due curves (Topology.check_local, fourth
+        # session: no table of all segments) against the third session's path for the same
+        # query (segment table + subset query of all pairs within R = 3d)
+        Q = np.sort(rng.choice(fr.n_curves, min(LOCAL_Q, fr.n_curves), replace=False))
+        U = np.zeros(fr.n_curves)
+        lim = np.full(fr.n_curves, 10.0)
+        lw, lc = _best(
+            lambda topo=topo, fr=fr, Q=Q, U=U, lim=lim: topo.check_local(fr, H, Q, U, lim.copy()),
+            5,
+        )
+        R = topo.local_radius * H
+
+        def old_path(fr=fr, Q=Q, R=R):
+            t = _spatial.segment_table(fr)
+            _spatial.close_segment_pairs(fr, R, 2 * H, table=t, curves=Q)
+
+        ow, oc = _best(old_path, 5)
         rows.append({"sweep": sweep, "size": size, "markers": fr.n_markers, "L": fr.L,
                      "cells_per_side": n, "table_slots": _spatial.table_slots(n, fr.n_markers),
                      "detect_cpu_s": c, "detect_wall_s": w, "pairs_cpu_s": pc,
-                     "pairs_wall_s": pw})  # fmt: skip
+                     "pairs_wall_s": pw, "local_q": int(Q.size), "local_cpu_s": lc,
+                     "local_wall_s": lw, "local_old_path_cpu_s": oc})  # fmt: skip
         print(f"detection, {sweep} {size:8d} ({fr.n_markers} markers, {n}^2 cells, "
               f"{rows[-1]['table_slots']} slots): needs_surgery {c * 1e3:9.3f} ms, "
-              f"close_segment_pairs {pc * 1e3:9.3f} ms (CPU)", flush=True)  # fmt: skip
+              f"close_segment_pairs {pc * 1e3:9.3f} ms, check_local of {Q.size} curves "
+              f"{lc * 1e3:8.3f} ms (third session's path {oc * 1e3:8.3f} ms) (CPU)",
+              flush=True)  # fmt: skip
     expo = {}
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for sweep, mk in (("markers", "o"), ("clusters", "s")):
@@ -166,7 +189,21 @@ def detection_study(quick: bool, out_dir: Path) -> dict:
         M = [r["markers"] for r in rr]
         expo[f"detect_vs_{sweep}"] = _fit(M, [r["detect_cpu_s"] for r in rr])
         expo[f"pairs_vs_{sweep}"] = _fit(M, [r["pairs_cpu_s"] for r in rr])
+        expo[f"local_vs_{sweep}"] = _fit(M, [r["local_cpu_s"] for r in rr])
         lab = "one curve" if sweep == "markers" else "clusters"
+        if sweep == "clusters":
+            ax.loglog(
+                M,
+                [r["local_cpu_s"] for r in rr],
+                mk + ":",
+                label=f"check_local of {LOCAL_Q} curves (slope {expo['local_vs_clusters']:.2f})",
+            )
+            ax.loglog(
+                M,
+                [r["local_old_path_cpu_s"] for r in rr],
+                "x:",
+                label="same query, third session's path",
+            )
         ax.loglog(
             M,
             [r["detect_cpu_s"] for r in rr],
