@@ -695,14 +695,17 @@ class Topology:
                 # were reconnected or refused): query only from those
                 table = table_now if table_now is not None else _spatial.segment_table(front)
                 table_now = table
-                ci, cj, cs, cd = _spatial.close_segment_pairs(
-                    front,
-                    d,
-                    self.arc_factor * d,
-                    antiparallel_only=True,
-                    table=table,
-                    curves=fresh,
-                )
+                if fresh is not None and self.local_checks:
+                    ci, cj, cs, cd = self._contacts_from(front, fresh, d)
+                else:
+                    ci, cj, cs, cd = _spatial.close_segment_pairs(
+                        front,
+                        d,
+                        self.arc_factor * d,
+                        antiparallel_only=True,
+                        table=table,
+                        curves=fresh,
+                    )
             if ci.size == 0:
                 break
             if refused[0] is not table:
@@ -840,6 +843,28 @@ class Topology:
         return front, circles
 
     # ------------------------------------------------------------------ helpers
+    def _contacts_from(self, front, curves, d):
+        """The contacts (facing segment pairs closer than ``d``) with a segment on one of
+        ``curves`` (sorted indices): ``(i, j, shift, dist)`` as from
+        :func:`sharpfront._spatial.close_segment_pairs` on the whole table restricted to
+        ``curves``, from the compiled local query of the per-curve checks
+        (:func:`sharpfront._spatial.local_check` with radius ``d``, which returns the same
+        pairs and distances, canonical order) instead of a hash of all segments."""
+        from sharpfront import _spatial
+
+        n = front.n_curves
+        Q = np.ascontiguousarray(np.unique(np.asarray(curves, np.int64)))
+        if Q.size == 0:
+            e = np.zeros(0, np.int64)
+            return e, e, np.zeros((0, 2), np.int64), np.zeros(0)
+        U = np.zeros(n)
+        lim = np.full(n, np.inf)  # limits are not kept here (the Simulation's checks follow)
+        (ci, cj, cs, cg, _, _), _, _ = _spatial.local_check(
+            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d
+        )
+        near = cg < d
+        return ci[near], cj[near], cs[near], cg[near]
+
     @staticmethod
     def _assemble(curves, L, background, next_id) -> FrontState:
         if not curves:

@@ -522,3 +522,32 @@ def test_perimeter_total_kernel_against_numpy(rng):
     assert sim.observables()["perimeter"] == pytest.approx(
         float(np.sum(sim.front.perimeters())), rel=1e-13
     )
+
+
+@pytest.mark.parametrize("closure", ["area", "reservoir"])
+def test_loop_meeting_its_periodic_image_becomes_a_band(closure):
+    """A long cluster whose ends face each other across the periodic boundary (gap 0.5 <
+    d = 0.8) merges with its own image into the two rims of a band (windings +-1); the
+    box-area multiple after the change is fixed by the area before it (taken from the
+    pre-surgery arrays only when the front wraps afterwards), so the closure holds to 1e-12."""
+    from sharpfront.topology import Topology
+
+    L = 60.0
+    t = np.linspace(0, 2 * np.pi, 240, endpoint=False)
+    ell = np.c_[30 + 29.75 * np.cos(t), 30 + 6 * np.sin(t)]
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    sim = Simulation(
+        FrontState.from_curves([ell], L),
+        p,
+        closure=closure,
+        spacing=0.8,
+        topology=Topology(),
+        model="polygons",
+    )
+    cons = (lambda s: s.area) if closure == "area" else (lambda s: s.area / L**2 + s.ng)
+    c0 = cons(sim)
+    r = sim.run(5.0)
+    assert r.success and sim.event_log.kind[0] == "wrap"
+    assert sorted(sim.front.winding[:, 0].tolist()) == [-1, 1]
+    assert abs(cons(sim) - c0) <= 1e-12 * abs(c0)
+    assert sim.area == pytest.approx(float(np.sum(sim.front.signed_areas())) % L**2, rel=1e-12)

@@ -663,6 +663,38 @@ def test_vanish_due_subset_matches_the_whole_table(rng):
     assert n_due > 50  # the thresholds were exercised
 
 
+def test_contacts_from_equal_the_full_query(rng):
+    """The re-detection after a contact pass (local checks) takes the contacts from the
+    compiled local query: the same facing pairs, shifts and distances as the hash of all
+    segments restricted to the curves, and the same order once sorted by distance (as the
+    pass sorts them)."""
+    from sharpfront import _spatial
+
+    top = Topology()
+    d = H
+    found = 0
+    for _ in range(6):
+        curves = []
+        for _k in range(12):
+            c = rng.uniform(0.0, L, 2)
+            curves.append(circle(c, rng.uniform(2.0, 9.0)))
+        f = FrontState.from_curves(curves, L)
+        Q = np.sort(rng.choice(f.n_curves, 5, replace=False))
+        tab = _spatial.segment_table(f)
+        ref = _spatial.close_segment_pairs(
+            f, d, top.arc_factor * d, antiparallel_only=True, table=tab, curves=Q
+        )
+        got = top._contacts_from(f, Q, d)
+        key = lambda p: sorted(  # noqa: E731
+            zip(p[0].tolist(), p[1].tolist(), map(tuple, np.asarray(p[2]).tolist()), p[3].tolist())
+        )
+        assert key(got) == key(ref)
+        o1, o2 = np.argsort(ref[3], kind="stable"), np.argsort(got[3], kind="stable")
+        assert np.array_equal(ref[3][o1], got[3][o2])
+        found += got[0].size
+    assert found > 0  # overlapping random circles: contacts were there to find
+
+
 def test_drop_validates_only_new_pieces():
     """Topology._drop with new pieces: a valid result equals the validating constructor's
     front; invalid pieces (too few markers, NaN, a reused id, a winding that does not add up)
