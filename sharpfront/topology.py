@@ -1271,20 +1271,23 @@ def _pieces_cross(pieces, before, L):
 
 
 def _classify_morph(front, consumed, out, L):
-    """Event kind of a morphological resolution of the loops ``consumed`` into ``out``."""
+    """Event kind of a morphological resolution of the loops ``consumed`` into ``out``:
+    ``hole_escape`` when a hole of a cluster group is gone (opened into the plate outside),
+    ``merge`` when there are fewer loops, ``merge_hole`` when a hole was made, ``split`` when
+    there are more loops, else ``other`` (the loops reshaped)."""
     par = [_curve_area(front.curve(c), L * front.winding[c]) for c in consumed]
     ch = [_curve_area(c.p, L * c.w) for c in out]
     npos_p = sum(1 for x in par if x > 0)
     nneg_p = len(par) - npos_p
     npos_c = sum(1 for x in ch if x > 0)
     nneg_c = len(ch) - npos_c
-    if len(par) >= 2 and len(ch) < len(par):
-        if npos_p and nneg_p:
-            return "hole_escape" if nneg_c < nneg_p else "merge"
+    if npos_p and nneg_p and nneg_c < nneg_p and npos_c >= 1:
+        return "hole_escape"
+    if len(ch) < len(par):
         return "merge"
+    if nneg_c > nneg_p and npos_p >= nneg_p:
+        return "merge_hole"
     if len(ch) > len(par):
-        if nneg_c > nneg_p and npos_p >= nneg_p:
-            return "merge_hole"
         return "split"
     return "other"
 
