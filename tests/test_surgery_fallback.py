@@ -291,3 +291,29 @@ def test_window_min_distances_against_numpy(rng):
             assert np.any(got[0] > plain[0]) and np.all(plain[0] == 0.0)
     with pytest.raises(ValueError, match="arc_min"):
         window_min_distances(A0, A1, B0, B1, arc_min=-1.0)
+
+
+def test_refused_contact_that_keeps_approaching_stops_the_run(monkeypatch):
+    """Two growing clusters whose contact is always refused (move and fallback forced to
+    refuse): the run stops with ContactRefusedError once the gap is below d/4, before any
+    crossing reaches the validity checker (``validate=True`` would raise a plain
+    RuntimeError then)."""
+    from sharpfront import Params
+    from sharpfront import _surgery_boolean as sb
+    from sharpfront.simulation import Simulation
+
+    def refuse(*a, **k):
+        raise sb.Refusal("refused for the test")
+
+    monkeypatch.setattr(Topology, "_reconnect_move", lambda self, *a, **k: "forced")
+    monkeypatch.setattr(sb, "resolve", refuse)
+    t = np.linspace(0, 2 * np.pi, 160, endpoint=False)
+    c1 = np.c_[18 + 12 * np.cos(t), 30 + 12 * np.sin(t)]
+    c2 = np.c_[44 + 12 * np.cos(t), 30 + 12 * np.sin(t)]  # gap 2 d, both growing
+    f = FrontState.from_curves([c1, c2], 60.0, ids=[3, 5])
+    p = Params(n_star=0.2, C=0.3125, eps=f.precipitate_area() / 3600 + 0.3, L=60.0)
+    top = Topology(validate=True, contact_distance=1.0)
+    sim = Simulation(f, p, closure="reservoir", spacing=0.5, topology=top, model="polygons")
+    with pytest.raises(ContactRefusedError, match=r"curve ids 3 and 5 .* gap 0\.2"):
+        sim.run(400.0)
+    assert 0.0 < sim.t < 400.0
