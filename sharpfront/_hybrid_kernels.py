@@ -174,39 +174,61 @@ def _boundary_gaps(
     .. math:: g_e = g - w\,(u_q + u_t),
 
     ``u_t`` the target speed of the query's phase. Only targets whose effective gap can be
-    ``<= cut`` are examined (``gap``/``egap`` are ``inf`` when none is). ``inside`` counts
-    targets lying inside the query disc; ``partner`` / ``epartner`` are the indices of the
-    targets with the smallest raw / effective gap (-1 if none). ``m`` x ``m`` cells.
+    ``<= cut`` are examined (centre distance less both extents at most
+    ``cut + w (u_q + u_t)``; ``gap``/``egap`` are ``inf`` when none is): raw gaps and
+    effective gaps ``<= cut`` are exact, larger ones are ``inf`` or some value ``> cut``.
+    ``inside`` counts targets lying inside the query disc; ``partner`` / ``epartner`` are the
+    indices of the targets with the smallest raw / effective gap (-1 if none). ``m`` x ``m``
+    cells; ``cut`` finite (the wrapper passes ``2 L`` for "every pair").
     """
     nt = tx.size
     nq = qx.size
     s = L / m
-    cell = np.empty(nt, np.int64)
+    # every target is entered in the cells its *reach* disc can touch, radius
+    # R_t = te + w max(u_gas, u_prec) (a square of cells around its own), so a query scans only
+    # the cells of its own reach, radius qr + cut + w u_q: a pair whose effective gap can be
+    # <= cut has intersecting reach discs, hence a common cell (a few large or fast targets
+    # fill many cells instead of widening every query's search); ``seen`` visits each target
+    # once per query
+    ax = np.empty(nt, np.int64)
+    cnt = 0
+    for k in range(nt):
+        rk = te[k] + w * max(tgas[k], tprec[k])
+        a = int(math.ceil(rk / s)) if rk < L else m
+        ax[k] = a
+        n1 = m if 2 * a + 1 >= m else 2 * a + 1
+        cnt += n1 * n1
     count = np.zeros(m * m + 1, np.int64)
-    emax = 0.0
-    umax = 0.0
     for k in range(nt):
-        ix = min(int(tx[k] / s), m - 1)
-        iy = min(int(ty[k] / s), m - 1)
-        cell[k] = ix * m + iy
-        count[cell[k] + 1] += 1
-        if te[k] > emax:
-            emax = te[k]
-        if tgas[k] > umax:
-            umax = tgas[k]
-        if tprec[k] > umax:
-            umax = tprec[k]
-    for k in range(m * m):
-        count[k + 1] += count[k]
+        ix0 = min(int(tx[k] / s), m - 1)
+        iy0 = min(int(ty[k] / s), m - 1)
+        a = ax[k]
+        n1 = m if 2 * a + 1 >= m else 2 * a + 1
+        for i in range(n1):
+            ix = i if n1 == m else (ix0 - a + i) % m
+            for j in range(n1):
+                iy = j if n1 == m else (iy0 - a + j) % m
+                count[ix * m + iy + 1] += 1
+    for c in range(m * m):
+        count[c + 1] += count[c]
     fill = count[:-1].copy()
-    order = np.empty(nt, np.int64)
+    order = np.empty(cnt, np.int64)
     for k in range(nt):
-        order[fill[cell[k]]] = k
-        fill[cell[k]] += 1
+        ix0 = min(int(tx[k] / s), m - 1)
+        iy0 = min(int(ty[k] / s), m - 1)
+        a = ax[k]
+        n1 = m if 2 * a + 1 >= m else 2 * a + 1
+        for i in range(n1):
+            ix = i if n1 == m else (ix0 - a + i) % m
+            for j in range(n1):
+                iy = j if n1 == m else (iy0 - a + j) % m
+                c = ix * m + iy
+                order[fill[c]] = k
+                fill[c] += 1
+    seen = np.full(nt, -1, np.int64)
     for q in range(nq):
-        lim = cut + w * (qu[q] + umax)
-        reach = qr[q] + lim + emax
-        ww = int(math.ceil(reach / s))
+        reach = qr[q] + cut + w * qu[q]
+        ww = int(math.ceil(reach / s)) if reach < L else m
         ix0 = min(int(qx[q] / s), m - 1)
         iy0 = min(int(qy[q] / s), m - 1)
         full = 2 * ww + 1 >= m
@@ -223,14 +245,16 @@ def _boundary_gaps(
                 cc = ix * m + iy
                 for p in range(count[cc], count[cc + 1]):
                     k = order[p]
-                    if town[k] == qown[q]:
+                    if seen[k] == q or town[k] == qown[q]:
                         continue
+                    seen[k] = q
+                    ut = tgas[k] if qph[q] == 0 else tprec[k]
                     ddx = tx[k] - qx[q]
                     ddy = ty[k] - qy[q]
                     ddx -= L * math.floor(ddx / L + 0.5)
                     ddy -= L * math.floor(ddy / L + 0.5)
                     d = math.sqrt(ddx * ddx + ddy * ddy)
-                    if d - te[k] - qr[q] > lim:
+                    if d - te[k] - qr[q] > cut + w * (qu[q] + ut):
                         continue
                     if tkind[k] == 0:
                         g = max(d - qr[q] - te[k], abs(qr[q] - te[k]) - d)
@@ -244,7 +268,6 @@ def _boundary_gaps(
                     if g < best:
                         best = g
                         bi = k
-                    ut = tgas[k] if qph[q] == 0 else tprec[k]
                     ge = g - w * (qu[q] + ut)
                     if ge < ebest:
                         ebest = ge

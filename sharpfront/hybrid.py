@@ -303,11 +303,17 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
     partner = np.full(nq, -1, np.int64)
     epartner = np.full(nq, -1, np.int64)
     if nq and tx.size:
-        emax = float(te.max())
-        umax = float(max(tgas.max(), tprec.max())) + float(qu.max())
-        span = 2.0 * emax + (cutv + w * umax if math.isfinite(cutv) else L)
-        m = int(L / span) if span > 0 else 1
-        m = max(1, min(m, int(math.sqrt(tx.size)) + 1, 2048))
+        if math.isfinite(cutv):
+            # cells of about one typical pair reach (the kernel enters large or fast targets
+            # in several cells instead of widening every query's search)
+            reach_t = te + w * np.maximum(tgas, tprec)
+            span = (
+                cutv + float(np.median(qr)) + float(np.median(reach_t)) + w * float(np.median(qu))
+            )
+            m = int(L / span) if span > 0 else 1
+            m = max(1, min(m, 4 * int(math.sqrt(tx.size)) + 1, 2048))
+        else:
+            m = 1
         cut_k = cutv if math.isfinite(cutv) else 2.0 * L
         pidx = np.full(nq, -1, np.int64)
         epidx = np.full(nq, -1, np.int64)
@@ -600,7 +606,8 @@ class ModelSwitcher(Tracker):
         Wall seconds spent in checks.
     min_circle_gap : float
         Smallest raw boundary gap between a circle and any other interface found at a check
-        (before switching). Below the topology's contact distance a contact was missed.
+        (before switching; exact up to the margin, the query's cut — larger values are upper
+        bounds or ``inf``). Below the topology's contact distance a contact was missed.
     n_f_violations : int
         Checks at which :math:`f` had left the range assumed at the previous check.
     full_contact_check : bool
