@@ -183,21 +183,26 @@ def _boundary_gaps(
     """
     nt = tx.size
     nq = qx.size
-    s = L / m
     # every target is entered in the cells its *reach* disc can touch, radius
     # R_t = te + w max(u_gas, u_prec) (a square of cells around its own), so a query scans only
     # the cells of its own reach, radius qr + cut + w u_q: a pair whose effective gap can be
     # <= cut has intersecting reach discs, hence a common cell (a few large or fast targets
     # fill many cells instead of widening every query's search); ``seen`` visits each target
-    # once per query
+    # once per query; the grid is coarsened while the entries exceed 64 per target (a few
+    # targets that reach across the box would otherwise fill every cell)
     ax = np.empty(nt, np.int64)
-    cnt = 0
-    for k in range(nt):
-        rk = te[k] + w * max(tgas[k], tprec[k])
-        a = int(math.ceil(rk / s)) if rk < L else m
-        ax[k] = a
-        n1 = m if 2 * a + 1 >= m else 2 * a + 1
-        cnt += n1 * n1
+    while True:
+        s = L / m
+        cnt = 0
+        for k in range(nt):
+            rk = te[k] + w * max(tgas[k], tprec[k])
+            a = int(math.ceil(rk / s)) if rk < L else m
+            ax[k] = a
+            n1 = m if 2 * a + 1 >= m else 2 * a + 1
+            cnt += n1 * n1
+        if m == 1 or cnt <= 64 * nt + 4 * m * m:
+            break
+        m = max(1, m // 2)
     count = np.zeros(m * m + 1, np.int64)
     for k in range(nt):
         ix0 = min(int(tx[k] / s), m - 1)

@@ -700,3 +700,35 @@ def test_switcher_stops_do_not_force_full_contact_checks(rng, monkeypatch):
     # curves covers every curve by coincidence when only one or two polygons are left (2 here)
     assert full_off <= n_stops + 2
     assert full_on >= full_off + checks_on // 2
+
+
+def test_boundary_gaps_with_targets_reaching_across_the_box(rng):
+    """A few fast targets whose reach (extent + horizon * speed) spans the box among many slow
+    ones: the kernel's grid is coarsened instead of entering them in every cell, and the
+    effective gaps still match the pair-by-pair reference."""
+    L = 60.0
+    cc = rng.uniform(0, L, (300, 2))
+    cr = rng.uniform(0.3, 1.0, 300)
+    curves = [star(rng, rng.uniform(0, L, 2), 6.0, 120, 0.1), star(rng, (30, 30), 4.0, 40, 0.2)]
+    fr = FrontState.from_curves(curves, L)
+    circ = {"centers": cc, "radii": cr, "ids": np.arange(300) + 10, "sign": np.ones(300, int)}
+    cu = np.zeros((300, 2))
+    # curve 0 "reaches" 40 w across the box: its 120 segments would fill all ~20^2 cells each
+    # (48 000 entries against the kernel's limit of 64 per target, ~29 000): coarsened grid
+    pu = np.array([[40.0, 40.0], [0.0, 0.0]])
+    segs_a, segs_b, owner = [], [], []
+    for k, p in enumerate(curves):
+        segs_a += list(p)
+        segs_b += list(np.roll(p, -1, axis=0))
+        owner += [k] * len(p)
+    seg_u = [pu[o] for o in owner]
+    w, cut = 2.0, 1.5
+    g = boundary_gaps(fr, circ, cut=cut, horizon=w, speeds={"circles": cu, "curves": pu})
+    ref = naive.effective_gaps(
+        cc, cr, -1 - np.arange(300), np.zeros(300), np.zeros(300, bool), cc, cr, cu, segs_a,
+        segs_b, owner, seg_u, L, w,
+    )  # fmt: skip
+    close = ref <= cut
+    assert close.sum() > 100  # curve 0 closes on most circles within w
+    np.testing.assert_allclose(g["effective_gap"][close], ref[close], rtol=0, atol=1e-12)
+    assert np.all(g["effective_gap"][~close] > cut)
