@@ -211,8 +211,11 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
         lifted = [front.curve(c) + L * s for c, s in zip(group, shifts)]
         allp = np.concatenate(lifted)
         lo, hi = allp.min(axis=0), allp.max(axis=0)
-        if np.any(hi - lo > L - 4.0 * d):
-            raise Refusal("the loops span the box (patch larger than L - 4d)")
+        # a patch narrower than the box holds every loop once; whether a ring then comes
+        # near a periodic image of itself or of another ring is for the acceptance check on
+        # the torus below (crossings and contacts between images are found there)
+        if np.any(hi - lo > L - d):
+            raise Refusal("the loops span the box (patch wider than L - d)")
         areas = [_signed_area(p) for p in lifted]
         old = float(sum(areas))
         big = int(np.argmax(np.abs(areas)))

@@ -93,9 +93,10 @@ def phases_far_from_fronts(before, after, d, n=1500, seed=0):
 # (25, 27, 33), spatial-hash ValueError from segments of hundreds of units (93, 165, 249),
 # refused contact left (0, 4, 18), one apply of 35-74 s CPU (105, 153, 216, 252); 72 was
 # skipped by the recipe; 207, 228, 177 needed the fallback's radius search or loops added
-# to its group (one of them across the periodic boundary)
+# to its group (one of them across the periodic boundary); 649 and 1075 (a further fresh
+# range) have groups nearly as wide as the box, which a patch bound of L - 4d refused
 @pytest.mark.parametrize(
-    "seed", [25, 27, 33, 93, 165, 249, 0, 4, 18, 105, 153, 216, 252, 72, 207, 228, 177]
+    "seed", [25, 27, 33, 93, 165, 249, 0, 4, 18, 105, 153, 216, 252, 72, 207, 228, 177, 649, 1075]
 )
 def test_jittered_regression_seeds(seed):
     """Seeds of every third-session failure class (and a few that exercise the fallback's
