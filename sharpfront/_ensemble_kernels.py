@@ -17,11 +17,17 @@ supercritical (``g R_v >= 1``) during an R_v-parametrised step.
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from numba import prange
 
-from ._jit import njit
+from ._jit import FASTMATH_REASSOC
+from ._jit import njit as _njit
+
+# These kernels keep ``reassoc`` (see sharpfront._jit): 1.5x faster at 10^6 circles, and a run
+# compiled in the process and one loaded from the cache agree bit for bit (tests/test_reproducible.py).
+njit = partial(_njit, fastmath=FASTMATH_REASSOC)
 
 AREA = 0
 RESERVOIR = 1
