@@ -22,8 +22,16 @@ the *involved closed loops only* by a morphological operation at the contact res
    facing pair closer than :math:`d` (among themselves or with a nearby loop: a nearby closed
    loop within :math:`d` is added to the group and the whole is redone).
 
-Curves that wrap round the torus are not handled (the fallback refuses them and says so in
-the returned reason).
+A group with one curve that wraps round the torus (a band of winding :math:`w \ne 0`, period
+:math:`T = L w`) plus closed loops is handled on the universal cover (:func:`_band_resolve`):
+the band is lifted over three periods into a strip polygon closed far outside the box on its
+precipitate side, the closed loops are placed once per period, the same smoothing is applied,
+and one period of the smoothed rim (from a vertex near the start of the middle lift to its
+translate by :math:`T`) is cut back into a band of winding :math:`w`; closed rings are kept when
+their centroid lies in that period. The offset restores the area inside a window of one period,
+the exact restoration uses the band area formula of :mod:`sharpfront.front`, and the acceptance
+check is the same. Refused: two or more wrapping curves in one group, and a loop meeting its
+own periodic image (a contact of a curve with a lift of itself not along its winding).
 """
 
 from __future__ import annotations
@@ -99,9 +107,17 @@ def _smooth(R, r, precipitate, order):
     return open_p(close_p(R)) if order == "co" else close_p(open_p(R))
 
 
-def _fix_area(R, target, d):
-    """Offset ``R`` by the delta that makes its area ``target`` (secant; a few buffers)."""
-    A = R.area
+def _fix_area(R, target, d, area=None):
+    """Offset ``R`` by the delta that makes its area ``target`` (secant; a few buffers).
+
+    ``area``: callable giving the area that counts (default ``G.area``; a band uses the area
+    inside a window of one period)."""
+    if area is None:
+
+        def area(G):
+            return G.area
+
+    A = area(R)
     if A <= 0.0:
         return R
     P = max(R.length, 1e-300)
@@ -113,7 +129,7 @@ def _fix_area(R, target, d):
     for _ in range(6):
         delta = float(np.clip(delta, -0.45 * d, 0.45 * d))
         G = R.buffer(delta, quad_segs=_QUAD_SEGS) if delta != 0.0 else R
-        f = G.area - target
+        f = area(G) - target
         best = G
         if abs(f) <= 1e-9 * max(target, 1.0) or delta == lo_d:
             break
@@ -147,13 +163,17 @@ def _rings(G, precipitate):
     return out
 
 
-def _resample(p, h):
-    """Ring ``p`` (m, 2) resampled at uniform arc length, spacing close to ``h``."""
-    q = np.vstack([p, p[:1]])
+def _resample(p, h, W=None):
+    """Ring ``p`` (m, 2) resampled at uniform arc length, spacing close to ``h``.
+
+    ``W`` (2,): the period ``L * winding`` of a band (its last segment ends at ``p[0] + W``);
+    None for a closed loop."""
+    W = np.zeros(2) if W is None else np.asarray(W, float)
+    q = np.vstack([p, p[:1] + W])
     seg = np.hypot(*np.diff(q, axis=0).T)
     keep = np.r_[seg > 0]
     if not np.all(keep):
-        q = np.vstack([p[keep], p[keep][:1]])
+        q = np.vstack([p[keep], p[keep][:1] + W])
         seg = np.hypot(*np.diff(q, axis=0).T)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     P = float(s[-1])
@@ -186,7 +206,10 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
     Returns
     -------
     pieces : list of ndarray (m, 2)
-        New closed loops (precipitate on the left), area restored exactly.
+        New curves (precipitate on the left), area restored exactly: closed loops, and at
+        most one band when the group held a wrapping curve.
+    windings : list of ndarray (2,) int64
+        The winding of each piece (zero for the closed loops).
     group : list of int
         The curves they replace (the contact's curves plus any loop added).
     info : str
@@ -194,8 +217,8 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
     Raises
     ------
     Refusal
-        When the contact cannot be resolved this way (a wrapping curve, a patch too large for
-        the box, a result that still crosses or touches, ...).
+        When the contact cannot be resolved this way (two wrapping curves, a loop meeting its
+        own image, a patch too large for the box, a result that still crosses or touches, ...).
     """
     from sharpfront import _spatial
 
@@ -205,32 +228,40 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
     if len(set(group)) != len(group):
         raise Refusal("a loop meeting its own periodic image")
     for _attempt in range(_MAX_GROUP):
-        for c in group:
-            if np.any(front.winding[c] != 0):
-                raise Refusal(f"curve id {int(front.ids[c])} wraps round the box")
-        lifted = [front.curve(c) + L * s for c, s in zip(group, shifts)]
-        allp = np.concatenate(lifted)
-        lo, hi = allp.min(axis=0), allp.max(axis=0)
-        # a patch narrower than the box holds every loop once; whether a ring then comes
-        # near a periodic image of itself or of another ring is for the acceptance check on
-        # the torus below (crossings and contacts between images are found there)
-        if np.any(hi - lo > L - d):
-            raise Refusal("the loops span the box (patch wider than L - d)")
-        areas = [_signed_area(p) for p in lifted]
-        old = float(sum(areas))
-        big = int(np.argmax(np.abs(areas)))
-        outer_pos = areas[big] > 0
-        loops = list(zip(lifted, areas))
-        R = _region(loops, outer_pos)
-        target = abs(old)
-        if R is None or R.is_empty:
-            raise Refusal("empty region")
-        rings, r = _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor)
+        wrapping = [c for c in group if np.any(front.winding[c] != 0)]
+        if len(wrapping) > 1:
+            raise Refusal(
+                "more than one wrapping curve in the group (ids "
+                + ", ".join(str(int(front.ids[c])) for c in wrapping)
+                + ")"
+            )
+        if wrapping:
+            rings, winds, r, lo, hi = _band_resolve(front, group, shifts, d, h, arc_factor)
+        else:
+            lifted = [front.curve(c) + L * s for c, s in zip(group, shifts)]
+            allp = np.concatenate(lifted)
+            lo, hi = allp.min(axis=0), allp.max(axis=0)
+            # a patch narrower than the box holds every loop once; whether a ring then comes
+            # near a periodic image of itself or of another ring is for the acceptance check
+            # on the torus below (crossings and contacts between images are found there)
+            if np.any(hi - lo > L - d):
+                raise Refusal("the loops span the box (patch wider than L - d)")
+            areas = [_signed_area(p) for p in lifted]
+            old = float(sum(areas))
+            big = int(np.argmax(np.abs(areas)))
+            outer_pos = areas[big] > 0
+            loops = list(zip(lifted, areas))
+            R = _region(loops, outer_pos)
+            target = abs(old)
+            if R is None or R.is_empty:
+                raise Refusal("empty region")
+            rings, r = _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor)
+            winds = [np.zeros(2, np.int64) for _ in rings]
         # ---- the acceptance check, on the rings and every loop near them
         c0 = 0.5 * (lo + hi)
         near, near_shift = _nearby(front, table, group, touched, lo - 2 * d, hi + 2 * d, c0)
         curves = rings + [front.curve(c) + L * s for c, s in zip(near, near_shift)]
-        wind = [np.zeros(2, np.int64)] * len(rings) + [front.winding[c] for c in near]
+        wind = list(winds) + [front.winding[c] for c in near]
         tmp = _trusted_front(curves, wind, L)
         tt = _spatial.segment_table(tmp)
         nr = len(rings)
@@ -248,7 +279,7 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
                 if reason
                 else f"morphological r={r / d:.2f}d loops={len(group)}"
             )
-            return rings, group, info
+            return rings, winds, group, info
         # loops of the neighbourhood that the result crosses or touches join the group
         others = set()
         for x, y in zip(np.r_[ca[bad], pa[badc]], np.r_[cb[bad], pb[badc]]):
@@ -397,3 +428,211 @@ def _trusted_front(curves, winding, L):
     off = np.concatenate([[0], np.cumsum([c.shape[0] for c in curves])]).astype(np.int64)
     w = np.array(winding, np.int64).reshape(-1, 2)
     return FrontState._trusted(pts, off, L, w, np.arange(len(curves), dtype=np.int64), 0, 0)
+
+
+def _curve_area(p, W):
+    """Signed area of one curve, ``p`` (m, 2), ``W = L * winding`` (the front.py formula)."""
+    q = np.roll(p, -1, axis=0)
+    q[-1] = p[0] + W
+    return 0.5 * float(
+        np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]) + p[0, 0] * W[1] - p[0, 1] * W[0]
+    )
+
+
+def _band_resolve(front, group, shifts, d, h, arc_factor):
+    r"""The smoothing of a group with one wrapping curve (a band), on the universal cover.
+
+    The band (winding :math:`w`, period :math:`T = L w`, lifted by its shift) is repeated over
+    three periods :math:`P - T, P, P + T`, an open polyline from :math:`p_0 - T` to
+    :math:`p_0 + 2T`, closed on its precipitate side (the left, normal :math:`n`) at a distance
+    of :math:`L` beyond its farthest marker: a strip polygon. The closed loops of the group are
+    placed once in every period (added or subtracted by sign). The strip is smoothed as in
+    :func:`_smooth_rings`; the offset restores the area inside the window of one period
+    :math:`\{x : 0 \le (x - p_0)\cdot\hat T < |T|\}`; the middle period of the rim is cut
+    back into a band (:func:`_band_rings`) and the group's signed area restored exactly.
+
+    Returns ``(rings, windings, r, lo, hi)``: the pieces, their windings, the radius used and
+    the bounding box of the middle lift (for the acceptance check's neighbourhood).
+    """
+    from shapely.geometry import Polygon
+
+    L = front.L
+    wc = [c for c in group if np.any(front.winding[c] != 0)][0]
+    w = np.asarray(front.winding[wc], np.int64)
+    T = L * w.astype(float)
+    nT = float(math.hypot(T[0], T[1]))
+    u = T / nT
+    n = np.array([-u[1], u[0]])  # the precipitate side of the band
+    k = group.index(wc)
+    P = front.curve(wc) + L * shifts[k]
+    loops = [
+        (front.curve(c) + L * s, _signed_area(front.curve(c)))
+        for c, s in zip(group, shifts)
+        if c != wc
+    ]
+    allp = np.concatenate([P] + [p for p, _ in loops])
+    perp = allp @ n
+    # images of the band lie |T| / |w|^2 * ... apart across it: L / |w| for a primitive w
+    if perp.max() - perp.min() > L / float(math.hypot(w[0], w[1])) - d:
+        raise Refusal("the band and its loops span the box across the band")
+    old = _curve_area(P, T) + sum(a for _, a in loops)
+    p0 = P[0]
+    far = perp.max() + L  # the strip's closing line, far outside the box
+    lift = np.concatenate([P - T, P, P + T, (p0 + 2.0 * T)[None, :]])
+    a_far = p0 + 2.0 * T + (far - (p0 + 2.0 * T) @ n) * n
+    b_far = p0 - T + (far - (p0 - T) @ n) * n
+    strip = np.concatenate([lift, a_far[None, :], b_far[None, :]])
+    import shapely
+
+    R = Polygon(strip)
+    if not R.is_valid:
+        R = shapely.make_valid(R)
+        R = shapely.union_all(
+            [g for g in getattr(R, "geoms", [R]) if g.geom_type in ("Polygon", "MultiPolygon")]
+        )
+    for p, a in sorted(loops, key=lambda x: -abs(x[1])):
+        for sk in (-1.0, 0.0, 1.0):
+            poly = Polygon(p + sk * T)
+            if not poly.is_valid:
+                poly = shapely.make_valid(poly)
+            R = R.union(poly) if a > 0 else R.difference(poly)
+    lo_perp = perp.min() - 4.0 * d - L
+    win = Polygon(
+        [
+            p0 + (lo_perp - p0 @ n) * n,
+            p0 + T + (lo_perp - p0 @ n) * n,
+            p0 + T + (far + 4.0 * d - p0 @ n) * n,
+            p0 + (far + 4.0 * d - p0 @ n) * n,
+        ]
+    )
+
+    def area(G):
+        return G.intersection(win).area
+
+    target = area(R)
+    from sharpfront import _spatial
+
+    for fac in _RADII:
+        r = fac * d
+        for order in ("co", "oc"):
+            G = R
+            for _ in range(3):
+                G = _smooth(G, r, True, order)
+                G = _fix_area(G, target, d, area)
+                if G.is_empty:
+                    break
+                got = _band_rings(G, T, u, n, p0, far, d)
+                if got is None:
+                    break
+                band, closed = got
+                rings = [_resample(band, h, T)] + [_resample(p, h) for p in closed]
+                winds = [w.copy()] + [np.zeros(2, np.int64) for _ in closed]
+                _restore_area_w(rings, winds, old, L)
+                tmp = _trusted_front(rings, winds, L)
+                tt = _spatial.segment_table(tmp)
+                if _spatial.crossing_segment_pairs(tmp, tt)[0].size:
+                    continue
+                if _spatial.close_segment_pairs(
+                    tmp, d, arc_factor * d, antiparallel_only=True, table=tt
+                )[0].size:
+                    continue
+                mid = np.concatenate([P] + [p for p, _ in loops])
+                return rings, winds, r, mid.min(axis=0), mid.max(axis=0)
+    raise Refusal("no smoothing radius gives a band free of contacts")
+
+
+def _band_rings(G, T, u, n, p0, far, d):
+    """Cut one period out of the smoothed strip ``G``: ``(band, closed)`` or None.
+
+    ``band`` (m, 2): the rim from the vertex nearest (along the band) to the start ``p0`` of
+    the middle lift up to, not including, its translate by ``T`` (found among the rim's
+    vertices to 1e-9 d; None if absent: the smoothing was not periodic there); ``closed``: the
+    other rings (islands CCW, holes CW) whose centroid lies in that period."""
+    nT = float(math.hypot(T[0], T[1]))
+    geoms = [g for g in getattr(G, "geoms", [G]) if g.geom_type == "Polygon" and not g.is_empty]
+    if not geoms:
+        return None
+    big = max(range(len(geoms)), key=lambda q: geoms[q].area)
+    ext = np.asarray(geoms[big].exterior.coords)[:-1]
+    if _signed_area(ext) < 0:
+        ext = ext[::-1]
+    m = ext.shape[0]
+    # rim vertices: not on the far closing line, not near the strip's ends
+    su = (ext - p0) @ u
+    rim = (ext @ n < far - 4.0 * d) & (su > -0.5 * nT) & (su < 1.5 * nT)
+    if not np.any(rim):
+        return None
+    cand = np.flatnonzero(rim)
+    k0 = int(cand[np.argmin(np.abs(su[cand]) + np.hypot(*(ext[cand] - p0).T) * 1e-3)])
+    x1 = ext[k0] + T
+    dist = np.hypot(*(ext - x1).T)
+    k1 = int(np.argmin(dist))
+    if dist[k1] > 1e-9 * d:
+        return None
+    idx = (k0 + np.arange((k1 - k0) % m)) % m
+    if idx.size < 3:
+        return None
+    band = np.ascontiguousarray(ext[idx])
+    s0 = float((ext[k0] - p0) @ u)
+    closed = []
+    for q, g in enumerate(geoms):
+        rl = ([] if q == big else [(g.exterior, True)]) + [(ri, False) for ri in g.interiors]
+        for ring, is_ext in rl:
+            p = np.asarray(ring.coords)[:-1]
+            if p.shape[0] < 3:
+                continue
+            a = _signed_area(p)
+            if (a > 0) != is_ext:
+                p = p[::-1]
+            c = np.asarray(ring.centroid.coords)[0]
+            t = float((c - p0) @ u) - s0
+            if 0.0 <= t < nT:
+                closed.append(np.ascontiguousarray(p, dtype=np.float64))
+    return band, closed
+
+
+def _restore_area_w(rings, winds, target, L):
+    r"""Move the markers of ``rings`` (list of (m, 2), windings ``winds``; changed in place)
+    so that their signed areas (band formula of :mod:`sharpfront.front`) sum to ``target``
+    exactly: one uniform move of every marker along the unit normal of its chord, by the root
+    of the exact quadratic :math:`a(\alpha) = a_0 + B\alpha + C\alpha^2` (coefficients from
+    :math:`a(\pm 1)`), then the round-off residual through exact single-marker moves
+    (:func:`sharpfront.topology._sequential_moves`)."""
+    from sharpfront.topology import _compensate, _sequential_moves
+
+    Ws = [L * np.asarray(w, float) for w in winds]
+
+    def total(ps):
+        return sum(_curve_area(p, W) for p, W in zip(ps, Ws))
+
+    a0 = total(rings)
+    delta = target - a0
+    if delta == 0.0:
+        return
+    D = []
+    for p, W in zip(rings, Ws):
+        nxt = np.roll(p, -1, axis=0)
+        prv = np.roll(p, 1, axis=0)
+        nxt[-1] = p[0] + W
+        prv[0] = p[-1] - W
+        c = nxt - prv
+        cn = np.hypot(c[:, 0], c[:, 1])
+        cn[cn == 0.0] = np.inf
+        D.append(np.c_[c[:, 1] / cn, -c[:, 0] / cn])
+    ap = total([p + Dq for p, Dq in zip(rings, D)])
+    am = total([p - Dq for p, Dq in zip(rings, D)])
+    B = 0.5 * (ap - am)
+    C = 0.5 * (ap + am) - a0
+    disc = B * B + 4.0 * C * delta
+    pieces = [(p, np.asarray(w, np.int64), [0]) for p, w in zip(rings, winds)]
+    if not (B > 0.0 and disc >= 0.0):
+        _compensate(pieces, delta, 1e300, L)
+        return
+    alpha = 2.0 * delta / (B + math.sqrt(disc))
+    for p, Dq in zip(rings, D):
+        p += alpha * Dq
+    rest = target - total(rings)
+    big = int(np.argmax([p.shape[0] for p in rings]))
+    m = rings[big].shape[0]
+    cand = [(big, int(k), 1.0) for k in np.linspace(0, m - 1, min(m, 4)).astype(int)]
+    _sequential_moves(pieces, cand, rest, L)

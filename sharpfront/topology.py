@@ -976,7 +976,7 @@ class Topology:
         try:
             if a == b and np.any(S != 0):
                 raise sb.Refusal("a loop meeting its own periodic image")
-            rings, consumed, info = sb.resolve(
+            rings, winds, consumed, info = sb.resolve(
                 front, table, group, shifts, d, h, self.arc_factor, touched, reason=reason
             )
         except sb.Refusal as exc:
@@ -985,9 +985,9 @@ class Topology:
             return None
         L = front.L
         out = []
-        for p in rings:
+        for p, w in zip(rings, winds):
             sh = L * np.floor(p[0] / L)
-            out.append(_Curve(p - sh, np.zeros(2, np.int64), -1))
+            out.append(_Curve(p - sh, w, -1))
         kind = _classify_morph(front, consumed, out, L)
         pa0 = front.points[i]
         pb0 = front.points[j] + L * S

@@ -94,9 +94,12 @@ def phases_far_from_fronts(before, after, d, n=1500, seed=0):
 # refused contact left (0, 4, 18), one apply of 35-74 s CPU (105, 153, 216, 252); 72 was
 # skipped by the recipe; 207, 228, 177 needed the fallback's radius search or loops added
 # to its group (one of them across the periodic boundary); 649 and 1075 (a further fresh
-# range) have groups nearly as wide as the box, which a patch bound of L - 4d refused
+# range) have groups nearly as wide as the box, which a patch bound of L - 4d refused; 832
+# (same range) a zigzag self-contact on a wrapping rim, which the fallback refused until the
+# band path (universal cover) was added
 @pytest.mark.parametrize(
-    "seed", [25, 27, 33, 93, 165, 249, 0, 4, 18, 105, 153, 216, 252, 72, 207, 228, 177, 649, 1075]
+    "seed",
+    [25, 27, 33, 93, 165, 249, 0, 4, 18, 105, 153, 216, 252, 72, 207, 228, 177, 649, 1075, 832],
 )
 def test_jittered_regression_seeds(seed):
     """Seeds of every third-session failure class (and a few that exercise the fallback's
@@ -152,8 +155,9 @@ def test_resolve_directly_splits_a_thin_neck():
         ring = ring[::-1].copy()
     f = FrontState.from_curves([ring], 60.0)
     table = _spatial.segment_table(f)
-    rings, group, info = sb.resolve(f, table, [0], [np.zeros(2)], D, h, 2.0)
+    rings, winds, group, info = sb.resolve(f, table, [0], [np.zeros(2)], D, h, 2.0)
     assert group == [0] and len(rings) == 2
+    assert all(np.array_equal(w, [0, 0]) for w in winds)
     areas = [sb._signed_area(p) for p in rings]
     assert all(a > 0 for a in areas)
     assert abs(sum(areas) - f.signed_areas()[0]) <= 1e-12 * f.signed_areas()[0]
@@ -161,8 +165,8 @@ def test_resolve_directly_splits_a_thin_neck():
     assert all(abs(a - lobe) < 0.1 * lobe for a in areas)
 
 
-def test_resolve_refuses_wrapping_curves():
-    """A band (winding != 0) is refused with a reason naming the curve id."""
+def test_resolve_refuses_two_wrapping_curves():
+    """Two bands (winding != 0) in one group are refused with a reason naming their ids."""
     from sharpfront import _spatial
     from sharpfront import _surgery_boolean as sb
 
@@ -171,8 +175,127 @@ def test_resolve_refuses_wrapping_curves():
     top = np.c_[60.0 - x, 20.6 + 0.0 * x]
     f = FrontState.from_curves([bot, top], 60.0, winding=np.array([[1, 0], [-1, 0]]), ids=[7, 9])
     table = _spatial.segment_table(f)
-    with pytest.raises(sb.Refusal, match="curve id 7 wraps"):
+    with pytest.raises(sb.Refusal, match=r"more than one wrapping curve in the group \(ids 7, 9\)"):
         sb.resolve(f, table, [0, 1], [np.zeros(2), np.zeros(2)], D, 0.25, 2.0)
+
+
+def comb_stripe(h, rng, rotate=False, teeth=10, pitch=0.8, height=3.0, L=60.0, jitter=0.01):
+    """A stripe 20 < y < 40 (rims of winding (1, 0) and (-1, 0), ids 3 and 4) whose lower rim
+    carries a comb of ``teeth`` precipitate fingers ``pitch / 2`` wide and ``height`` high at
+    26 < x < 34 (gaps and fingers 0.4 d: a zigzag self-contact of the wrapping rim), markers
+    at spacing ``h`` jittered by ``jitter``; ``rotate``: turned by 90 degrees about the box
+    centre (windings (0, 1) and (0, -1))."""
+    v = [(0.0, 20.0), (26.0, 20.0)]
+    x = 26.0
+    for _ in range(teeth):
+        v += [(x, 20.0 + height), (x + pitch / 2, 20.0 + height)]
+        v += [(x + pitch / 2, 20.0), (x + pitch, 20.0)]
+        x += pitch
+    v = np.array(v + [(L, 20.0)])
+    s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(v, axis=0).T))]
+    n = int(math.ceil(s[-1] / h))
+    t = np.arange(n) * (s[-1] / n)
+    bot = np.c_[np.interp(t, s, v[:, 0]), np.interp(t, s, v[:, 1])]
+    bot += jitter * rng.uniform(-1, 1, bot.shape)
+    xt = np.linspace(0.0, L, int(L / h), endpoint=False)
+    top = np.c_[L - xt, 40.0 + jitter * rng.uniform(-1, 1, xt.size)]
+    w = np.array([[1, 0], [-1, 0]])
+    if rotate:
+        bot, top = (np.c_[L - p[:, 1], p[:, 0]] for p in (bot, top))
+        w = np.array([[0, 1], [0, -1]])
+    return FrontState.from_curves([bot, top], L, winding=w, ids=[3, 4])
+
+
+@pytest.mark.parametrize(
+    "h, rotate, roll", [(0.125, False, False), (0.25, True, False), (0.125, False, True)]
+)
+def test_band_with_zigzag_contact(h, rotate, roll):
+    """A wrapping rim with a zigzag self-contact (a comb of 0.4 d fingers and gaps, h = d/8
+    and d/4; turned by 90 degrees; the band's first marker inside the comb): the move refuses
+    it (junction edge too long) and the fallback resolves it on the universal cover: one
+    apply leaves a valid front with no contact and the area to 1e-12, one morphological
+    event; the comb rim comes back as one band of the same winding, the other rim untouched,
+    and the phase farther than 2 d from both fronts unchanged."""
+    rng = np.random.default_rng(1)
+    f = comb_stripe(h, rng, rotate=rotate)
+    if roll:  # the band's first marker inside the comb (the contact straddles it)
+        p = f.curve(0)
+        k = int(np.argmin(np.abs(p[:, 0] - 30.0) + 10.0 * (p[:, 1] > 20.5)))
+        q = np.vstack([p[k:], p[:k] + [60.0, 0.0]])
+        f = FrontState.from_curves([q, f.curve(1)], 60.0, winding=f.winding, ids=[3, 4])
+    assert check_front(f) == []
+    g, circ, log = check_apply(f, h)
+    assert len(log.kind) == 1 and "morphological" in log.info[0]
+    assert list(log.parents[0]) == [3]
+    assert g.n_curves == 2
+    k4 = int(np.flatnonzero(g.ids == 4)[0])
+    kn = 1 - k4
+    assert np.array_equal(g.curve(k4), f.curve(1))
+    assert np.array_equal(g.winding[kn], f.winding[0])
+    assert g.ids[kn] not in (3, 4)
+    pts = np.random.default_rng(3).uniform(0.0, 60.0, (1500, 2))
+    keep = (stripe_distance(f, pts, rotate) > 2 * D) & (stripe_distance(g, pts, rotate) > 2 * D)
+    before, after = stripe_phase(f, pts[keep], rotate), stripe_phase(g, pts[keep], rotate)
+    assert keep.sum() > 500 and 0 < before.sum() < keep.sum()
+    assert np.array_equal(before, after)
+
+
+def _stripe_lines(front, rotate):
+    """The curves of a stripe front (rotated back when ``rotate``), each lifted by -2 ... 2
+    periods along x: a shapely MultiLineString."""
+    from shapely.geometry import MultiLineString
+
+    L = front.L
+    out = []
+    for c in range(front.n_curves):
+        p = np.vstack([front.curve(c), front.curve(c)[:1] + L * front.winding[c]])
+        if rotate:
+            p = np.c_[p[:, 1], L - p[:, 0]]
+        for k in range(-2, 3):
+            out.append(p + [k * L, 0.0])
+    return MultiLineString([q.tolist() for q in out])
+
+
+def stripe_distance(front, pts, rotate):
+    from shapely.geometry import Point
+
+    ml = _stripe_lines(front, rotate)
+    q = np.c_[pts[:, 1], 60.0 - pts[:, 0]] if rotate else pts
+    return np.array([ml.distance(Point(x, y)) for x, y in q])
+
+
+def stripe_phase(front, pts, rotate):
+    """Phase at ``pts`` of a front of bands along x (rotated back when ``rotate``): parity of
+    the crossings of the vertical segment from (x, 0) to the point (no curve reaches y < 10)."""
+    from shapely.geometry import LineString
+
+    ml = _stripe_lines(front, rotate)
+    q = np.c_[pts[:, 1], 60.0 - pts[:, 0]] if rotate else pts
+    out = []
+    for x, y in q:
+        hit = LineString([(x, 0.0), (x, y)]).intersection(ml)
+        n = 0 if hit.is_empty else len(getattr(hit, "geoms", [hit]))
+        out.append(n % 2)
+    return np.array(out)
+
+
+def test_resolve_band_directly_exact_area():
+    """``resolve`` on the comb rim alone: one band of winding (1, 0), its signed area (band
+    formula of front.py) equal to the old one to 1e-12; the comb's empty fingers (0.4 d gaps
+    on the precipitate side) are closed, so the rim comes back flat: within 0.5 d of y = 20
+    everywhere (the comb reached y = 23)."""
+    from sharpfront import _spatial
+    from sharpfront import _surgery_boolean as sb
+
+    f = comb_stripe(0.125, np.random.default_rng(2))
+    table = _spatial.segment_table(f)
+    rings, winds, group, info = sb.resolve(f, table, [0], [np.zeros(2)], D, 0.125, 2.0)
+    assert group == [0] and len(rings) == 1 and np.array_equal(winds[0], [1, 0])
+    a_old = f.signed_areas()[0]
+    a_new = sb._curve_area(rings[0], 60.0 * np.array([1.0, 0.0]))
+    assert abs(a_new - a_old) <= 1e-12 * abs(a_old)
+    assert np.all(np.abs(rings[0][:, 1] - 20.0) < 0.5 * D)
+    assert np.ptp(rings[0][:, 0]) < 60.0 and rings[0].shape[0] >= 60.0 / 0.125
 
 
 def test_refused_contact_below_quarter_d_raises(monkeypatch):
