@@ -298,6 +298,38 @@ def test_resolve_band_directly_exact_area():
     assert np.ptp(rings[0][:, 0]) < 60.0 and rings[0].shape[0] >= 60.0 / 0.125
 
 
+@pytest.mark.parametrize("cx, hole", [(30.0, False), (0.2, False), (59.0, True)])
+def test_resolve_band_with_a_loop(cx, hole):
+    """``resolve`` on a group of a band and a closed loop 0.45 d from it (a cluster below the
+    stripe, or a hole inside it; centred on the box edge or across it): one band of winding
+    (1, 0), the signed area of the group exact to 1e-12 relative, and the phase farther than
+    2 d from both fronts unchanged (the loop copies of the universal cover are placed once a
+    period; only the middle period's are kept)."""
+    from sharpfront import _spatial
+    from sharpfront import _surgery_boolean as sb
+
+    h = 0.125
+    rng = np.random.default_rng(5)
+    f0 = comb_stripe(h, np.random.default_rng(1), teeth=0)
+    y = 20.0 + 3.45 if hole else 20.0 - 3.45
+    loop = jittered_loop((cx, y), 3.0, h, rng, jitter=0.02, cw=hole)
+    w = np.array([[1, 0], [-1, 0], [0, 0]])
+    f = FrontState.from_curves([f0.curve(0), f0.curve(1), loop], 60.0, winding=w, ids=[3, 4, 5])
+    assert check_front(f) == []
+    table = _spatial.segment_table(f)
+    rings, winds, group, info = sb.resolve(f, table, [0, 2], [np.zeros(2)] * 2, D, h, 2.0)
+    assert sorted(group) == [0, 2] and len(rings) == 1 and np.array_equal(winds[0], [1, 0])
+    old = f.signed_areas()[0] + f.signed_areas()[2]
+    new = sb._curve_area(rings[0], np.array([60.0, 0.0]))
+    assert abs(new - old) <= 1e-12 * abs(old)
+    g = FrontState.from_curves([rings[0], f.curve(1)], 60.0, winding=w[:2])
+    assert check_front(g) == []
+    pts = np.random.default_rng(4).uniform(0.0, 60.0, (1500, 2))
+    keep = (stripe_distance(f, pts, False) > 2 * D) & (stripe_distance(g, pts, False) > 2 * D)
+    assert keep.sum() > 500
+    assert np.array_equal(stripe_phase(f, pts[keep], False), stripe_phase(g, pts[keep], False))
+
+
 def test_refused_contact_below_quarter_d_raises(monkeypatch):
     """A contact that neither the move nor the fallback resolves: at a gap below d/4 apply
     raises ContactRefusedError naming both curve ids and the gap; at a larger gap the front
