@@ -184,7 +184,8 @@ def comb_stripe(h, rng, rotate=False, teeth=10, pitch=0.8, height=3.0, L=60.0, j
     carries a comb of ``teeth`` precipitate fingers ``pitch / 2`` wide and ``height`` high at
     26 < x < 34 (gaps and fingers 0.4 d: a zigzag self-contact of the wrapping rim), markers
     at spacing ``h`` jittered by ``jitter``; ``rotate``: turned by 90 degrees about the box
-    centre (windings (0, 1) and (0, -1))."""
+    centre (windings (0, 1) and (0, -1)), or ``"shear"``: mapped by (x, y) -> (x, y + x), which
+    maps the lattice onto itself (windings (1, 1) and (-1, -1))."""
     v = [(0.0, 20.0), (26.0, 20.0)]
     x = 26.0
     for _ in range(teeth):
@@ -200,18 +201,23 @@ def comb_stripe(h, rng, rotate=False, teeth=10, pitch=0.8, height=3.0, L=60.0, j
     xt = np.linspace(0.0, L, int(L / h), endpoint=False)
     top = np.c_[L - xt, 40.0 + jitter * rng.uniform(-1, 1, xt.size)]
     w = np.array([[1, 0], [-1, 0]])
-    if rotate:
+    if rotate == "shear":
+        bot, top = (np.c_[p[:, 0], p[:, 1] + p[:, 0]] for p in (bot, top))
+        w = np.array([[1, 1], [-1, -1]])
+    elif rotate:
         bot, top = (np.c_[L - p[:, 1], p[:, 0]] for p in (bot, top))
         w = np.array([[0, 1], [0, -1]])
     return FrontState.from_curves([bot, top], L, winding=w, ids=[3, 4])
 
 
 @pytest.mark.parametrize(
-    "h, rotate, roll", [(0.125, False, False), (0.25, True, False), (0.125, False, True)]
+    "h, rotate, roll",
+    [(0.125, False, False), (0.25, True, False), (0.125, False, True), (0.25, "shear", False)],
 )
 def test_band_with_zigzag_contact(h, rotate, roll):
     """A wrapping rim with a zigzag self-contact (a comb of 0.4 d fingers and gaps, h = d/8
-    and d/4; turned by 90 degrees; the band's first marker inside the comb): the move refuses
+    and d/4; turned by 90 degrees; sheared to winding (1, 1); the band's first marker inside
+    the comb): the move refuses
     it (junction edge too long) and the fallback resolves it on the universal cover: one
     apply leaves a valid front with no contact and the area to 1e-12, one morphological
     event; the comb rim comes back as one band of the same winding, the other rim untouched,
@@ -240,6 +246,16 @@ def test_band_with_zigzag_contact(h, rotate, roll):
     assert np.array_equal(before, after)
 
 
+def _unmap(p, rotate, L):
+    """Points ``p`` (m, 2) mapped back to the frame of ``comb_stripe`` before its rotation or
+    shear."""
+    if rotate == "shear":
+        return np.c_[p[:, 0], p[:, 1] - p[:, 0]]
+    if rotate:
+        return np.c_[p[:, 1], L - p[:, 0]]
+    return np.array(p, dtype=float)
+
+
 def _stripe_lines(front, rotate):
     """The curves of a stripe front (rotated back when ``rotate``), each lifted by -2 ... 2
     periods along x: a shapely MultiLineString."""
@@ -249,8 +265,8 @@ def _stripe_lines(front, rotate):
     out = []
     for c in range(front.n_curves):
         p = np.vstack([front.curve(c), front.curve(c)[:1] + L * front.winding[c]])
-        if rotate:
-            p = np.c_[p[:, 1], L - p[:, 0]]
+        p = _unmap(p, rotate, L)
+        p[:, 1] -= L * np.floor(p[0, 1] / L)  # the lift with its first marker at 0 <= y < L
         for k in range(-2, 3):
             out.append(p + [k * L, 0.0])
     return MultiLineString([q.tolist() for q in out])
@@ -260,7 +276,9 @@ def stripe_distance(front, pts, rotate):
     from shapely.geometry import Point
 
     ml = _stripe_lines(front, rotate)
-    q = np.c_[pts[:, 1], 60.0 - pts[:, 0]] if rotate else pts
+    q = _unmap(pts, rotate, 60.0)
+    if rotate == "shear":
+        q[:, 1] %= 60.0  # the phase is L-periodic in y in the unsheared frame too
     return np.array([ml.distance(Point(x, y)) for x, y in q])
 
 
@@ -270,7 +288,9 @@ def stripe_phase(front, pts, rotate):
     from shapely.geometry import LineString
 
     ml = _stripe_lines(front, rotate)
-    q = np.c_[pts[:, 1], 60.0 - pts[:, 0]] if rotate else pts
+    q = _unmap(pts, rotate, 60.0)
+    if rotate == "shear":
+        q[:, 1] %= 60.0  # the phase is L-periodic in y in the unsheared frame too
     out = []
     for x, y in q:
         hit = LineString([(x, 0.0), (x, y)]).intersection(ml)
