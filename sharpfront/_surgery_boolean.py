@@ -241,11 +241,10 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
             lifted = [front.curve(c) + L * s for c, s in zip(group, shifts)]
             allp = np.concatenate(lifted)
             lo, hi = allp.min(axis=0), allp.max(axis=0)
-            # a patch narrower than the box holds every loop once; whether a ring then comes
-            # near a periodic image of itself or of another ring is for the acceptance check
-            # on the torus below (crossings and contacts between images are found there)
-            if np.any(hi - lo > L - d):
-                raise Refusal("the loops span the box (patch wider than L - d)")
+            # the patch may be wider than the box (a loop larger than L - d across, which no
+            # lift of its own meets in the plane): whether a ring then comes near a periodic
+            # image of itself or of another ring is for the acceptance check on the torus
+            # below (crossings and contacts between images are found there, and refuse)
             areas = [_signed_area(p) for p in lifted]
             old = float(sum(areas))
             big = int(np.argmax(np.abs(areas)))
@@ -573,6 +572,8 @@ def _band_rings(G, T, u, n, p0, far, d):
     if idx.size < 3:
         return None
     band = np.ascontiguousarray(ext[idx])
+    if np.any(band @ n >= far - 4.0 * d):  # the cut ran onto the strip's closing line
+        return None
     s0 = float((ext[k0] - p0) @ u)
     closed = []
     for q, g in enumerate(geoms):

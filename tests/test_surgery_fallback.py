@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sharpfront.events import EVENT_KINDS, EventLog
@@ -350,6 +350,33 @@ def test_resolve_band_with_a_loop(cx, hole):
     assert np.array_equal(stripe_phase(f, pts[keep], False), stripe_phase(g, pts[keep], False))
 
 
+@pytest.mark.parametrize("slant", [0.0, 20.0])
+def test_resolve_loop_wider_than_the_box_minus_d(slant):
+    """A capsule 59.5 long in a 60 box (h = d/8): level, its ends are 0.5 d from its own
+    periodic image, which the lift does not see, and the acceptance check on the torus
+    refuses; slanted by 20, no image comes near and it is resolved (area exact)."""
+    from shapely.geometry import LineString
+
+    from sharpfront import _spatial
+    from sharpfront import _surgery_boolean as sb
+
+    shape = LineString([(2.25, 30.0), (57.75, 30.0 + slant)]).buffer(2.0, 32)
+    p = sb._resample(np.asarray(shape.exterior.coords)[:-1], 0.125)
+    if sb._signed_area(p) < 0:
+        p = p[::-1].copy()
+    assert np.ptp(p[:, 0]) > 59.0
+    f = FrontState.from_curves([p], 60.0)
+    table = _spatial.segment_table(f)
+    if slant == 0.0:
+        with pytest.raises(sb.Refusal, match="free of contacts"):
+            sb.resolve(f, table, [0], [np.zeros(2)], D, 0.125, 2.0)
+        return
+    rings, winds, group, info = sb.resolve(f, table, [0], [np.zeros(2)], D, 0.125, 2.0)
+    assert len(rings) == 1 and np.array_equal(winds[0], [0, 0])
+    a0 = f.signed_areas()[0]
+    assert abs(sb._signed_area(rings[0]) - a0) <= 1e-12 * a0
+
+
 def test_refused_contact_below_quarter_d_raises(monkeypatch):
     """A contact that neither the move nor the fallback resolves: at a gap below d/4 apply
     raises ContactRefusedError naming both curve ids and the gap; at a larger gap the front
@@ -395,7 +422,10 @@ def test_pieces_cross_only_counts_new_segments():
 
 
 # ---------------------------------------------------------------------- properties / CI sample
+# the example: a jittered loop wider than L - d across (a long slanted cluster) with a zigzag
+# self-contact, which the patch bound L - d refused (found by this property)
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@example(seed=11789, h=0.25, jitter=0.078125, overlap=0.0, n_max=5)
 @given(
     seed=st.integers(0, 2**31 - 1),
     h=st.sampled_from([0.125, 0.25, 0.5]),
