@@ -295,7 +295,12 @@ def resolve(front, table, group, shifts, d, h, arc_factor, touched=None, reason=
         for z in sorted(others):
             c = int(near[z])
             if np.any(front.winding[c] != 0):
-                raise Refusal(f"curve id {int(front.ids[c])} (wrapping) touches the result")
+                if any(np.any(front.winding[g] != 0) for g in group):
+                    raise Refusal(
+                        f"curve id {int(front.ids[c])} (wrapping) touches the result of a "
+                        "group that holds a wrapping curve already"
+                    )
+                # the loops are lifted next to the band by _band_resolve
             group.append(c)
             shifts.append(np.asarray(near_shift[z], float))
     raise Refusal("group did not converge")
@@ -469,9 +474,34 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
         for c, s in zip(group, shifts)
         if c != wc
     ]
+    if loops:
+        # the loops as a whole are moved by the lattice vector across the band that puts
+        # them nearest to its lift (a band that joined a group of loops was not lifted with
+        # them): e (integer, a e_y - b e_x = 1 for w = (a, b)) steps by L / |w| across it
+        from shapely.geometry import LineString, MultiPoint
+
+        cands = [
+            (ex, ey)
+            for ex in range(-3, 4)
+            for ey in range(-3, 4)
+            if int(w[0]) * ey - int(w[1]) * ex == 1
+        ]
+        if not cands:
+            raise Refusal(f"winding {w.tolist()} of the band is not primitive")
+        e = L * np.array(min(cands, key=lambda v: v[0] ** 2 + v[1] ** 2), float)
+        lp = np.concatenate([p for p, _ in loops])
+        line = LineString(np.concatenate([P - T, P, P + T]))
+        k0 = round(float((np.median(P @ n) - np.median(lp @ n)) / (e @ n)))
+        ks = [k0 - 1, k0, k0 + 1, 0]
+        k = min(ks, key=lambda kk: line.distance(MultiPoint(lp + kk * e)))
+        loops = [(p + k * e, a) for p, a in loops]
+        # and each along the band by a multiple of T into the middle period (its copies at
+        # -T, 0, T then cover that period and both its ends)
+        u0 = float(P[0] @ u)
+        loops = [(p - np.floor((float(np.mean(p @ u)) - u0) / nT) * T, a) for p, a in loops]
     allp = np.concatenate([P] + [p for p, _ in loops])
     perp = allp @ n
-    # images of the band lie |T| / |w|^2 * ... apart across it: L / |w| for a primitive w
+    # images of the band lie L / |w| apart across it (w primitive)
     if perp.max() - perp.min() > L / float(math.hypot(w[0], w[1])) - d:
         raise Refusal("the band and its loops span the box across the band")
     old = _curve_area(P, T) + sum(a for _, a in loops)
@@ -500,8 +530,8 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
         [
             p0 + (lo_perp - p0 @ n) * n,
             p0 + T + (lo_perp - p0 @ n) * n,
-            p0 + T + (far + 4.0 * d - p0 @ n) * n,
-            p0 + (far + 4.0 * d - p0 @ n) * n,
+            p0 + T + (far - 4.0 * d - p0 @ n) * n,
+            p0 + (far - 4.0 * d - p0 @ n) * n,
         ]
     )
 
@@ -526,6 +556,17 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
                 band, closed = got
                 rings = [_resample(band, h, T)] + [_resample(p, h) for p in closed]
                 winds = [w.copy()] + [np.zeros(2, np.int64) for _ in closed]
+                # the offset left the area of one period close to the old one; a defect of
+                # more than 0.02 d per unit length would mean a ring lost or doubled by the cut
+                per = sum(
+                    float(np.sum(np.hypot(*np.diff(np.vstack([p, p[:1] + Wq]), axis=0).T)))
+                    for p, Wq in zip(rings, [T] + [np.zeros(2)] * len(closed))
+                )
+                dA = old - sum(
+                    _curve_area(p, L * np.asarray(wq, float)) for p, wq in zip(rings, winds)
+                )
+                if abs(dA) > 0.02 * d * per:
+                    continue
                 _restore_area_w(rings, winds, old, L)
                 tmp = _trusted_front(rings, winds, L)
                 tt = _spatial.segment_table(tmp)

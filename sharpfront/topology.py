@@ -974,7 +974,10 @@ class Topology:
         S = np.asarray(shift, np.int64)
         group, shifts = ([a], [np.zeros(2)]) if a == b else ([a, b], [np.zeros(2), S])
         try:
-            if a == b and np.any(S != 0):
+            wa = front.winding[a]
+            if a == b and np.any(S != 0) and (S[0] * wa[1] != S[1] * wa[0] or not np.any(wa)):
+                # (a band meeting a lift of itself along its winding is a self-contact on
+                # the universal cover, which the fallback's band path handles)
                 raise sb.Refusal("a loop meeting its own periodic image")
             rings, winds, consumed, info = sb.resolve(
                 front, table, group, shifts, d, h, self.arc_factor, touched, reason=reason

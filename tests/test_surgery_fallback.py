@@ -299,6 +299,41 @@ def stripe_phase(front, pts, rotate):
     return np.array(out)
 
 
+def random_comb_scene(q):
+    """Scene ``q`` of a family of comb stripes (``comb_stripe``: 2-13 teeth, pitch 0.5-1.6 d,
+    height 0.5-6 d, h = d/8 ... d/2, jitter up to 0.08; plain, turned or sheared), half of the
+    plain ones with a jittered loop (a cluster below or a hole above the comb) 0.3-0.9 d off."""
+    rng = np.random.default_rng(10_000 + q)
+    h = float(rng.choice([0.125, 0.25, 0.5]))
+    teeth, pitch = int(rng.integers(2, 14)), float(rng.uniform(0.5, 1.6))
+    height, jit = float(rng.uniform(0.5, 6.0)), float(rng.uniform(0.0, 0.08))
+    rot = [False, True, "shear"][int(rng.integers(0, 3))]
+    f = comb_stripe(h, rng, rotate=rot, teeth=teeth, pitch=pitch, height=height, jitter=jit)
+    curves, w = [f.curve(0), f.curve(1)], [f.winding[0], f.winding[1]]
+    if rot is False and rng.uniform() < 0.5:
+        hole = bool(rng.uniform() < 0.5)
+        gap = rng.uniform(0.3, 0.9)
+        y = 20.0 + height + 2.5 + gap if hole else 20.0 - 2.0 - gap
+        x = 26.0 + rng.uniform(0.0, teeth * pitch)
+        curves.append(jittered_loop((x, y), 2.0, h, rng, jitter=0.03, cw=hole))
+        w.append(np.zeros(2, np.int64))
+    return FrontState.from_curves(curves, 60.0, winding=np.array(w)), h
+
+
+# scenes of the family in which a band meets a lift of itself along its winding (3, 8, 38,
+# 50, 160, 193: the pair's shift S is parallel to w, a self-contact on the universal cover)
+# and in which a band touches the result of a group of closed loops and joins it (69)
+@pytest.mark.parametrize("q", [3, 8, 38, 50, 69, 160, 193])
+def test_random_comb_scenes(q):
+    """Comb stripes of ``random_comb_scene``: one apply gives a valid front, no contact, the
+    area to 1e-12 and every event logged; the windings of the stripe are kept."""
+    f, h = random_comb_scene(q)
+    assert check_front(f) == []
+    g, circ, log = check_apply(f, h)
+    w = sorted(map(tuple, g.winding[np.any(g.winding != 0, axis=1)].tolist()))
+    assert w == sorted(map(tuple, f.winding[:2].tolist()))
+
+
 def test_resolve_band_directly_exact_area():
     """``resolve`` on the comb rim alone: one band of winding (1, 0), its signed area (band
     formula of front.py) equal to the old one to 1e-12; the comb's empty fingers (0.4 d gaps
