@@ -30,8 +30,10 @@ and one period of the smoothed rim (from a vertex near the start of the middle l
 translate by :math:`T`) is cut back into a band of winding :math:`w`; closed rings are kept when
 their centroid lies in that period. The offset restores the area inside a window of one period,
 the exact restoration uses the band area formula of :mod:`sharpfront.front`, and the acceptance
-check is the same. Refused: two or more wrapping curves in one group, and a loop meeting its
-own periodic image (a contact of a curve with a lift of itself not along its winding).
+check is the same. A band that the result of a group of closed loops touches joins the group
+(the loops are then moved next to its lift). Refused: two or more wrapping curves in one group,
+and a loop meeting its own periodic image (a contact of a curve with a lift of itself not along
+its winding).
 """
 
 from __future__ import annotations
@@ -452,7 +454,8 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
     of :math:`L` beyond its farthest marker: a strip polygon. The closed loops of the group are
     placed once in every period (added or subtracted by sign). The strip is smoothed as in
     :func:`_smooth_rings`; the offset restores the area inside the window of one period
-    :math:`\{x : 0 \le (x - p_0)\cdot\hat T < |T|\}`; the middle period of the rim is cut
+    :math:`\{x : 0 \le (x - p_0)\cdot\hat T < |T|\}` (below the closing line by 4 d, so
+    that the line, which the offset moves too, stays outside); the middle period of the rim is cut
     back into a band (:func:`_band_rings`) and the group's signed area restored exactly.
 
     Returns ``(rings, windings, r, lo, hi)``: the pieces, their windings, the radius used and
