@@ -318,8 +318,6 @@ def _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor):
     none of them gives such rings. A gap just below d is bridged by the closing with a thin
     bridge that the opening cuts again, and the offset moves it back: no single radius works
     for every scene, but one of a handful does (docs/topology.md section 11)."""
-    from sharpfront import _spatial
-
     for fac in _RADII:
         r = fac * d
         for order in ("co", "oc"):
@@ -334,13 +332,9 @@ def _smooth_rings(R, outer_pos, target, old, d, h, L, arc_factor):
                     break
                 rings = [_resample(p, h) for p in rings]
                 _restore_area(rings, old, L)
-                tmp = _trusted_front(rings, [np.zeros(2, np.int64)] * len(rings), L)
-                tt = _spatial.segment_table(tmp)
-                if _spatial.crossing_segment_pairs(tmp, tt)[0].size:
-                    continue
-                if _spatial.close_segment_pairs(
-                    tmp, d, arc_factor * d, antiparallel_only=True, table=tt
-                )[0].size:
+                if not _free_of_contacts(
+                    rings, [np.zeros(2, np.int64)] * len(rings), L, d, arc_factor
+                ):
                     continue
                 return rings, r
     raise Refusal("no smoothing radius gives rings free of contacts")
@@ -434,6 +428,19 @@ def _trusted_front(curves, winding, L):
     off = np.concatenate([[0], np.cumsum([c.shape[0] for c in curves])]).astype(np.int64)
     w = np.array(winding, np.int64).reshape(-1, 2)
     return FrontState._trusted(pts, off, L, w, np.arange(len(curves), dtype=np.int64), 0, 0)
+
+
+def _free_of_contacts(rings, winds, L, d, arc_factor):
+    """True when the rings (closed loops or bands of windings ``winds``) cross nowhere and have
+    no facing pair of segments closer than ``d`` (the acceptance test of every smoothing)."""
+    from sharpfront import _spatial
+
+    tmp = _trusted_front(rings, winds, L)
+    tt = _spatial.segment_table(tmp)
+    if _spatial.crossing_segment_pairs(tmp, tt)[0].size:
+        return False
+    pairs = _spatial.close_segment_pairs(tmp, d, arc_factor * d, antiparallel_only=True, table=tt)
+    return pairs[0].size == 0
 
 
 def _curve_area(p, W):
@@ -542,8 +549,6 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
         return G.intersection(win).area
 
     target = area(R)
-    from sharpfront import _spatial
-
     for fac in _RADII:
         r = fac * d
         for order in ("co", "oc"):
@@ -571,13 +576,7 @@ def _band_resolve(front, group, shifts, d, h, arc_factor):
                 if abs(dA) > 0.02 * d * per:
                     continue
                 _restore_area_w(rings, winds, old, L)
-                tmp = _trusted_front(rings, winds, L)
-                tt = _spatial.segment_table(tmp)
-                if _spatial.crossing_segment_pairs(tmp, tt)[0].size:
-                    continue
-                if _spatial.close_segment_pairs(
-                    tmp, d, arc_factor * d, antiparallel_only=True, table=tt
-                )[0].size:
+                if not _free_of_contacts(rings, winds, L, d, arc_factor):
                     continue
                 mid = np.concatenate([P] + [p for p, _ in loops])
                 return rings, winds, r, mid.min(axis=0), mid.max(axis=0)
