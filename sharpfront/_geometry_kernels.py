@@ -6,6 +6,8 @@ All kernels take contiguous float64/int64 arrays: ``points`` (M, 2), ``offsets``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._jit import njit
@@ -37,7 +39,8 @@ def _signed_areas(points, offsets, shift):
 
 @njit
 def _perimeters(points, offsets, shift):
-    """Length of every curve, shape (n,)."""
+    """Length of every curve, shape (n,) (``sqrt`` rather than ``hypot``: ~5x cheaper, and the
+    observables sum it after every event batch)."""
     n = offsets.size - 1
     out = np.empty(n)
     for c in range(n):
@@ -51,7 +54,9 @@ def _perimeters(points, offsets, shift):
             else:
                 qx = points[o0, 0] + shift[c, 0]
                 qy = points[o0, 1] + shift[c, 1]
-            s += np.hypot(qx - points[i, 0], qy - points[i, 1])
+            dx = qx - points[i, 0]
+            dy = qy - points[i, 1]
+            s += math.sqrt(dx * dx + dy * dy)
         out[c] = s
     return out
 

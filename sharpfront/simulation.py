@@ -526,12 +526,11 @@ class Simulation:
 
     def observables(self) -> dict:
         """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``."""
-        from ._bookkeeping_kernels import _perimeter_total
-        from ._geometry_kernels import _signed_areas
+        from ._geometry_kernels import _perimeters, _signed_areas
 
         X, off, sh = self.state.X, self.state.offsets, self.state.shift
         a = _signed_areas(X, off, sh)
-        P = _perimeter_total(X, off, sh)
+        P = float(np.sum(_perimeters(X, off, sh)))
         closed = np.all(self._winding == 0, axis=1)
         r = np.sqrt(np.maximum(self.state.S, 0.0))
         cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])

@@ -497,27 +497,9 @@ def test_due_after_chunk_keeps_curves_by_id():
     assert sim._due_after_chunk(None, 0.5).tolist() == [5]
 
 
-def test_perimeter_total_kernel_against_numpy(rng):
-    """The observables' compiled total perimeter (sqrt, one pass) equals the plain numpy sum
-    of segment lengths (closing segments with the winding shift) to 1e-13, also for wrapping
-    curves and empty fronts; bad input is refused."""
-    import naive_bookkeeping as nb
-
-    from sharpfront._bookkeeping_kernels import perimeter_total
-
-    for _ in range(20):
-        n = int(rng.integers(1, 12))
-        sizes = rng.integers(3, 40, n)
-        off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        pts = rng.uniform(-50.0, 150.0, (int(off[-1]), 2))
-        shift = 100.0 * rng.integers(-1, 2, (n, 2)).astype(np.float64)
-        ref = nb.perimeter_total(pts, off, shift)
-        assert perimeter_total(pts, off, shift) == pytest.approx(ref, rel=1e-13)
-    assert perimeter_total(np.zeros((0, 2)), np.zeros(1, np.int64), np.zeros((0, 2))) == 0.0
-    with pytest.raises(ValueError, match="shift"):
-        perimeter_total(pts, off, shift[:-1])
-    with pytest.raises(ValueError, match="offsets"):
-        perimeter_total(pts, off[:-1], shift)
+def test_observables_perimeter_is_the_curves_total():
+    """The observables' total perimeter is the sum of the front's curve lengths (those are
+    checked against numpy in tests/test_geometry.py)."""
     sim = _coarsening_sim(12, seed=2)
     assert sim.observables()["perimeter"] == pytest.approx(
         float(np.sum(sim.front.perimeters())), rel=1e-13
