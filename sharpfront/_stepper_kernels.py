@@ -52,7 +52,8 @@ O_DISP_DONE = 6  # displacement of the committed steps (also when the last one w
 O_NEAR = 7  # 1 when one more step like the last committed one would exceed the budget
 O_RATE = 8  # the last committed step's displacement per unit time (0 if none)
 O_STRAIN_OK = 9  # 1 when ``strain`` on return is that of the returned X, Xp
-N_OUT = 10
+O_SUMMARY = 10  # 1 when ``carea``, ``cper``, ``cbox`` describe the returned X (a step committed)
+N_OUT = 11
 
 # flags
 F_DONE = 0
@@ -364,6 +365,9 @@ def _run_chunk(
     clim,
     cused,
     cinc,
+    carea,
+    cper,
+    cbox,
 ):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
@@ -384,6 +388,10 @@ def _run_chunk(
     exceed ``clim[c]``; ``cinc[c]`` receives each curve's largest normal marker displacement
     of the last step tried (committed or not); the chunk stops (``F_BUDGET``) when one more
     step like the last would exceed some limit.
+    ``carea``, ``cper`` (n,), ``cbox`` (n, 4): per-curve raw signed area (the closure's
+    quadratic ``ca0 + ca1 f + ca2 f^2``), length and box (xmin, ymin, xmax, ymax) of the
+    unwrapped markers of the last committed step (``out[O_SUMMARY]`` = 1); left as they were
+    when no step is committed.
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -431,6 +439,9 @@ def _run_chunk(
     cflag = np.zeros(n, np.int64)
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
+    tarea = np.empty(n)
+    tper = np.empty(n)
+    tbox = np.empty((n, 4))
     # per-curve step strain and segment ratio of (X, Xp) (the BDF2 switch): from ``strain``
     # (2, n) when the caller passes the values the previous chunk ended with, else computed
     use_in = cfg[C_STRAIN_IN] != 0.0 and strain.shape[1] == n
@@ -453,6 +464,7 @@ def _run_chunk(
     out[O_DISP_DONE] = 0.0
     out[O_NEAR] = 0.0
     out[O_RATE] = 0.0
+    out[O_SUMMARY] = 0.0
     disp_used = 0.0
     for step in range(n_steps):
         if scheme == 1 and n == 0:
@@ -465,6 +477,7 @@ def _run_chunk(
             out[O_STEPS] = step + 1.0
             out[O_F] = f
             out[O_DT_PREV] = dt_prev
+            out[O_SUMMARY] = 1.0
             continue
         omega = dt / dt_prev if dt_prev > 0.0 else 0.0
         use2 = bdf2 and omega > 0.0 and omega <= 2.0
@@ -594,6 +607,10 @@ def _run_chunk(
             smax = 0.0
             dnc = 0.0
             per = 0.0
+            bx0 = np.inf
+            by0 = np.inf
+            bx1 = -np.inf
+            by1 = -np.inf
             for k in range(m):
                 i = o0 + k
                 if k == m - 1:
@@ -610,8 +627,14 @@ def _run_chunk(
                 oy = Xs[j1, 1] + ey - Xs[i, 1]
                 if not (nx_ * ox + ny_ * oy > 0.0):
                     bad = True
-                ddx = U[i, 0] - X[i, 0]
-                ddy = U[i, 1] - X[i, 1]
+                ux_ = U[i, 0]
+                uy_ = U[i, 1]
+                bx0 = min(bx0, ux_)
+                bx1 = max(bx1, ux_)
+                by0 = min(by0, uy_)
+                by1 = max(by1, uy_)
+                ddx = ux_ - X[i, 0]
+                ddy = uy_ - X[i, 1]
                 dd = ddx * ddx + ddy * ddy
                 if dd > dmax:
                     dmax = dd
@@ -640,11 +663,18 @@ def _run_chunk(
             cflag[c] = 0
             if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
                 cflag[c] = F_REMESH
+            ar = ca0[c] + ca1[c] * f + ca2[c] * f * f
+            tarea[c] = ar
+            tper[c] = per
+            tbox[c, 0] = bx0
+            tbox[c, 1] = by0
+            tbox[c, 2] = bx1
+            tbox[c, 3] = by1
             if wx == 0.0 and wy == 0.0:
-                a_c = abs(ca0[c] + ca1[c] * f + ca2[c] * f * f)
-                if a_c < area_min:
+                ar = abs(ar)
+                if ar < area_min:
                     cflag[c] = F_SMALL_LOOP
-                elif a_c < area_round and 4.0 * np.pi * a_c >= roundness * per * per:
+                elif ar < area_round and 4.0 * np.pi * ar >= roundness * per * per:
                     cflag[c] = F_SMALL_LOOP
         if bad or not np.isfinite(dmax):
             out[O_FLAG] = F_UNSTABLE
@@ -682,6 +712,11 @@ def _run_chunk(
             X[i, 1] = U[i, 1]
         for c in range(n):
             has_prev[c] = 1
+            carea[c] = tarea[c]
+            cper[c] = tper[c]
+            for q in range(4):
+                cbox[c, q] = tbox[c, q]
+        out[O_SUMMARY] = 1.0
         strain_ok = True
         for j in range(k_circ):
             if scheme == 1:

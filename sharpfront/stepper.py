@@ -90,6 +90,23 @@ class StepperState:
     chas_prev : ndarray, shape (k,), int64
     dt_prev : float
         The last step taken (0 before the first).
+    summary_ok : bool
+        True when :attr:`curve_area`, :attr:`curve_perimeter` and :attr:`curve_box` describe the
+        current ``X``: set by :meth:`advance` when it commits a step, kept by a call that
+        commits none (``X`` unchanged), False after construction and after :meth:`copy`'s
+        caller replaces ``X``. Valid only as long as nobody writes into ``X`` in place.
+    curve_area : ndarray, shape (n,)
+        Raw signed area of each curve after the last committed step (shoelace incl. the
+        winding term, as ``FrontState.signed_areas``), taken from the exact closure's
+        quadratic :math:`a_c(f) = a_0 + a_1 f + a_2 f^2` in the step's ``f``; it equals the
+        shoelace sum of the returned markers up to rounding (the markers
+        :math:`X + R_0 + f R_1` are rounded once more than the quadratic's coefficients).
+    curve_perimeter : ndarray, shape (n,)
+        Length of each curve (sum of the segment lengths of the returned markers, the closing
+        segment to the first marker plus ``L * winding``; equal to
+        ``_geometry_kernels._perimeters`` up to rounding).
+    curve_box : ndarray, shape (n, 4)
+        ``(xmin, ymin, xmax, ymax)`` of each curve's returned (unwrapped) markers, exact.
     """
 
     def __init__(self, X, offsets, shift, S, csign):
@@ -103,11 +120,19 @@ class StepperState:
         self.csign = np.ascontiguousarray(csign, dtype=np.float64)
         self.chas_prev = np.zeros(self.S.size, np.int64)
         self.dt_prev = 0.0
+        n = self.offsets.size - 1
+        self.summary_ok = False
+        self.curve_area = np.zeros(n)
+        self.curve_perimeter = np.zeros(n)
+        self.curve_box = np.zeros((n, 4))
 
     def copy(self) -> StepperState:
         new = StepperState.__new__(StepperState)
         for k, v in self.__dict__.items():
-            setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
+            if k != "_summary_of":
+                setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
+        if getattr(self, "_summary_of", None) is self.X:
+            new._summary_of = new.X
         return new
 
     def advance(
@@ -294,6 +319,10 @@ class StepperState:
         cinc = np.zeros(clim.shape[0])
         out = np.zeros(K.N_OUT)
         self.vanished_at = np.full(self.S.size, -1.0)
+        carea = np.empty(n)
+        cper = np.empty(n)
+        cbox = np.empty((n, 4))
+        X_in = self.X
         K._run_chunk(
             self.X,
             self.Xp,
@@ -311,7 +340,23 @@ class StepperState:
             clim,
             cused,
             cinc,
+            carea,
+            cper,
+            cbox,
         )
+        if out[K.O_SUMMARY] != 0.0:
+            self.curve_area = carea
+            self.curve_perimeter = cper
+            self.curve_box = cbox
+            self.summary_ok = True
+            self._summary_of = X_in
+        else:
+            # no step committed: X unchanged, the last summary still holds if it was of X
+            self.summary_ok = bool(
+                getattr(self, "summary_ok", False)
+                and getattr(self, "_summary_of", None) is X_in
+                and self.curve_area.shape == (n,)
+            )
         #: per-curve normal displacement of the committed steps (with ``curve_limits``)
         self.curve_used = cused
         #: per-curve normal displacement of the last step tried (with ``curve_limits``)

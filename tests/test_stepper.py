@@ -294,3 +294,47 @@ def test_reused_strain_gives_identical_steps(rng):
     a.advance(0.05, 1, reuse_strain=True, **kw)
     b.advance(0.05, 1, **kw)
     np.testing.assert_array_equal(a.X, b.X)
+
+
+def test_curve_summary_describes_returned_markers(rng):
+    """``curve_area``/``curve_perimeter``/``curve_box`` after a chunk are those of the returned
+    markers (numpy reference), also when the chunk's last step tried was not committed (it
+    stopped on the budget); a call that commits nothing keeps them; a fresh state has none."""
+    import naive_stepper
+
+    L, curves, windings = _scene(rng)
+    fr, st = _state(curves, windings, L, [4.0], [1.0])
+    assert not st.summary_ok
+    target = float(np.sum(fr.signed_areas())) + np.pi * 4.0
+    kw = dict(target=target, lin=0.0, **KW)
+
+    def check(s):
+        a, p, b = naive_stepper.curve_summary(s.X, s.offsets, s.shift)
+        scale = np.abs(s.X).max() * p  # size of the shoelace terms
+        np.testing.assert_allclose(s.curve_area, a, rtol=0, atol=1e-13 * scale.max())
+        np.testing.assert_allclose(s.curve_perimeter, p, rtol=1e-13)
+        np.testing.assert_array_equal(s.curve_box, b)
+
+    steps, flag, *_ = st.advance(0.05, 3, **kw)
+    assert steps == 3 and st.summary_ok
+    check(st)
+    # BDF2 steps, then a budget rejection after some committed steps
+    steps, flag, *_ = st.advance(0.05, 400, budget=0.2, step_max=0.2, **kw)
+    assert flag == Flag.BUDGET and 1 <= steps < 400 and st.summary_ok
+    check(st)
+    # the trial step was not committed, the markers moved only by the committed ones
+    area0 = st.curve_area.copy()
+    steps, flag, *_ = st.advance(0.05, 5, budget=1e-9, step_max=0.3, **kw)
+    assert steps == 0 and st.summary_ok
+    np.testing.assert_array_equal(st.curve_area, area0)
+    check(st)
+    cp = st.copy()
+    assert cp.summary_ok and cp.curve_area is not st.curve_area
+    check(cp)
+    # reservoir closure, one step: area sum + lin f matches the target exactly (the closure)
+    lin = L * L / 0.8
+    st2 = _state(curves, windings, L)[1]
+    steps, flag, f, *_ = st2.advance(0.1, 1, target=target + 5.0, lin=lin, **KW)
+    assert steps == 1 and st2.summary_ok
+    check(st2)
+    assert np.sum(st2.curve_area) + lin * f == pytest.approx(target + 5.0, rel=1e-13)
