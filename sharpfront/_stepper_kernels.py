@@ -72,7 +72,7 @@ def _norm(x, y):
     return np.sqrt(x * x + y * y)
 
 
-@njit
+@njit(inline="always")
 def _turn_angle(sn, cs):
     """atan2(sn, cs) for unit (cs, sn), via tan(phi/2) = sn/(1+cs) and its odd Taylor series
     when |tan(phi/2)| < 0.15 (truncation error < 1e-11 relative), else the library atan."""
@@ -97,19 +97,34 @@ def _turn_angle(sn, cs):
 
 
 @njit
-def _step_strain(P, Q, o0, m, wx, wy):
-    """Largest relative geometric change of one curve between markers ``Q`` (before) and ``P``
-    (after), with ``d = P - Q``: ``max_k max(|d_{k+1} - d_k| / h_k, |d_k| |sin phi_k| / l_k)``
+def _curve_scan(P, Q, Xs, o0, m, wx, wy, full):
+    """One pass over one curve's segments of ``P`` (after) against ``Q`` (before),
+    ``d = P - Q``: the step strain ``max_k max(|d_{k+1} - d_k| / h_k, |d_k| |sin phi_k| / l_k)``
     (segment strain, and displacement over the local radius of curvature ``l_k / phi_k``, both
-    on ``P``); and the max/min segment ratio of ``P``."""
+    on ``P``; evaluated in squares, one square root at the end), the smallest and largest
+    segment length and the length of ``P``. With ``full`` also the step checks: the largest
+    squared displacement ``|d_k|^2``, the largest squared normal displacement
+    ``(d_k x c_k)^2 / |c_k|^2`` (``c_k = Q_{k+1} - Q_{k-1}``, tangential sliding cannot cause
+    contact) and whether some segment of ``P`` points against the same segment of ``Xs``.
+    Returns ``(strain, smin, smax, length, dmax2, dnmax2, bad)``. (One compiled function for
+    the chunk's fused pass and ``_step_strain``: the strain is the same bit for bit.)"""
     smax = 0.0
     smin = np.inf
-    st = 0.0
+    st2 = 0.0
+    per = 0.0
+    dmax2 = 0.0
+    dn2max = 0.0
+    bad = False
     # segment m-1 (closing) first, for the turning angle at marker 0
     e = o0 + m - 1
     ax = P[o0, 0] + wx - P[e, 0]
     ay = P[o0, 1] + wy - P[e, 1]
-    ha = _norm(ax, ay)
+    ha2 = ax * ax + ay * ay
+    ha = np.sqrt(ha2)
+    dx = P[o0, 0] - Q[o0, 0]
+    dy = P[o0, 1] - Q[o0, 1]
+    qpx = Q[e, 0] - wx
+    qpy = Q[e, 1] - wy
     for k in range(m):
         i = o0 + k
         j1 = i + 1 if k < m - 1 else o0
@@ -117,23 +132,51 @@ def _step_strain(P, Q, o0, m, wx, wy):
         ey = 0.0 if k < m - 1 else wy
         bx = P[j1, 0] + ex - P[i, 0]
         by = P[j1, 1] + ey - P[i, 1]
-        hb = _norm(bx, by)
+        hb2 = bx * bx + by * by
+        hb = np.sqrt(hb2)
         smin = min(smin, hb)
         smax = max(smax, hb)
-        dx = P[i, 0] - Q[i, 0]
-        dy = P[i, 1] - Q[i, 1]
-        sx = P[j1, 0] - Q[j1, 0] - dx
-        sy = P[j1, 1] - Q[j1, 1] - dy
-        st = max(st, _norm(sx, sy) / hb)
-        sinphi = abs(ax * by - ay * bx) / (ha * hb)
-        st = max(st, _norm(dx, dy) * sinphi / (0.5 * (ha + hb)))
+        per += hb
+        dx1 = P[j1, 0] - Q[j1, 0]
+        dy1 = P[j1, 1] - Q[j1, 1]
+        sx = dx1 - dx
+        sy = dy1 - dy
+        st2 = max(st2, (sx * sx + sy * sy) / hb2)
+        cr = ax * by - ay * bx
+        ell = 0.5 * (ha + hb)
+        dd = dx * dx + dy * dy
+        st2 = max(st2, dd * (cr * cr) / (ha2 * hb2 * ell * ell))
+        if full:
+            ox = Xs[j1, 0] + ex - Xs[i, 0]
+            oy = Xs[j1, 1] + ey - Xs[i, 1]
+            if not (bx * ox + by * oy > 0.0):
+                bad = True
+            dmax2 = max(dmax2, dd)
+            qnx = Q[j1, 0] + ex
+            qny = Q[j1, 1] + ey
+            cx = qnx - qpx
+            cy = qny - qpy
+            cn = dx * cy - dy * cx
+            dn2max = max(dn2max, cn * cn / (cx * cx + cy * cy))
+            qpx = Q[i, 0]
+            qpy = Q[i, 1]
         ax = bx
         ay = by
         ha = hb
-    return st, smax / smin
+        ha2 = hb2
+        dx = dx1
+        dy = dy1
+    return np.sqrt(st2), smin, smax, per, dmax2, dn2max, bad
 
 
 @njit
+def _step_strain(P, Q, o0, m, wx, wy):
+    """Step strain (see ``_curve_scan``) and max/min segment ratio of one curve."""
+    st, smin, smax, _, _, _, _ = _curve_scan(P, Q, Q, o0, m, wx, wy, False)
+    return st, smax / smin
+
+
+@njit(inline="always")
 def _extrap(X, Xp, o0, m, k, wx, wy, om, Xs):
     """Write X*_k = X_k + om ((X_k - Xp_k) . nu_k) nu_k (normal part only) into Xs."""
     i = o0 + k
@@ -161,26 +204,61 @@ def _extrap(X, Xp, o0, m, k, wx, wy, om, Xs):
     Xs[i, 1] = X[i, 1] + pr * ny
 
 
+#: columns of the per-curve scratch ``scr`` (m, NSCR) of ``_solve_curve``: the four
+#: right-hand sides (2-vectors) of the block elimination, the inverse pivot block, the coupling
+SCR_G = 8
+SCR_C = 11
+NSCR = 12
+
+#: columns of the per-curve workspace ``cw`` (n, NCW) of ``_run_chunk``: area coefficients,
+#: step strain and segment ratio (the BDF2 switch), flag, area, length, box of the trial step
+CW_A0 = 0
+CW_A1 = 1
+CW_A2 = 2
+CW_DISP = 3
+CW_RATIO = 4
+CW_FLAG = 5
+CW_AREA = 6
+CW_PER = 7
+CW_BOX = 8
+NCW = 12
+
+
 @njit
-def _assemble_forward(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, G, cc):
-    """Assemble one curve's system and run the forward block elimination (fused, one pass).
+def _solve_curve(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr):
+    """Assemble and solve one curve's BGN system; returns the area coefficients ``(a0, a1, a2)``
+    of ``X + V0 + f V1``.
 
     The matrix has 2x2 symmetric diagonal blocks and scalar multiples of the identity
-    ``cc[k] = -1/h[k+1/2]`` coupling blocks ``k`` and ``k+1`` (``cc[m-1]`` couples ``m-1`` and
+    ``c[k] = -1/h[k+1/2]`` coupling blocks ``k`` and ``k+1`` (``c[m-1]`` couples ``m-1`` and
     ``0``). The cyclic corner is removed by the Sherman-Morrison-Woodbury splitting
     ``A = T' + u v^T`` with ``u = [gam I; 0; ...; c_end I]``, ``v = [I; 0; ...; (c_end/gam) I]``,
     ``gam = -tr(D_0)/2``, which leaves ``T'`` block-tridiagonal and SPD (its first and last
-    diagonal blocks grow); ``R[:, 0:2]`` hold the two right-hand sides, ``R[:, 2:4]`` the two
-    columns of ``u``. Rows are built on the fly. Returns ``(gam, c_end)`` for the Woodbury step.
+    diagonal blocks grow). One forward pass assembles the rows on the fly and eliminates for
+    four right-hand sides (base, ``f``-coefficient, the two columns of ``u``) into the
+    per-curve scratch ``scr`` (m, NSCR) (cache-resident: a curve has tens to hundreds of
+    markers); the back substitution runs there too; the Woodbury-corrected base and
+    ``f``-coefficient displacements go to ``V[o0:o0+m]`` = (V0x, V0y, V1x, V1y), with the
+    area coefficients in the same pass. ``Xs`` receives the extrapolated markers X*.
+    Divisions: one reciprocal per segment length, one per pivot block, one each for the
+    extrapolation, the turning-angle factor and the metric weight.
     """
     o1 = o0 + m
     dtp = dt / aa
+    ba = bb / aa
     wrap = wx != 0.0 or wy != 0.0
     _extrap(X, Xp, o0, m, 0, wx, wy, om, Xs)
     _extrap(X, Xp, o0, m, m - 1, wx, wy, om, Xs)
     hm = _norm(Xs[o0, 0] + wx - Xs[o1 - 1, 0], Xs[o0, 1] + wy - Xs[o1 - 1, 1])
-    c_end = -1.0 / hm
+    ihm = 1.0 / hm
+    c_end = -ihm
+    # unit vector of the segment before marker 0 (the closing one), then of each previous
+    tbx = (Xs[o0, 0] + wx - Xs[o1 - 1, 0]) * ihm
+    tby = (Xs[o0, 1] + wy - Xs[o1 - 1, 1]) * ihm
     gam = 1.0
+    g0 = 0.0
+    g1 = 0.0
+    g2 = 0.0
     for k in range(m):
         i = o0 + k
         if k + 1 < m - 1:
@@ -205,110 +283,153 @@ def _assemble_forward(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, 
             qys = Xs[i + 1, 1]
             qx = X[i + 1, 0]
             qy = X[i + 1, 1]
-        h = _norm(qxs - Xs[i, 0], qys - Xs[i, 1])
-        cc[i] = -1.0 / h
+        xi = X[i, 0]
+        yi = X[i, 1]
+        xsi = Xs[i, 0]
+        ysi = Xs[i, 1]
+        h = _norm(qxs - xsi, qys - ysi)
+        ih = 1.0 / h
         nx = 0.5 * (qys - pys)
         ny = -0.5 * (qxs - pxs)
         ell = 0.5 * (hm + h)
+        de = dtp * ell
+        tax = tbx
+        tay = tby
+        tbx = (qxs - xsi) * ih
+        tby = (qys - ysi) * ih
         g_ = 1.0
+        w = 0.0
         if turn:
-            # gamma = K_BGN / K_turn on X* (turning-angle-consistent curvature)
-            tax = (Xs[i, 0] - pxs) / hm
-            tay = (Xs[i, 1] - pys) / hm
-            tbx = (qxs - Xs[i, 0]) / h
-            tby = (qys - Xs[i, 1]) / h
+            # gamma = K_BGN / K_turn on X* (turning-angle-consistent curvature); one division
+            # for gamma and the metric weight w = gamma / (dtp ell)
             phi = _turn_angle(tax * tby - tay * tbx, tax * tbx + tay * tby)
             if abs(phi) > 1e-6:
-                kb = -(nx * (tbx - tax) + ny * (tby - tay)) / (nx * nx + ny * ny)
-                g_ = kb * ell / phi
+                npf = (nx * nx + ny * ny) * phi
+                rr = 1.0 / (npf * de)
+                g_ = -(nx * (tbx - tax) + ny * (tby - tay)) * ell * de * rr
                 if not (g_ > 0.5):
                     g_ = 0.5
+                    w = 0.5 / de
                 elif g_ > 2.0:
                     g_ = 2.0
-        w = g_ / (dtp * ell)
-        lap = 1.0 / hm + 1.0 / h
+                    w = 2.0 / de
+                else:
+                    w = g_ * npf * rr
+            else:
+                w = 1.0 / de
+        else:
+            w = 1.0 / de
+        lap = ihm + ih
         a = lap + w * nx * nx
         b = w * nx * ny
         d = lap + w * ny * ny
         if wrap and alpha > 0.0:
-            nn = nx * nx + ny * ny
-            ta = alpha * ell / dtp / nn
+            ta = alpha * ell / (dtp * (nx * nx + ny * ny))
             a += ta * ny * ny
             b -= ta * nx * ny
             d += ta * nx * nx
-        Dx = (qx - X[i, 0]) / h - (X[i, 0] - px) / hm
-        Dy = (qy - X[i, 1]) / h - (X[i, 1] - py) / hm
-        g = 0.0
+        Dx = (qx - xi) * ih - (xi - px) * ihm
+        Dy = (qy - yi) * ih - (yi - py) * ihm
+        gw = 0.0
         if bb != 0.0:
-            g = (bb / aa) * (nx * (X[i, 0] - Xp[i, 0]) + ny * (X[i, 1] - Xp[i, 1]))
-        R[i, 0, 0] = Dx + nx * g * w
-        R[i, 0, 1] = Dy + ny * g * w
-        R[i, 1, 0] = g_ * nx
-        R[i, 1, 1] = g_ * ny
-        R[i, 2, 0] = 0.0
-        R[i, 2, 1] = 0.0
-        R[i, 3, 0] = 0.0
-        R[i, 3, 1] = 0.0
+            gw = ba * (nx * (xi - Xp[i, 0]) + ny * (yi - Xp[i, 1])) * w
+        r0x = Dx + nx * gw
+        r0y = Dy + ny * gw
+        r1x = g_ * nx
+        r1y = g_ * ny
+        r2x = 0.0
+        r2y = 0.0
+        r3x = 0.0
+        r3y = 0.0
         if k == 0:
             gam = -(a + d) * 0.5
-            R[i, 2, 0] = gam
-            R[i, 3, 1] = gam
+            r2x = gam
+            r3y = gam
             a -= gam
             d -= gam
         if k == m - 1:
-            R[i, 2, 0] += c_end
-            R[i, 3, 1] += c_end
+            r2x += c_end
+            r3y += c_end
             a -= c_end * c_end / gam
             d -= c_end * c_end / gam
         if k > 0:
-            cp = cc[i - 1]
+            cp = scr[k - 1, SCR_C]
             c2 = cp * cp
-            a -= c2 * G[i - 1, 0]
-            b -= c2 * G[i - 1, 1]
-            d -= c2 * G[i - 1, 2]
-            for q in range(4):
-                yx = R[i - 1, q, 0]
-                yy = R[i - 1, q, 1]
-                R[i, q, 0] -= cp * (G[i - 1, 0] * yx + G[i - 1, 1] * yy)
-                R[i, q, 1] -= cp * (G[i - 1, 1] * yx + G[i - 1, 2] * yy)
-        det = a * d - b * b
-        G[i, 0] = d / det
-        G[i, 1] = -b / det
-        G[i, 2] = a / det
+            a -= c2 * g0
+            b -= c2 * g1
+            d -= c2 * g2
+            cg0 = cp * g0
+            cg1 = cp * g1
+            cg2 = cp * g2
+            yx = scr[k - 1, 0]
+            yy = scr[k - 1, 1]
+            r0x -= cg0 * yx + cg1 * yy
+            r0y -= cg1 * yx + cg2 * yy
+            yx = scr[k - 1, 2]
+            yy = scr[k - 1, 3]
+            r1x -= cg0 * yx + cg1 * yy
+            r1y -= cg1 * yx + cg2 * yy
+            yx = scr[k - 1, 4]
+            yy = scr[k - 1, 5]
+            r2x -= cg0 * yx + cg1 * yy
+            r2y -= cg1 * yx + cg2 * yy
+            yx = scr[k - 1, 6]
+            yy = scr[k - 1, 7]
+            r3x -= cg0 * yx + cg1 * yy
+            r3y -= cg1 * yx + cg2 * yy
+        idet = 1.0 / (a * d - b * b)
+        g0 = d * idet
+        g1 = -b * idet
+        g2 = a * idet
+        scr[k, 0] = r0x
+        scr[k, 1] = r0y
+        scr[k, 2] = r1x
+        scr[k, 3] = r1y
+        scr[k, 4] = r2x
+        scr[k, 5] = r2y
+        scr[k, 6] = r3x
+        scr[k, 7] = r3y
+        scr[k, SCR_G] = g0
+        scr[k, SCR_G + 1] = g1
+        scr[k, SCR_G + 2] = g2
+        scr[k, SCR_C] = -ih
         hm = h
-    return gam, c_end
-
-
-@njit
-def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
-    """Back substitution, Woodbury correction and the area coefficients of ``X + R0 + f R1``
-    (fused). On exit ``R[:, 0]`` is dX_base and ``R[:, 1]`` dX_f. Returns ``(a0, a1, a2)``."""
-    o1 = o0 + m
+        ihm = ih
+    # back substitution (in the scratch)
     for k in range(m - 1, -1, -1):
-        i = o0 + k
-        for q in range(4):
-            rx = R[i, q, 0]
-            ry = R[i, q, 1]
-            if k < m - 1:
-                rx -= cc[i] * R[i + 1, q, 0]
-                ry -= cc[i] * R[i + 1, q, 1]
-            R[i, q, 0] = G[i, 0] * rx + G[i, 1] * ry
-            R[i, q, 1] = G[i, 1] * rx + G[i, 2] * ry
+        g0 = scr[k, SCR_G]
+        g1 = scr[k, SCR_G + 1]
+        g2 = scr[k, SCR_G + 2]
+        if k < m - 1:
+            c = scr[k, SCR_C]
+            for q in range(4):
+                rx = scr[k, 2 * q] - c * scr[k + 1, 2 * q]
+                ry = scr[k, 2 * q + 1] - c * scr[k + 1, 2 * q + 1]
+                scr[k, 2 * q] = g0 * rx + g1 * ry
+                scr[k, 2 * q + 1] = g1 * rx + g2 * ry
+        else:
+            for q in range(4):
+                rx = scr[k, 2 * q]
+                ry = scr[k, 2 * q + 1]
+                scr[k, 2 * q] = g0 * rx + g1 * ry
+                scr[k, 2 * q + 1] = g1 * rx + g2 * ry
+    # Woodbury: the 2x2 capacitance system
     s = c_end / gam
-    e = o1 - 1
-    h00 = 1.0 + R[o0, 2, 0] + s * R[e, 2, 0]
-    h10 = R[o0, 2, 1] + s * R[e, 2, 1]
-    h01 = R[o0, 3, 0] + s * R[e, 3, 0]
-    h11 = 1.0 + R[o0, 3, 1] + s * R[e, 3, 1]
-    det = h00 * h11 - h01 * h10
-    v0x = R[o0, 0, 0] + s * R[e, 0, 0]
-    v0y = R[o0, 0, 1] + s * R[e, 0, 1]
-    w0x = (h11 * v0x - h01 * v0y) / det
-    w0y = (-h10 * v0x + h00 * v0y) / det
-    v1x = R[o0, 1, 0] + s * R[e, 1, 0]
-    v1y = R[o0, 1, 1] + s * R[e, 1, 1]
-    w1x = (h11 * v1x - h01 * v1y) / det
-    w1y = (-h10 * v1x + h00 * v1y) / det
+    e = m - 1
+    h00 = 1.0 + scr[0, 4] + s * scr[e, 4]
+    h10 = scr[0, 5] + s * scr[e, 5]
+    h01 = scr[0, 6] + s * scr[e, 6]
+    h11 = 1.0 + scr[0, 7] + s * scr[e, 7]
+    idet = 1.0 / (h00 * h11 - h01 * h10)
+    v0x = scr[0, 0] + s * scr[e, 0]
+    v0y = scr[0, 1] + s * scr[e, 1]
+    w0x = (h11 * v0x - h01 * v0y) * idet
+    w0y = (-h10 * v0x + h00 * v0y) * idet
+    v1x = scr[0, 2] + s * scr[e, 2]
+    v1y = scr[0, 3] + s * scr[e, 3]
+    w1x = (h11 * v1x - h01 * v1y) * idet
+    w1y = (-h10 * v1x + h00 * v1y) * idet
+    # corrected displacements into V, and the area coefficients of X + V0 + f V1
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
@@ -316,29 +437,40 @@ def _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end):
     puy = 0.0
     pvx = 0.0
     pvy = 0.0
+    ux0 = 0.0
+    uy0 = 0.0
+    vx0 = 0.0
+    vy0 = 0.0
     for k in range(m):
         i = o0 + k
-        R[i, 0, 0] -= R[i, 2, 0] * w0x + R[i, 3, 0] * w0y
-        R[i, 0, 1] -= R[i, 2, 1] * w0x + R[i, 3, 1] * w0y
-        R[i, 1, 0] -= R[i, 2, 0] * w1x + R[i, 3, 0] * w1y
-        R[i, 1, 1] -= R[i, 2, 1] * w1x + R[i, 3, 1] * w1y
-        ux = X[i, 0] + R[i, 0, 0]
-        uy = X[i, 1] + R[i, 0, 1]
-        vx = R[i, 1, 0]
-        vy = R[i, 1, 1]
+        r2x = scr[k, 4]
+        r2y = scr[k, 5]
+        r3x = scr[k, 6]
+        r3y = scr[k, 7]
+        d0x = scr[k, 0] - (r2x * w0x + r3x * w0y)
+        d0y = scr[k, 1] - (r2y * w0x + r3y * w0y)
+        vx = scr[k, 2] - (r2x * w1x + r3x * w1y)
+        vy = scr[k, 3] - (r2y * w1x + r3y * w1y)
+        V[i, 0] = d0x
+        V[i, 1] = d0y
+        V[i, 2] = vx
+        V[i, 3] = vy
+        ux = X[i, 0] + d0x
+        uy = X[i, 1] + d0y
         if k > 0:
             s0 += pux * uy - puy * ux
             s1 += pux * vy - puy * vx + pvx * uy - pvy * ux
             s2 += pvx * vy - pvy * vx
+        else:
+            ux0 = ux
+            uy0 = uy
+            vx0 = vx
+            vy0 = vy
         pux = ux
         puy = uy
         pvx = vx
         pvy = vy
     # closing segment (last -> first + W) and the winding term
-    ux0 = X[o0, 0] + R[o0, 0, 0]
-    uy0 = X[o0, 1] + R[o0, 0, 1]
-    vx0 = R[o0, 1, 0]
-    vy0 = R[o0, 1, 1]
     s0 += pux * (uy0 + wy) - puy * (ux0 + wx)
     s1 += pux * vy0 - puy * vx0 + pvx * (uy0 + wy) - pvy * (ux0 + wx)
     s2 += pvx * vy0 - pvy * vx0
@@ -368,6 +500,11 @@ def _run_chunk(
     carea,
     cper,
     cbox,
+    W,
+    V,
+    Xs,
+    scr,
+    cw,
 ):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
@@ -392,6 +529,10 @@ def _run_chunk(
     quadratic ``ca0 + ca1 f + ca2 f^2``), length and box (xmin, ymin, xmax, ymax) of the
     unwrapped markers of the last committed step (``out[O_SUMMARY]`` = 1); left as they were
     when no step is committed.
+    Workspaces (contents ignored, reused across calls by ``StepperState``): ``W``, ``Xs``
+    (>= M, 2) the trial markers and X*, ``V`` (>= M, 4) the corrected displacements,
+    ``scr`` (>= max curve size, NSCR) the per-curve elimination scratch, ``cw`` (>= n, NCW)
+    per-curve values.
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -426,34 +567,21 @@ def _run_chunk(
     Snew = np.empty(k_circ)
     tvv = np.empty(k_circ)
 
-    Xs = np.empty((M, 2))
-    U = np.empty((M, 2))
-    R = np.empty((M, 4, 2))
-    G = np.empty((M, 3))
-    cc = np.empty(M)
-    ca0 = np.empty(n)
-    ca1 = np.empty(n)
-    ca2 = np.empty(n)
-    cdisp = np.empty(n)
-    cratio = np.empty(n)
-    cflag = np.zeros(n, np.int64)
+    U = W
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
-    tarea = np.empty(n)
-    tper = np.empty(n)
-    tbox = np.empty((n, 4))
     # per-curve step strain and segment ratio of (X, Xp) (the BDF2 switch): from ``strain``
     # (2, n) when the caller passes the values the previous chunk ended with, else computed
     use_in = cfg[C_STRAIN_IN] != 0.0 and strain.shape[1] == n
     for c in range(n):
         if use_in:
-            cdisp[c] = strain[0, c]
-            cratio[c] = strain[1, c]
+            cw[c, CW_DISP] = strain[0, c]
+            cw[c, CW_RATIO] = strain[1, c]
         else:
-            cdisp[c], cratio[c] = _step_strain(
+            cw[c, CW_DISP], cw[c, CW_RATIO] = _step_strain(
                 X, Xp, offsets[c], offsets[c + 1] - offsets[c], shift[c, 0], shift[c, 1]
             )
-    strain_ok = True  # cdisp/cratio are those of the current X, Xp
+    strain_ok = True  # the strain columns of cw are those of the current X, Xp
 
     out[O_STEPS] = 0.0
     out[O_FLAG] = F_DONE
@@ -496,7 +624,10 @@ def _run_chunk(
             # displacement / radius of curvature below x_safe) and the markers are nearly
             # equidistributed (max/min segment <= q_safe)
             second = (
-                use2 and has_prev[c] != 0 and omega * cdisp[c] <= x_safe and cratio[c] <= q_safe
+                use2
+                and has_prev[c] != 0
+                and omega * cw[c, CW_DISP] <= x_safe
+                and cw[c, CW_RATIO] <= q_safe
             )
             if second:
                 aa = a_c
@@ -506,19 +637,18 @@ def _run_chunk(
                 aa = 1.0
                 bb = 0.0
                 om = 0.0
-            gam, c_end = _assemble_forward(
-                X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, R, G, cc
+            cw[c, CW_A0], cw[c, CW_A1], cw[c, CW_A2] = _solve_curve(
+                X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr
             )
-            ca0[c], ca1[c], ca2[c] = _back_woodbury_area(X, o0, m, wx, wy, R, G, cc, gam, c_end)
 
         # ------------------------------------------------------------ signed circles
         q0 = -target
         q1 = lin
         q2 = 0.0
         for c in range(n):
-            q0 += ca0[c]
-            q1 += ca1[c]
-            q2 += ca2[c]
+            q0 += cw[c, CW_A0]
+            q1 += cw[c, CW_A1]
+            q2 += cw[c, CW_A2]
         q0p = q0
         q1p = q1
         n_alive = 0
@@ -592,90 +722,57 @@ def _run_chunk(
             out[O_FLAG] = F_CIRCLE_VANISH
             break
         dmax = 0.0
-        dnmax = 0.0
-        strain_ok = False  # cdisp/cratio now describe the trial step U
+        dnmax2 = 0.0
+        strain_ok = False  # the strain columns of cw now describe the trial step U
         for c in range(n):
             o0 = offsets[c]
             o1 = offsets[c + 1]
             m = o1 - o0
             wx = shift[c, 0]
             wy = shift[c, 1]
-            for i in range(o0, o1):
-                U[i, 0] = X[i, 0] + R[i, 0, 0] + f * R[i, 1, 0]
-                U[i, 1] = X[i, 1] + R[i, 0, 1] + f * R[i, 1, 1]
-            smin = np.inf
-            smax = 0.0
-            dnc = 0.0
-            per = 0.0
             bx0 = np.inf
             by0 = np.inf
             bx1 = -np.inf
             by1 = -np.inf
-            for k in range(m):
-                i = o0 + k
-                if k == m - 1:
-                    j1 = o0
-                    ex = wx
-                    ey = wy
-                else:
-                    j1 = i + 1
-                    ex = 0.0
-                    ey = 0.0
-                nx_ = U[j1, 0] + ex - U[i, 0]
-                ny_ = U[j1, 1] + ey - U[i, 1]
-                ox = Xs[j1, 0] + ex - Xs[i, 0]
-                oy = Xs[j1, 1] + ey - Xs[i, 1]
-                if not (nx_ * ox + ny_ * oy > 0.0):
-                    bad = True
-                ux_ = U[i, 0]
-                uy_ = U[i, 1]
+            for i in range(o0, o1):
+                ux_ = X[i, 0] + V[i, 0] + f * V[i, 2]
+                uy_ = X[i, 1] + V[i, 1] + f * V[i, 3]
+                U[i, 0] = ux_
+                U[i, 1] = uy_
                 bx0 = min(bx0, ux_)
                 bx1 = max(bx1, ux_)
                 by0 = min(by0, uy_)
                 by1 = max(by1, uy_)
-                ddx = ux_ - X[i, 0]
-                ddy = uy_ - X[i, 1]
-                dd = ddx * ddx + ddy * ddy
-                if dd > dmax:
-                    dmax = dd
-                if check_far:
-                    # normal part of the displacement (tangential sliding cannot cause contact)
-                    if k == 0:
-                        px = X[o1 - 1, 0] - wx
-                        py = X[o1 - 1, 1] - wy
-                    else:
-                        px = X[i - 1, 0]
-                        py = X[i - 1, 1]
-                    cx = X[j1, 0] + ex - px
-                    cy = X[j1, 1] + ey - py
-                    dn = abs(ddx * cy - ddy * cx) / np.sqrt(cx * cx + cy * cy)
-                    if dn > dnmax:
-                        dnmax = dn
-                    if dn > dnc:
-                        dnc = dn
-                hh = np.sqrt(nx_ * nx_ + ny_ * ny_)
-                smin = min(smin, hh)
-                smax = max(smax, hh)
-                per += hh
+            st_, smin, smax, per, dmc, dnc2, badc = _curve_scan(U, X, Xs, o0, m, wx, wy, True)
+            if badc:
+                bad = True
+            if not (dmc <= dmax):  # (NaN propagates)
+                dmax = dmc
+            if not check_far:
+                dnc2 = 0.0
+            if dnc2 > dnmax2:
+                dnmax2 = dnc2
             if local:
-                cinc[c] = dnc
-            cdisp[c], cratio[c] = _step_strain(U, X, o0, m, wx, wy)
-            cflag[c] = 0
+                cinc[c] = np.sqrt(dnc2)
+            cw[c, CW_DISP] = st_
+            cw[c, CW_RATIO] = smax / smin
+            cw[c, CW_FLAG] = 0.0
             if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
-                cflag[c] = F_REMESH
-            ar = ca0[c] + ca1[c] * f + ca2[c] * f * f
-            tarea[c] = ar
-            tper[c] = per
-            tbox[c, 0] = bx0
-            tbox[c, 1] = by0
-            tbox[c, 2] = bx1
-            tbox[c, 3] = by1
+                cw[c, CW_FLAG] = F_REMESH
+            ar = cw[c, CW_A0] + cw[c, CW_A1] * f + cw[c, CW_A2] * f * f
+            cw[c, CW_AREA] = ar
+            cw[c, CW_PER] = per
+            cw[c, CW_BOX] = bx0
+            cw[c, CW_BOX + 1] = by0
+            cw[c, CW_BOX + 2] = bx1
+            cw[c, CW_BOX + 3] = by1
             if wx == 0.0 and wy == 0.0:
                 ar = abs(ar)
                 if ar < area_min:
-                    cflag[c] = F_SMALL_LOOP
+                    cw[c, CW_FLAG] = F_SMALL_LOOP
                 elif ar < area_round and 4.0 * np.pi * ar >= roundness * per * per:
-                    cflag[c] = F_SMALL_LOOP
+                    cw[c, CW_FLAG] = F_SMALL_LOOP
+        dnmax = np.sqrt(dnmax2)
         if bad or not np.isfinite(dmax):
             out[O_FLAG] = F_UNSTABLE
             break
@@ -712,10 +809,10 @@ def _run_chunk(
             X[i, 1] = U[i, 1]
         for c in range(n):
             has_prev[c] = 1
-            carea[c] = tarea[c]
-            cper[c] = tper[c]
+            carea[c] = cw[c, CW_AREA]
+            cper[c] = cw[c, CW_PER]
             for q in range(4):
-                cbox[c, q] = tbox[c, q]
+                cbox[c, q] = cw[c, CW_BOX + q]
         out[O_SUMMARY] = 1.0
         strain_ok = True
         for j in range(k_circ):
@@ -750,13 +847,13 @@ def _run_chunk(
         # remesh and small-loop flags of the committed state (small loops first)
         flag = F_DONE
         for c in range(n):
-            if cflag[c] == F_SMALL_LOOP:
+            if cw[c, CW_FLAG] == F_SMALL_LOOP:
                 flag = F_SMALL_LOOP
                 out[O_CURVE] = c
                 break
         if flag == F_DONE:
             for c in range(n):
-                if cflag[c] == F_REMESH:
+                if cw[c, CW_FLAG] == F_REMESH:
                     flag = F_REMESH
                     out[O_CURVE] = c
                     break
@@ -768,8 +865,8 @@ def _run_chunk(
             break
     if strain.shape[1] == n:
         for c in range(n):
-            strain[0, c] = cdisp[c]
-            strain[1, c] = cratio[c]
+            strain[0, c] = cw[c, CW_DISP]
+            strain[1, c] = cw[c, CW_RATIO]
     out[O_STRAIN_OK] = 1.0 if strain_ok else 0.0
 
 

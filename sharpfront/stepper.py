@@ -126,10 +126,48 @@ class StepperState:
         self.curve_perimeter = np.zeros(n)
         self.curve_box = np.zeros((n, 4))
 
+    def adopt_workspace(self, other: StepperState) -> None:
+        """Take over ``other``'s compiled-step workspaces (scratch arrays, grown as needed),
+        so that a state built to replace ``other`` (e.g. after a topology event) does not
+        allocate and first-touch fresh memory on its first :meth:`advance`. ``other`` keeps
+        working but allocates anew on its next :meth:`advance`; results do not depend on it.
+        """
+        ws = getattr(other, "_ws", None)
+        if ws is not None and other is not self:
+            self._ws = ws
+            other._ws = None
+
+    def _workspace(self, M: int, n: int):
+        """Scratch arrays of the compiled step for ``M`` markers and ``n`` curves, reused
+        across calls and grown geometrically (never shared between states)."""
+        from . import _stepper_kernels as K
+
+        mm = getattr(self, "_mmax", None)
+        if mm is None or mm[0] is not self.offsets:
+            mx = int(np.max(np.diff(self.offsets))) if n else 0
+            mm = (self.offsets, mx)
+            self._mmax = mm
+        mmax = mm[1]
+        ws = getattr(self, "_ws", None)
+        if ws is None:
+            ws = (np.empty((0, 2)), np.empty((0, 4)), np.empty((0, 2)),
+                  np.empty((0, K.NSCR)), np.empty((0, K.NCW)))  # fmt: skip
+        W, V, Xs, scr, cw = ws
+        if W.shape[0] < M:
+            cap = max(M, int(1.25 * W.shape[0]))
+            W, V, Xs = np.empty((cap, 2)), np.empty((cap, 4)), np.empty((cap, 2))
+        if scr.shape[0] < mmax:
+            scr = np.empty((max(mmax, int(1.5 * scr.shape[0]), 64), K.NSCR))
+        if cw.shape[0] < n:
+            cw = np.empty((max(n, int(1.25 * cw.shape[0])), K.NCW))
+        ws = (W, V, Xs, scr, cw)
+        self._ws = ws
+        return ws
+
     def copy(self) -> StepperState:
         new = StepperState.__new__(StepperState)
         for k, v in self.__dict__.items():
-            if k != "_summary_of":
+            if k not in ("_summary_of", "_ws", "_mmax"):
                 setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
         if getattr(self, "_summary_of", None) is self.X:
             new._summary_of = new.X
@@ -343,6 +381,7 @@ class StepperState:
             carea,
             cper,
             cbox,
+            *self._workspace(self.X.shape[0], n),
         )
         if out[K.O_SUMMARY] != 0.0:
             self.curve_area = carea
