@@ -31,6 +31,7 @@ EVENT_KINDS = (
     "initial_merge",  # overlapping initial clusters merged before the run
     "other",
 )
+_KIND_SET = frozenset(EVENT_KINDS)
 
 
 @dataclass
@@ -56,12 +57,12 @@ class EventLog:
         info: str = "",
     ) -> None:
         """Record one event."""
-        if kind not in EVENT_KINDS:
+        if not isinstance(kind, str) or kind not in _KIND_SET:
             raise ValueError(f"kind = {kind!r}; allowed values: {', '.join(EVENT_KINDS)}")
         self.time.append(float(time))
         self.kind.append(kind)
-        self.parents.append(tuple(int(i) for i in parents))
-        self.children.append(tuple(int(i) for i in children))
+        self.parents.append(tuple(map(int, parents)))
+        self.children.append(tuple(map(int, children)))
         self.x.append(float(x))
         self.y.append(float(y))
         self.info.append(str(info))

@@ -365,34 +365,64 @@ class Simulation:
             self._f = self._initial_f()
 
     # ------------------------------------------------------------------ state plumbing
-    def _set_front(self, front: FrontState, keep_prev=None):
+    def _set_front(self, front: FrontState, keep_prev=None, owned=False, prev=None):
+        """Replace the stepper state by ``front`` (circles and step history carried over).
+
+        ``keep_prev`` (n_new,) int64: for each new curve the old curve it is unchanged from
+        (-1: new), whose previous step (BDF2 history) and strain are kept. ``owned``: the
+        caller hands over ``front.points`` (C-contiguous float64, referenced by nothing it
+        keeps), so it becomes the state's ``X`` without an O(M) copy. ``prev`` (M, 2): the
+        previous markers of every curve (owned too; ``has_prev`` is then the caller's to set).
+        """
         from .stepper import StepperState
 
         old = getattr(self, "state", None)
         shift = front.L * front.winding.astype(np.float64)
-        st = StepperState(front.points, front.offsets, shift, np.zeros(0), np.zeros(0))
+        X = front.points
+        if owned and X.dtype == np.float64 and X.ndim == 2 and X.flags.c_contiguous:
+            # no copies: the state takes the caller's arrays (O(n) construction)
+            st = StepperState(np.zeros((0, 2)), front.offsets, shift, np.zeros(0), np.zeros(0))
+            st.X = X
+            st.Xp = prev if prev is not None else None
+        else:
+            st = StepperState(X, front.offsets, shift, np.zeros(0), np.zeros(0))
+            if prev is not None:
+                st.Xp = prev
+        c = None
+        if old is not None and keep_prev is not None and st.Xp is None:
+            keep_prev = np.asarray(keep_prev, np.int64)
+            c = np.flatnonzero(keep_prev >= 0)
+            if c.size:
+                # kept curves' previous markers from the old state, new curves' = their X
+                # (as a copy of X overwritten at the kept curves; no O(M) copy first)
+                from .remesh import _gather_curves
+
+                Xp = np.empty_like(st.X)
+                if _gather_curves(Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
+                    raise RuntimeError("keep_prev maps curves of different sizes")
+                made = np.flatnonzero(keep_prev < 0)
+                if made.size:
+                    own = np.full(keep_prev.size, -1, np.int64)
+                    own[made] = made
+                    _gather_curves(Xp, st.offsets, st.X, st.offsets, own)
+                st.Xp = Xp
+        if st.Xp is None:
+            st.Xp = st.X.copy()
         if old is not None:
             st.S, st.Sp, st.csign, st.chas_prev = old.S, old.Sp, old.csign, old.chas_prev
             st.dt_prev = old.dt_prev
-            if keep_prev is not None:
+            if c is not None and c.size:
                 # keep history of curves that did not change (mapping new curve -> old curve)
-                keep_prev = np.asarray(keep_prev, np.int64)
-                c = np.flatnonzero(keep_prev >= 0)
-                if c.size:
-                    from .remesh import _gather_curves
-
-                    oc = keep_prev[c]
-                    if _gather_curves(st.Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
-                        raise RuntimeError("keep_prev maps curves of different sizes")
-                    st.has_prev[c] = old.has_prev[oc]
-                    cache = getattr(old, "_strain", None)
-                    if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
-                        # the step strain (the BDF2 switch) of a kept curve is that of its
-                        # unchanged X, Xp; a new curve has no previous step (has_prev 0), so
-                        # its value is not read: the stepper need not recompute it (O(M))
-                        strain = np.zeros((2, st.offsets.size - 1))
-                        strain[:, c] = cache[0][:, oc]
-                        st._strain = (strain, st.X, st.Xp)
+                oc = keep_prev[c]
+                st.has_prev[c] = old.has_prev[oc]
+                cache = getattr(old, "_strain", None)
+                if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
+                    # the step strain (the BDF2 switch) of a kept curve is that of its
+                    # unchanged X, Xp; a new curve has no previous step (has_prev 0), so
+                    # its value is not read: the stepper need not recompute it (O(M))
+                    strain = np.zeros((2, st.offsets.size - 1))
+                    strain[:, c] = cache[0][:, oc]
+                    st._strain = (strain, st.X, st.Xp)
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
@@ -460,13 +490,27 @@ class Simulation:
         return default_dt(self.spacing, self._rho(), f)
 
     def _rho(self) -> float:
+        """The smallest radius of a closed loop (``sqrt(|area| / pi)``) or circle, for the
+        step rule. Where the stepper's per-curve summary shows a loop whose
+        ``0.005 rho^2`` lies below the rule's lower clip ``h^2/2`` by far more than its
+        rounding, that loop's radius is returned (the rule's step is ``h^2/2`` whatever
+        the exact smallest radius, so the step is bit for bit the same) without the O(M)
+        area pass."""
         from ._geometry_kernels import _signed_areas
 
         rho = math.inf
         if self.state.offsets.size > 1:
             st = self.state
-            a = _signed_areas(st.X, st.offsets, st.shift)  # no FrontState copy
             closed = np.all(self._winding == 0, axis=1)
+            if getattr(st, "summary_ok", False) and closed.any():
+                a_min = float(np.abs(st.curve_area[closed]).min())
+                # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
+                if a_min < math.pi * 100.0 * self.spacing**2 * (1.0 - 1e-6):
+                    rho = math.sqrt(a_min / math.pi)
+                    if self.state.S.size:
+                        rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
+                    return rho
+            a = _signed_areas(st.X, st.offsets, st.shift)  # no FrontState copy
             if np.any(closed):
                 rho = float(np.sqrt(np.abs(a[closed]).min() / np.pi))
         if self.state.S.size:
@@ -646,8 +690,7 @@ class Simulation:
         front = FrontState._trusted(
             pts, off, self._L, self._winding, self._ids, self._background, self._next_id
         )
-        self._set_front(front, keep_prev=None)
-        self.state.Xp = prev
+        self._set_front(front, keep_prev=None, owned=True, prev=prev)
         self.state.has_prev = has_prev
         self._n_remesh += int(np.sum(changed))
         return True
@@ -737,8 +780,15 @@ class Simulation:
             # The hook only reads the front (no copy); it reports which input curve each
             # output curve is, unchanged (``kept``), so no marker comparison is needed.
             fr = self._front_view()
+            st = self.state
+            ok = getattr(st, "summary_ok", False) and st.curve_area.shape == self._ids.shape
             new_front, new_circles = self.topology.apply(
-                fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts
+                fr,
+                self.t,
+                self.event_log,
+                spacing=self.spacing,
+                contacts=contacts,
+                areas=st.curve_area if ok else None,
             )
             keep = self.topology.kept
             if keep is None or keep.shape != (new_front.n_curves,):
@@ -751,7 +801,8 @@ class Simulation:
             keep = _unchanged_curves(
                 self.state.X, self.state.offsets, self._ids, self._winding, new_front
             )
-        self._set_front(new_front, keep_prev=keep)
+        # the hook's output arrays are fresh (or the state's own, unchanged): no copy
+        self._set_front(new_front, keep_prev=keep, owned=trusted)
         self._next_id = max(self._next_id, new_front.next_id)
         made = np.flatnonzero(keep < 0)
         if made.size and self._disp_rate > 0.0:
@@ -1116,16 +1167,9 @@ class Simulation:
                 elif self.state.near_budget:
                     lc_due = np.flatnonzero(over)
                 if steps and lc_due is None and flag not in (Flag.SMALL_LOOP, Flag.REMESH):
-                    # the vanishing-loop test of every chunk (O(curves) after two O(M) sums)
-                    from ._geometry_kernels import _perimeters, _signed_areas
-
-                    st_ = self.state
-                    van = self.topology.vanish_due(
-                        self._front_view(),
-                        self.spacing,
-                        _signed_areas(st_.X, st_.offsets, st_.shift),
-                        _perimeters(st_.X, st_.offsets, st_.shift),
-                    )
+                    # the vanishing-loop test of every chunk (O(curves) from the chunk's
+                    # per-curve summary, exact on the few candidate loops)
+                    van = self._vanish_due_now()
                     if van.size:
                         lc_due = van
                 if lc_due is not None:
@@ -1290,6 +1334,52 @@ class Simulation:
         if idx.size:
             promote_circles(self, idx, gaps=gaps[idx])
             self._kA = self._compute_kA(self.area)
+
+    def _vanish_due_now(self) -> np.ndarray:
+        """The closed loops due for the circle law now (``Topology.vanish_due`` on the exact
+        compiled areas and perimeters), sorted indices (k,).
+
+        With the stepper's per-curve summary of the current markers (``summary_ok``), the
+        loops that can be due are selected from its areas (within round-off of the exact
+        ones) with a relative margin of 1e-6, and the test is made on the exact areas and
+        perimeters of those loops alone (the same per-curve sums, so the same loops): O(n)
+        plus O(their markers) instead of two O(M) passes."""
+        from ._geometry_kernels import _perimeters, _signed_areas
+
+        st = self.state
+        topo = self.topology
+        if not getattr(st, "summary_ok", False) or st.curve_area.shape != self._ids.shape:
+            return topo.vanish_due(
+                self._front_view(),
+                self.spacing,
+                _signed_areas(st.X, st.offsets, st.shift),
+                _perimeters(st.X, st.offsets, st.shift),
+            )
+        _, r_round, r_forced = topo.distances(self.spacing)
+        r2 = max(r_round, r_forced) ** 2
+        off = st.offsets
+        sizes = off[1:] - off[:-1]
+        cand = np.flatnonzero(
+            (
+                (np.abs(st.curve_area) < math.pi * r2 * (1.0 + 1e-6) + 1e-9)
+                | (sizes < topo.min_markers)
+            )
+            & ~np.any(self._winding != 0, axis=1)
+        )
+        if cand.size == 0:
+            return cand
+        idx = _marker_index(off, cand)
+        sub_off = np.zeros(cand.size + 1, np.int64)
+        np.cumsum(sizes[cand], out=sub_off[1:])
+        Xs = np.ascontiguousarray(st.X[idx])
+        sh = np.ascontiguousarray(st.shift[cand])
+        sub = FrontState._trusted(
+            Xs, sub_off, self._L, self._winding[cand], self._ids[cand], self._background, 0
+        )
+        d_sub = topo.vanish_due(
+            sub, self.spacing, _signed_areas(Xs, sub_off, sh), _perimeters(Xs, sub_off, sh)
+        )
+        return cand[d_sub]
 
     def _local_checks_on(self) -> bool:
         from .topology import Topology

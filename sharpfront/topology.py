@@ -308,7 +308,7 @@ class Topology:
             front, np.asarray(areas), {"perimeter": np.asarray(perimeters)}, r_round, r_forced
         )
 
-    def _vanish_due_subset(self, front, r_round, r_forced):
+    def _vanish_due_subset(self, front, r_round, r_forced, approx=None):
         """The loops of ``front`` due for the circle law, found without the whole front's
         segment table: ``(due, areas, perimeters)``, ``due`` sorted indices (k,), ``areas``
         and ``perimeters`` (n,) exact (as :func:`_curve_areas` and the segment table give
@@ -319,6 +319,9 @@ class Topology:
         relative margin of 1e-6, far above their round-off difference from the table's
         values, ~1e-15; or too few markers); the test of :meth:`_vanish_candidates` is then
         made with the exact values of those loops, from a front of those loops alone.
+        ``approx`` (n,): signed areas within round-off of the exact ones (e.g. the stepper's
+        per-curve summary; 0 where unknown, which makes the loop a candidate) used for the
+        selection instead of the O(M) compiled pass.
         """
         from sharpfront import _spatial
         from sharpfront._geometry_kernels import _signed_areas
@@ -326,7 +329,7 @@ class Topology:
         n = front.n_curves
         off = front.offsets
         shift = front.L * front.winding.astype(np.float64)
-        a0 = np.abs(_signed_areas(front.points, off, shift))
+        a0 = np.abs(_signed_areas(front.points, off, shift) if approx is None else approx)
         sizes = off[1:] - off[:-1]
         r2 = max(r_round, r_forced) ** 2
         # the roundness test only narrows the area test: no perimeters needed to select
@@ -630,7 +633,9 @@ class Topology:
         return None
 
     # ------------------------------------------------------------------ surgery
-    def apply(self, front: FrontState, t: float, log: EventLog, spacing=None, contacts=True):
+    def apply(
+        self, front: FrontState, t: float, log: EventLog, spacing=None, contacts=True, areas=None
+    ):
         """Perform every due surgery; log each event.
 
         Parameters
@@ -646,6 +651,11 @@ class Topology:
         contacts : bool
             ``False``: only the vanishing loops are handled (the caller checks contacts
             itself right after, e.g. the Simulation after a small-loop stop).
+        areas : ndarray, shape (n_curves,), optional
+            The signed areas of ``front``'s curves within round-off (e.g. the stepper's
+            per-curve summary). Only used to select the loops that may be due for the circle
+            law (with a relative margin of 1e-6); the test itself uses exact values. Without
+            it that selection costs one O(M) pass.
 
         Returns
         -------
@@ -664,6 +674,14 @@ class Topology:
             raise TypeError(f"front must be a FrontState, got {type(front).__name__}")
         if not isinstance(log, EventLog):
             raise TypeError(f"log must be an EventLog, got {type(log).__name__}")
+        a_in = None
+        if areas is not None:
+            a_in = np.asarray(areas, dtype=np.float64)
+            if a_in.shape != (front.n_curves,):
+                raise ValueError(
+                    f"areas must have shape ({front.n_curves},) (one per curve of front), "
+                    f"got {a_in.shape}"
+                )
         h = self._resolve_spacing(front, spacing)
         d, r_round, r_forced = self.distances(h)
         L = front.L
@@ -781,8 +799,16 @@ class Topology:
             if n_events >= self.max_events:
                 break
         # ---- vanishing loops -> circles
+        hint = None
+        if a_in is not None and front.n_curves:
+            # areas of the kept input curves; 0 (a candidate) for the curves made here
+            hint = np.where(kept >= 0, a_in[np.maximum(kept, 0)], 0.0)
         if front.n_curves:
-            if table_now is not None:
+            if hint is not None:
+                # the candidates from the areas given, exact values and test on those only
+                # (the same values as from the whole table: same loops, radii and log)
+                due, areas, perim = self._vanish_due_subset(front, r_round, r_forced, hint)
+            elif table_now is not None:
                 table = table_now
                 areas, perim = _curve_areas(front, table), table["perimeter"]
                 due = self._vanish_candidates(front, areas, table, r_round, r_forced)
