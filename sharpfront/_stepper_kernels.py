@@ -480,6 +480,16 @@ def _solve_curve(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr):
 
 
 @njit
+def _uncommit(X, Xp, W, M):
+    """Undo the optimistic commit of a rejected step: X <- Xp, Xp <- W."""
+    for i in range(M):
+        X[i, 0] = Xp[i, 0]
+        X[i, 1] = Xp[i, 1]
+        Xp[i, 0] = W[i, 0]
+        Xp[i, 1] = W[i, 1]
+
+
+@njit
 def _run_chunk(
     X,
     Xp,
@@ -754,6 +764,17 @@ def _run_chunk(
                 dnmax2 = dnc2
             if local:
                 cinc[c] = np.sqrt(dnc2)
+            # commit this curve optimistically while its rows are in cache: X <- U, Xp <- X,
+            # the old Xp kept in W (``_uncommit`` restores both if the step is rejected)
+            for i in range(o0, o1):
+                ux_ = W[i, 0]
+                uy_ = W[i, 1]
+                W[i, 0] = Xp[i, 0]
+                W[i, 1] = Xp[i, 1]
+                Xp[i, 0] = X[i, 0]
+                Xp[i, 1] = X[i, 1]
+                X[i, 0] = ux_
+                X[i, 1] = uy_
             cw[c, CW_DISP] = st_
             cw[c, CW_RATIO] = smax / smin
             cw[c, CW_FLAG] = 0.0
@@ -774,11 +795,13 @@ def _run_chunk(
                     cw[c, CW_FLAG] = F_SMALL_LOOP
         dnmax = np.sqrt(dnmax2)
         if bad or not np.isfinite(dmax):
+            _uncommit(X, Xp, W, M)
             out[O_FLAG] = F_UNSTABLE
             break
         if dnmax > step_max:
             # one step would move a marker (normally) farther than allowed between two
             # proximity checks
+            _uncommit(X, Xp, W, M)
             out[O_FLAG] = F_TOO_FAR
             out[O_DISP] = dnmax
             break
@@ -787,6 +810,7 @@ def _run_chunk(
         # not committed (the caller checks, then goes on with a fresh budget)
         inc = dnmax if check_far else np.sqrt(dmax)
         if check_far and disp_used + inc > budget:
+            _uncommit(X, Xp, W, M)
             out[O_FLAG] = F_BUDGET
             out[O_NEAR] = 1.0
             break
@@ -797,16 +821,12 @@ def _run_chunk(
                     over = c
                     break
             if over >= 0:
+                _uncommit(X, Xp, W, M)
                 out[O_FLAG] = F_BUDGET
                 out[O_NEAR] = 1.0
                 out[O_CURVE] = over
                 break
-        # commit
-        for i in range(M):
-            Xp[i, 0] = X[i, 0]
-            Xp[i, 1] = X[i, 1]
-            X[i, 0] = U[i, 0]
-            X[i, 1] = U[i, 1]
+        # commit (the markers were committed curve by curve above)
         for c in range(n):
             has_prev[c] = 1
             carea[c] = cw[c, CW_AREA]

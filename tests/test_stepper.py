@@ -338,3 +338,28 @@ def test_curve_summary_describes_returned_markers(rng):
     assert steps == 1 and st2.summary_ok
     check(st2)
     assert np.sum(st2.curve_area) + lin * f == pytest.approx(target + 5.0, rel=1e-13)
+
+
+def test_rejected_step_leaves_state_bit_for_bit(rng):
+    """A step that is not committed (budget, per-curve limit, too far) leaves X and Xp exactly
+    as they were (the chunk commits curve by curve and undoes a rejected step)."""
+    L, curves, windings = _scene(rng)
+    fr, st = _state(curves, windings, L)
+    target = float(np.sum(fr.signed_areas()))
+    kw = dict(target=target, lin=0.0, **KW)
+    st.advance(0.05, 2, **kw)  # some history (BDF2 next)
+    for extra in (
+        dict(budget=1e-9, step_max=0.3),
+        dict(step_max=1e-9),
+        dict(step_max=0.3, curve_limits=np.full(len(curves), 1e-9)),
+    ):
+        X0, Xp0 = st.X.copy(), st.Xp.copy()
+        steps, flag, *_ = st.advance(0.05, 3, **kw, **extra)
+        assert steps == 0 and flag in (Flag.BUDGET, Flag.TOO_FAR)
+        np.testing.assert_array_equal(st.X, X0)
+        np.testing.assert_array_equal(st.Xp, Xp0)
+    # and the next committed step is the one an untouched copy takes
+    ref = st.copy()
+    st.advance(0.05, 1, **kw)
+    ref.advance(0.05, 1, **kw)
+    np.testing.assert_array_equal(st.X, ref.X)
