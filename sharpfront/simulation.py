@@ -383,11 +383,9 @@ class Simulation:
             # no copies: the state takes the caller's arrays (O(n) construction)
             st = StepperState(np.zeros((0, 2)), front.offsets, shift, np.zeros(0), np.zeros(0))
             st.X = X
-            st.Xp = prev if prev is not None else None
         else:
             st = StepperState(X, front.offsets, shift, np.zeros(0), np.zeros(0))
-            if prev is not None:
-                st.Xp = prev
+        st.Xp = prev  # None: built below
         c = None
         if old is not None and keep_prev is not None and st.Xp is None:
             keep_prev = np.asarray(keep_prev, np.int64)
@@ -409,6 +407,8 @@ class Simulation:
         if st.Xp is None:
             st.Xp = st.X.copy()
         if old is not None:
+            if hasattr(st, "adopt_workspace"):
+                st.adopt_workspace(old)  # the compiled step's scratch arrays (no new memory)
             st.S, st.Sp, st.csign, st.chas_prev = old.S, old.Sp, old.csign, old.chas_prev
             st.dt_prev = old.dt_prev
             if c is not None and c.size:
@@ -423,11 +423,53 @@ class Simulation:
                     strain = np.zeros((2, st.offsets.size - 1))
                     strain[:, c] = cache[0][:, oc]
                     st._strain = (strain, st.X, st.Xp)
+        if c is not None and old is not None:
+            self._carry_summary(st, old, keep_prev, c)
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
         self._background = int(front.background)
         self._L = float(front.L)
+
+    @staticmethod
+    def _carry_summary(st, old, keep_prev, c) -> None:
+        """The stepper's per-curve summary (``curve_area``, ``curve_perimeter``,
+        ``curve_box``) of a replacing state ``st``: kept curves (``c``, unchanged markers)
+        take the old state's values, the new ones are computed (exact compiled sums, O(their
+        markers)); so the O(M) passes that would follow an event (the step rule's smallest
+        radius, the vanishing candidates) stay O(n). Nothing is set unless the old summary
+        described the old markers."""
+        if not (
+            getattr(old, "summary_ok", False)
+            and getattr(old, "_summary_of", None) is old.X
+            and getattr(old, "curve_area", np.zeros(0)).shape == (old.offsets.size - 1,)
+        ):
+            return
+        from ._geometry_kernels import _perimeters, _signed_areas
+
+        n = st.offsets.size - 1
+        oc = keep_prev[c]
+        ca, cp, cb = np.empty(n), np.empty(n), np.empty((n, 4))
+        ca[c] = old.curve_area[oc]
+        cp[c] = old.curve_perimeter[oc]
+        cb[c] = old.curve_box[oc]
+        made = np.flatnonzero(keep_prev < 0)
+        if made.size:
+            sizes = st.offsets[made + 1] - st.offsets[made]
+            sub_off = np.zeros(made.size + 1, np.int64)
+            np.cumsum(sizes, out=sub_off[1:])
+            Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
+            sh = np.ascontiguousarray(st.shift[made])
+            ca[made] = _signed_areas(Xs, sub_off, sh)
+            cp[made] = _perimeters(Xs, sub_off, sh)
+            first = sub_off[:-1]
+            cb[made, 0] = np.minimum.reduceat(Xs[:, 0], first)
+            cb[made, 1] = np.minimum.reduceat(Xs[:, 1], first)
+            cb[made, 2] = np.maximum.reduceat(Xs[:, 0], first)
+            cb[made, 3] = np.maximum.reduceat(Xs[:, 1], first)
+        st.curve_area, st.curve_perimeter, st.curve_box = ca, cp, cb
+        st.summary_ok = True
+        st._summary_of = st.X
 
     @property
     def front(self) -> FrontState:
@@ -677,13 +719,22 @@ class Simulation:
             return False
         h = self.spacing
         lo, hi = self.remesh_bounds
-        before = _signed_areas(st.X, st.offsets, st.shift)
-        before_p = _signed_areas(st.Xp, st.offsets, st.shift)
         pts, prev, off, changed = _remesh(
             st.X, st.Xp, st.offsets, st.shift, h, lo * h, hi * h, N_MIN, self.ratio_max
         )
-        if not np.any(changed):
+        ch = np.flatnonzero(changed)
+        if ch.size == 0:
             return False
+        # the areas to restore, of the changed curves only (the same per-curve sums as over
+        # all curves: O(their markers), not two O(M) passes)
+        n = st.offsets.size - 1
+        before, before_p = np.zeros(n), np.zeros(n)
+        idx = _marker_index(st.offsets, ch)
+        sub_off = np.zeros(ch.size + 1, np.int64)
+        np.cumsum(st.offsets[ch + 1] - st.offsets[ch], out=sub_off[1:])
+        sh = np.ascontiguousarray(st.shift[ch])
+        before[ch] = _signed_areas(np.ascontiguousarray(st.X[idx]), sub_off, sh)
+        before_p[ch] = _signed_areas(np.ascontiguousarray(st.Xp[idx]), sub_off, sh)
         _restore_areas(pts, off, st.shift, before, changed)
         _restore_areas(prev, off, st.shift, before_p, changed)
         has_prev = st.has_prev.copy()
@@ -692,6 +743,11 @@ class Simulation:
         )
         self._set_front(front, keep_prev=None, owned=True, prev=prev)
         self.state.has_prev = has_prev
+        # the per-curve summary of the curves left as they were (markers copied bit for bit)
+        same = np.flatnonzero(changed == 0)
+        keep = np.full(n, -1, np.int64)
+        keep[same] = same
+        self._carry_summary(self.state, st, keep, same)
         self._n_remesh += int(np.sum(changed))
         return True
 

@@ -363,17 +363,27 @@ class Topology:
         return due, areas, perim
 
     def _vanish_candidates(self, front, areas, table, r_round, r_forced):
-        sizes = front.curve_sizes()
-        closed = ~np.any(front.winding != 0, axis=1)
+        """Sorted indices of the closed loops due for the circle law: area below
+        ``pi r_forced^2``, or below ``pi r_round^2`` and isoperimetric ratio at least
+        ``roundness``, or fewer than ``min_markers`` markers. Elementwise on the loops that
+        pass the area or size bound (few), so O(n) with small constants."""
+        off = front.offsets
+        sizes = off[1:] - off[:-1]
         absA = np.abs(areas)
-        P = table["perimeter"]
-        iso = np.where(P > 0, 4.0 * math.pi * absA / np.maximum(P, 1e-300) ** 2, 0.0)
-        due = closed & (
-            (absA < math.pi * r_forced**2)
-            | ((absA < math.pi * r_round**2) & (iso >= self.roundness))
-            | (sizes < self.min_markers)
+        r2 = max(r_forced, r_round) ** 2
+        k = np.flatnonzero((absA < math.pi * r2) | (sizes < self.min_markers))
+        if k.size == 0:
+            return k
+        k = k[~np.any(front.winding[k] != 0, axis=1)]
+        a, m = absA[k], sizes[k]
+        P = np.asarray(table["perimeter"])[k]
+        iso = np.where(P > 0, 4.0 * math.pi * a / np.maximum(P, 1e-300) ** 2, 0.0)
+        due = (
+            (a < math.pi * r_forced**2)
+            | ((a < math.pi * r_round**2) & (iso >= self.roundness))
+            | (m < self.min_markers)
         )
-        return np.flatnonzero(due)
+        return k[due]
 
     def needs_surgery(self, front: FrontState, spacing: float) -> bool:
         """Whether a contact or a vanishing loop is due (O(M) spatial hash).
@@ -691,7 +701,10 @@ class Topology:
         next_id = [int(front.next_id)]
         n_events = 0
         failed: set = set()
-        known = self._recall(front, d)
+        # the detection of the last check when it saw this front (O(M) comparison); not
+        # needed with no contact stage and the areas given (the vanishing stage then uses
+        # neither its table nor its pairs)
+        known = self._recall(front, d) if contacts or a_in is None else None
         # the segment table of the current `front` while it is known (reused for the
         # vanishing stage when no contact pass changed the front)
         table_now = known[0] if known is not None else None
@@ -711,11 +724,15 @@ class Topology:
             else:
                 # after a pass every contact left involves a curve it created (the others
                 # were reconnected or refused): query only from those
-                table = table_now if table_now is not None else _spatial.segment_table(front)
-                table_now = table
                 if fresh is not None and self.local_checks:
                     ci, cj, cs, cd = self._contacts_from(front, fresh, d)
+                    if ci.size == 0:
+                        break  # no table of all segments needed (O(M))
+                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table_now = table
                 else:
+                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table_now = table
                     ci, cj, cs, cd = _spatial.close_segment_pairs(
                         front,
                         d,
@@ -820,6 +837,7 @@ class Topology:
                 due, areas, perim = self._vanish_due_subset(front, r_round, r_forced)
             if due.size:
                 cen = self._centroids(front, due)
+                n_mark = (front.offsets[due + 1] - front.offsets[due]).tolist()
                 for q, c in enumerate(due):
                     a = float(areas[c])
                     cid = int(front.ids[c])
@@ -835,8 +853,7 @@ class Topology:
                         (cid,),
                         float(cen[q, 0]),
                         float(cen[q, 1]),
-                        f"area={a!r} iso={4 * math.pi * abs(a) / P**2:.4f} "
-                        f"markers={int(front.curve_sizes()[c])}",
+                        f"area={a!r} iso={4 * math.pi * abs(a) / P**2:.4f} markers={n_mark[q]}",
                     )
                 keepmask = np.ones(front.n_curves, bool)
                 keepmask[due] = False

@@ -533,3 +533,102 @@ def test_loop_meeting_its_periodic_image_becomes_a_band(closure):
     assert sorted(sim.front.winding[:, 0].tolist()) == [-1, 1]
     assert abs(cons(sim) - c0) <= 1e-12 * abs(c0)
     assert sim.area == pytest.approx(float(np.sum(sim.front.signed_areas())) % L**2, rel=1e-12)
+
+
+def test_per_curve_summary_shortcuts_change_nothing(monkeypatch):
+    """The stepper's per-curve summary (areas within round-off) only selects candidates: the
+    vanishing test after a chunk, the step rule's smallest radius, Topology.apply's
+    vanishing stage (``areas=``) and the summary carried over an event. A run with every
+    summary declared invalid (all the exact O(M) paths) gives the same event log, state
+    and step count bit for bit; the shortcuts were taken many times."""
+    import sharpfront.stepper as stepper
+    from sharpfront.topology import Topology
+
+    runs = []
+    for off in (False, True):
+        sim = _coarsening_sim(40, seed=3)
+        used = {"hint": 0}
+        adv, app = stepper.StepperState.advance, Topology.apply
+
+        def advance(self, *a, _adv=adv, _off=off, **k):
+            r = _adv(self, *a, **k)
+            if _off:
+                self.summary_ok = False
+            return r
+
+        def apply(self, *a, _app=app, _off=off, _u=used, **k):
+            _u["hint"] += k.get("areas") is not None
+            if _off:
+                k["areas"] = None
+            return _app(self, *a, **k)
+
+        monkeypatch.setattr(stepper.StepperState, "advance", advance)
+        monkeypatch.setattr(Topology, "apply", apply)
+        if off:
+            monkeypatch.setattr(Simulation, "_carry_summary", staticmethod(lambda *a: None))
+        r = sim.run(15.0)
+        monkeypatch.undo()
+        assert r.success
+        runs.append((sim, used["hint"]))
+    (a, n_a), (b, n_b) = runs
+    assert n_a > 10 and n_b == 0 and len(a.event_log) > 20
+    assert list(a.event_log.rows()) == list(b.event_log.rows())
+    assert np.array_equal(a.state.X, b.state.X) and np.array_equal(a.state.Xp, b.state.Xp)
+    assert np.array_equal(a.state.S, b.state.S) and a._f == b._f and a.t == b.t
+    assert a.step_count == b.step_count
+
+
+def test_summary_carried_over_events_describes_the_markers(monkeypatch):
+    """After every event the replacing state's per-curve summary (kept curves: the old
+    values, new curves: computed) agrees with the exact sums of its markers (numpy
+    reference of tests/naive_geometry.py): areas and perimeters to 1e-12 relative, boxes
+    exactly; and the history Xp of the replacing state is the old one for kept curves and
+    the new markers for new curves (numpy reference)."""
+    sim = _coarsening_sim(40, seed=3)
+    seen = {"carried": 0, "checked": 0, "remesh": 0}
+    orig, orig_remesh = Simulation._set_front, Simulation._remesh
+
+    def set_front(self, front, keep_prev=None, **k):
+        old = self.state
+        orig(self, front, keep_prev=keep_prev, **k)
+        st = self.state
+        if keep_prev is not None and k.get("prev") is None:
+            kp = np.asarray(keep_prev)
+            for c in range(kp.size):
+                o0, o1 = st.offsets[c], st.offsets[c + 1]
+                if kp[c] >= 0:
+                    p0, p1 = old.offsets[kp[c]], old.offsets[kp[c] + 1]
+                    assert np.array_equal(st.Xp[o0:o1], old.Xp[p0:p1])
+                else:
+                    assert np.array_equal(st.Xp[o0:o1], st.X[o0:o1])
+            seen["checked"] += 1
+        check(self)
+
+    def remesh(self, *a, **k):
+        r = orig_remesh(self, *a, **k)
+        if r:
+            seen["remesh"] += 1
+            check(self)
+        return r
+
+    def check(self):
+        st = self.state
+        if st.summary_ok and getattr(st, "_summary_of", None) is st.X:
+            seen["carried"] += 1
+            fr = self._front_view(copy=True)
+            ref_a, ref_p = np.empty(fr.n_curves), np.empty(fr.n_curves)
+            for c in range(fr.n_curves):
+                P, W = fr.curve(c), fr.L * fr.winding[c]
+                ref_a[c] = naive.shoelace(P, W)
+                nxt, _ = naive.closing_neighbours(P, W)
+                ref_p[c] = np.sum(np.hypot(*(nxt - P).T))
+            assert np.allclose(st.curve_area, ref_a, rtol=1e-12, atol=1e-9)
+            assert np.allclose(st.curve_perimeter, ref_p, rtol=1e-12, atol=0)
+            for c in range(fr.n_curves):
+                p = fr.curve(c)
+                assert np.array_equal(st.curve_box[c], [*p.min(axis=0), *p.max(axis=0)])
+
+    monkeypatch.setattr(Simulation, "_set_front", set_front)
+    monkeypatch.setattr(Simulation, "_remesh", remesh)
+    assert sim.run(15.0).success
+    assert seen["carried"] > 10 and seen["checked"] > 10 and seen["remesh"] > 2, seen
