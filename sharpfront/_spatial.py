@@ -870,6 +870,202 @@ def _gather_segments_kernel(pts, off, shift, S, a, b, curve, s0, s1, perim, glob
     return lmax
 
 
+# small closed curves of the query set: their pairs with themselves are found by a direct loop
+# over the curve's own (contiguous) packed segments instead of the hash, whose 3 x 3 cells are
+# mostly filled with the curve's neighbours along itself (about 95 % of the hash candidates
+# that pass the midpoint test in a coarsening run, nearly all rejected by the arc criterion)
+_SELF_LOOP_MAX = 96
+
+
+_SINK_BATCH = 4096  # candidate pairs buffered before the pair test runs on them
+
+
+@njit
+def _pair_sink(
+    ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max, arc_min, d, sgn,
+    esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt,
+):  # fmt: skip
+    """The pair test and limit sink of :func:`_local_limits_kernel` for the first ``nc``
+    buffered candidates ``ci[r] < cj[r]`` (``cj`` shifted by ``(csx, csy)`` periods) that
+    passed the midpoint prefilter; returns the updated count of returned pairs. The loops
+    that find candidates only buffer them (a call per pair would cost more than the test:
+    numba passes and reference-counts every array argument)."""
+    for r in range(nc):
+        i = ci[r]
+        j = cj[r]
+        sx = csx[r]
+        sy = csy[r]
+        ox = sx * L
+        oy = sy * L
+        x = seg_curve[i]
+        y = seg_curve[j]
+        if x == y:
+            # the arc criterion first: the commonest rejection (filters commute)
+            g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
+            if g < arc_min:
+                continue
+        dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (b[j, 1] - a[j, 1])
+        facing = dot <= 0.0
+        sel = facing and (esc_mode == 2 or (esc_mode == 1 and x != y and sgn[x] * sgn[y] < 0.0))
+        # a pair that can lower neither limit nor come back is skipped before its exact
+        # distance: g >= gb, the distance of the two segments' boxes, and s >= (gb - d/2)/2
+        # ((gb - d)/2 when selected), floored (same results: the limits only decrease)
+        gx = max(
+            min(a[i, 0], b[i, 0]) - max(a[j, 0], b[j, 0]) - ox,
+            min(a[j, 0], b[j, 0]) + ox - max(a[i, 0], b[i, 0]),
+            0.0,
+        )
+        gy = max(
+            min(a[i, 1], b[i, 1]) - max(a[j, 1], b[j, 1]) - oy,
+            min(a[j, 1], b[j, 1]) + oy - max(a[i, 1], b[i, 1]),
+            0.0,
+        )
+        gb = math.sqrt(gx * gx + gy * gy) * (1.0 - 1e-12)
+        if not (facing and gb < window):
+            slb = 0.5 * (gb - d) if sel else 0.5 * (gb - 0.5 * d)
+            if slb < floor_:
+                slb = floor_
+            if U[x] + slb >= lim[x] and U[y] + slb >= lim[y]:
+                continue
+        d2 = _seg_seg_dist2(
+            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
+        )  # fmt: skip
+        if d2 >= d2max:
+            continue
+        g = math.sqrt(d2)
+        s = 0.5 * (g - 0.5 * d)
+        if sel and g >= window:
+            s = min(s, 0.5 * (g - d))
+        if s < floor_:
+            s = floor_
+        v = U[x] + s
+        if v < lim[x]:
+            lim[x] = v
+        v = U[y] + s
+        if v < lim[y]:
+            lim[y] = v
+        if facing and g < window:
+            if cnt < out_i.shape[0]:
+                out_i[cnt] = i
+                out_j[cnt] = j
+                out_s[cnt, 0] = sx
+                out_s[cnt, 1] = sy
+                out_d[cnt] = g
+            cnt += 1
+    return cnt
+
+
+@njit
+def _self_loop_flags(seg_curve, winding, in_sub, mx, my, L, cx, cy, cell, n):
+    """Per packed segment (``seg_curve`` grouped by curve, as :func:`_gather_segments_kernel`
+    packs it): 1 when its curve is queried (``in_sub``), closed (winding 0), has at most
+    ``_SELF_LOOP_MAX`` segments and its segment midpoints ``mx``, ``my`` span less than
+    ``L / 4`` in both axes (so every pair of its segments has period shift 0, see
+    :func:`_period`): its pairs with itself go to :func:`_self_pairs`. Also writes the cell
+    coordinates ``cx``, ``cy`` (k,) of every segment."""
+    k = seg_curve.shape[0]
+    flag = np.zeros(k, np.int64)
+    q = 0.25 * L
+    r0 = 0
+    while r0 < k:
+        c = seg_curve[r0]
+        r1 = r0 + 1
+        while r1 < k and seg_curve[r1] == c:
+            r1 += 1
+        if in_sub[r0] and winding[c, 0] == 0 and winding[c, 1] == 0:
+            xlo = xhi = mx[r0]
+            ylo = yhi = my[r0]
+            for r in range(r0 + 1, r1):
+                xlo = min(xlo, mx[r])
+                xhi = max(xhi, mx[r])
+                ylo = min(ylo, my[r])
+                yhi = max(yhi, my[r])
+            if xhi - xlo < q and yhi - ylo < q:
+                f = 1 if r1 - r0 <= _SELF_LOOP_MAX else 2
+                for r in range(r0, r1):
+                    flag[r] = f
+        r0 = r1
+    for r in range(k):
+        cyr = cell[r] // n
+        cy[r] = cyr
+        cx[r] = cell[r] - cyr * n
+    return flag
+
+
+@njit(inline="always")
+def _adjacent(u, v, n):
+    """Whether periodic cell coordinates u and v (in [0, n)) differ by at most one."""
+    e = u - v
+    if e < 0:
+        e = -e
+    return e <= 1 or e == n - 1
+
+
+@njit
+def _self_pairs(
+    a, b, seg_curve, s0, s1, perim, winding, L, n, mx, my, hl, cx, cy, flag, dist, arc_min, d,
+    sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, ci, cj, csx, csy,
+    nc,
+):  # fmt: skip
+    """The pairs of each flagged curve (:func:`_self_loop_flags`) with itself: the pairs
+    ``i < j`` of its contiguous packed segments that the hash would visit (midpoints in
+    adjacent cells, shift 0 (flagged curves span less than L/4), the same midpoint
+    prefilter) and that pass the arc criterion of distant parts, added to the ``nc``
+    candidates already buffered; all of them then go through :func:`_pair_sink`. Returns
+    the final count of returned pairs.
+
+    The arc criterion is that of :func:`_same_curve_gap` at shift 0, written out: for
+    ``i < j`` the gap is ``min(s0[j] - s1[i], s0[i] - (s1[j] - P))`` (the third lift,
+    ``s0[j] + P - s1[i]``, is never smaller), and both terms are monotone in ``j``, so the
+    pairs at arc gap ``>= arc_min`` are one contiguous range of ``j`` per ``i``: a curve of
+    m segments costs O(m^2 / 2) cheap tests at most, and nothing for its neighbours along
+    itself (most of what the hash visits)."""
+    k = a.shape[0]
+    d2max = dist * dist
+    r0 = 0
+    while r0 < k:
+        c = seg_curve[r0]
+        r1 = r0 + 1
+        while r1 < k and seg_curve[r1] == c:
+            r1 += 1
+        if flag[r0] == 1:
+            P = perim[c]
+            for i in range(r0, r1):
+                mxi = mx[i]
+                myi = my[i]
+                hli = hl[i]
+                s1i = s1[i]
+                s0i = s0[i]
+                j = i + 1
+                while j < r1 and s0[j] - s1i < arc_min:
+                    j += 1
+                while j < r1 and s0i - (s1[j] - P) >= arc_min:
+                    ex = mxi - mx[j]
+                    ey = myi - my[j]
+                    rr = hli + hl[j] + dist
+                    if ex * ex + ey * ey < rr * rr and (
+                        _adjacent(cx[i], cx[j], n) and _adjacent(cy[i], cy[j], n)
+                    ):
+                        ci[nc] = i
+                        cj[nc] = j
+                        csx[nc] = 0
+                        csy[nc] = 0
+                        nc += 1
+                        if nc == _SINK_BATCH:
+                            cnt = _pair_sink(
+                                ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding,
+                                L, d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim,
+                                out_i, out_j, out_s, out_d, cnt,
+                            )  # fmt: skip
+                            nc = 0
+                    j += 1
+        r0 = r1
+    return _pair_sink(
+        ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max, arc_min, d,
+        sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt,
+    )  # fmt: skip
+
+
 @njit
 def _local_limits_kernel(
     a,
@@ -911,8 +1107,11 @@ def _local_limits_kernel(
 
     Only the facing pairs with ``g < window`` (contacts and the escape window, which the caller
     refines) are written to ``out_*`` (the first ``len(out_i)``); returns their number. The
-    updates are minima, so a second call (after an overflow) changes nothing more. (The pair
-    test is written out as in the other pair kernels: a helper returning a tuple costs 2x.)
+    updates are minima, so a second call (after an overflow) changes nothing more. The pairs
+    of a small closed queried curve with itself come from :func:`_self_pairs` (the same
+    pairs: the hash skips them); the candidates that pass the midpoint
+    prefilter are buffered and tested by :func:`_pair_sink`.
+    ``a``/``b``/``seg_curve``/... are packed grouped by curve (:func:`_gather_segments_kernel`).
     """
     m = a.shape[0]
     T = start.shape[0] - 1
@@ -924,16 +1123,34 @@ def _local_limits_kernel(
         hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
         mx[k] = 0.5 * (a[k, 0] + b[k, 0])
         my[k] = 0.5 * (a[k, 1] + b[k, 1])
+    cx = np.empty(m, np.int64)
+    cy = np.empty(m, np.int64)
+    flag = _self_loop_flags(seg_curve, winding, in_sub, mx, my, L, cx, cy, cell, n)
     cnt = 0
+    nc = 0
+    ci = np.empty(_SINK_BATCH, np.int64)
+    cj = np.empty(_SINK_BATCH, np.int64)
+    csx = np.empty(_SINK_BATCH, np.int64)
+    csy = np.empty(_SINK_BATCH, np.int64)
     for q0 in range(sub.shape[0]):
         p = sub[q0]
-        ci = cell[p]
-        cix = ci % n
-        ciy = ci // n
+        xp = seg_curve[p]
+        fp = flag[p]
+        Pp = perim[xp]
+        cix = cx[p]
+        ciy = cy[p]
         for dyc in range(-1, 2):
-            ny = (ciy + dyc) % n
+            ny = ciy + dyc
+            if ny < 0:
+                ny += n
+            elif ny >= n:
+                ny -= n
             for dxc in range(-1, 2):
-                nx = (cix + dxc) % n
+                nx = cix + dxc
+                if nx < 0:
+                    nx += n
+                elif nx >= n:
+                    nx -= n
                 key = ny * n + nx
                 sl = _bucket(nx, ny, n, T)
                 for q in range(start[sl], start[sl + 1]):
@@ -942,6 +1159,8 @@ def _local_limits_kernel(
                         continue
                     if in_sub[t] and t < p:
                         continue
+                    if fp == 1 and seg_curve[t] == xp:
+                        continue  # _self_pairs
                     if p < t:
                         i = p
                         j = t
@@ -950,70 +1169,33 @@ def _local_limits_kernel(
                         j = p
                     sx = _period(mx[i] - mx[j], L)
                     sy = _period(my[i] - my[j], L)
-                    ox = sx * L
-                    oy = sy * L
-                    ex = mx[i] - mx[j] - ox
-                    ey = my[i] - my[j] - oy
+                    ex = mx[i] - mx[j] - sx * L
+                    ey = my[i] - my[j] - sy * L
                     rr = hl[i] + hl[j] + dist
-                    e2 = ex * ex + ey * ey
-                    if e2 >= rr * rr:
+                    if ex * ex + ey * ey >= rr * rr:
                         continue
-                    x = seg_curve[i]
-                    y = seg_curve[j]
-                    dot = (b[i, 0] - a[i, 0]) * (b[j, 0] - a[j, 0]) + (b[i, 1] - a[i, 1]) * (
-                        b[j, 1] - a[j, 1]
-                    )
-                    facing = dot <= 0.0
-                    sel = facing and (
-                        esc_mode == 2 or (esc_mode == 1 and x != y and sgn[x] * sgn[y] < 0.0)
-                    )
-                    # a pair that can lower neither limit nor come back is skipped before its
-                    # exact distance: g >= gb, the distance of the two segments' boxes, and
-                    # s >= (gb - d/2)/2 ((gb - d)/2 when selected), floored (same results)
-                    gx = max(
-                        min(a[i, 0], b[i, 0]) - max(a[j, 0], b[j, 0]) - ox,
-                        min(a[j, 0], b[j, 0]) + ox - max(a[i, 0], b[i, 0]),
-                        0.0,
-                    )
-                    gy = max(min(a[i, 1], b[i, 1]) - max(a[j, 1], b[j, 1]) - oy,
-                             min(a[j, 1], b[j, 1]) + oy - max(a[i, 1], b[i, 1]), 0.0)  # fmt: skip
-                    gb = math.sqrt(gx * gx + gy * gy) * (1.0 - 1e-12)
-                    if not (facing and gb < window):
-                        slb = 0.5 * (gb - d) if sel else 0.5 * (gb - 0.5 * d)
-                        if slb < floor_:
-                            slb = floor_
-                        if U[x] + slb >= lim[x] and U[y] + slb >= lim[y]:
+                    if fp == 2 and seg_curve[t] == xp:
+                        # a large closed curve with itself (shift 0): the arc criterion of
+                        # _self_pairs here, before the buffer (exactly _pair_sink's test)
+                        if s0[j] - s1[i] < arc_min or s0[i] - (s1[j] - Pp) < arc_min:
                             continue
-                    if x == y:
-                        g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
-                        if g < arc_min:
-                            continue
-                    d2 = _seg_seg_dist2(
-                        a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
-                    )  # fmt: skip
-                    if d2 >= d2max:
-                        continue
-                    g = math.sqrt(d2)
-                    s = 0.5 * (g - 0.5 * d)
-                    if sel and g >= window:
-                        s = min(s, 0.5 * (g - d))
-                    if s < floor_:
-                        s = floor_
-                    v = U[x] + s
-                    if v < lim[x]:
-                        lim[x] = v
-                    v = U[y] + s
-                    if v < lim[y]:
-                        lim[y] = v
-                    if facing and g < window:
-                        if cnt < out_i.shape[0]:
-                            out_i[cnt] = i
-                            out_j[cnt] = j
-                            out_s[cnt, 0] = sx
-                            out_s[cnt, 1] = sy
-                            out_d[cnt] = g
-                        cnt += 1
-    return cnt
+                    ci[nc] = i
+                    cj[nc] = j
+                    csx[nc] = sx
+                    csy[nc] = sy
+                    nc += 1
+                    if nc == _SINK_BATCH:
+                        cnt = _pair_sink(
+                            ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L,
+                            d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i,
+                            out_j, out_s, out_d, cnt,
+                        )  # fmt: skip
+                        nc = 0
+    return _self_pairs(
+        a, b, seg_curve, s0, s1, perim, winding, L, n, mx, my, hl, cx, cy, flag, dist, arc_min,
+        d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, ci, cj, csx,
+        csy, nc,
+    )  # fmt: skip
 
 
 @njit
@@ -1024,26 +1206,42 @@ def _full_limits_kernel(
     """:func:`_local_limits_kernel` with every segment in the query set, on a dense table
     (``start`` has ``n * n + 1`` entries): the cell pairs of the half stencil of
     :func:`_close_pairs_kernel` (each segment pair once, cell-sorted copies of what the
-    candidate test reads), the same pair test, the same limit sink and the same returned
-    pairs (in another order; the caller sorts). The check of every curve (start of a run,
-    interrupts) costs about half the subset loop's."""
+    candidate test reads), the same pair test (:func:`_pair_sink`), the same limit sink and
+    the same returned pairs (in another order; the caller sorts); the small closed curves'
+    pairs with themselves from :func:`_self_pairs`, as in the subset loop. The check of every
+    curve (start of a run, interrupts) costs about half the subset loop's."""
     m = a.shape[0]
     d2max = dist * dist
+    hl = np.empty(m)
+    mx = np.empty(m)
+    my = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
+        mx[k] = 0.5 * (a[k, 0] + b[k, 0])
+        my[k] = 0.5 * (a[k, 1] + b[k, 1])
+    cxs = np.empty(m, np.int64)
+    cys = np.empty(m, np.int64)
+    flag = _self_loop_flags(seg_curve, winding, np.ones(m, np.int64), mx, my, L, cxs, cys, cell, n)
     smx = np.empty(m)
     smy = np.empty(m)
     shl = np.empty(m)
-    stx = np.empty(m)
-    sty = np.empty(m)
+    scur = np.empty(m, np.int64)
+    sfl = np.empty(m, np.int64)
     for q in range(m):
         p = order[q]
-        smx[q] = 0.5 * (a[p, 0] + b[p, 0])
-        smy[q] = 0.5 * (a[p, 1] + b[p, 1])
-        stx[q] = b[p, 0] - a[p, 0]
-        sty[q] = b[p, 1] - a[p, 1]
-        shl[q] = 0.5 * math.sqrt(stx[q] * stx[q] + sty[q] * sty[q])
+        smx[q] = mx[p]
+        smy[q] = my[p]
+        shl[q] = hl[p]
+        scur[q] = seg_curve[p]
+        sfl[q] = flag[p]
     offx = np.array([0, 1, -1, 0, 1])
     offy = np.array([0, 0, 1, 1, 1])
     cnt = 0
+    nc = 0
+    ci = np.empty(_SINK_BATCH, np.int64)
+    cj = np.empty(_SINK_BATCH, np.int64)
+    csx = np.empty(_SINK_BATCH, np.int64)
+    csy = np.empty(_SINK_BATCH, np.int64)
     for cy in range(n):
         for cx in range(n):
             c0 = cy * n + cx
@@ -1052,12 +1250,24 @@ def _full_limits_kernel(
             if lo0 == hi0:
                 continue
             for kk in range(5):
-                c1 = ((cy + offy[kk]) % n) * n + (cx + offx[kk]) % n
+                yy = cy + offy[kk]
+                if yy >= n:
+                    yy -= n
+                xx = cx + offx[kk]
+                if xx >= n:
+                    xx -= n
+                elif xx < 0:
+                    xx += n
+                c1 = yy * n + xx
                 hi1 = start[c1 + 1]
                 for q in range(lo0, hi0):
                     p = order[q]
+                    xq = scur[q]
+                    fq = sfl[q]
                     r0 = q + 1 if kk == 0 else start[c1]
                     for r in range(r0, hi1):
+                        if fq == 1 and scur[r] == xq:
+                            continue  # _self_pairs
                         t = order[r]
                         if p < t:
                             i = p
@@ -1071,67 +1281,33 @@ def _full_limits_kernel(
                             dym = smy[r] - smy[q]
                         sx = _period(dxm, L)
                         sy = _period(dym, L)
-                        ox = sx * L
-                        oy = sy * L
-                        ex = dxm - ox
-                        ey = dym - oy
+                        ex = dxm - sx * L
+                        ey = dym - sy * L
                         rr = shl[q] + shl[r] + dist
                         if ex * ex + ey * ey >= rr * rr:
                             continue
-                        x = seg_curve[i]
-                        y = seg_curve[j]
-                        dot = stx[q] * stx[r] + sty[q] * sty[r]
-                        facing = dot <= 0.0
-                        sel = facing and (
-                            esc_mode == 2 or (esc_mode == 1 and x != y and sgn[x] * sgn[y] < 0.0)
-                        )
-                        gx = max(
-                            min(a[i, 0], b[i, 0]) - max(a[j, 0], b[j, 0]) - ox,
-                            min(a[j, 0], b[j, 0]) + ox - max(a[i, 0], b[i, 0]),
-                            0.0,
-                        )
-                        gy = max(
-                            min(a[i, 1], b[i, 1]) - max(a[j, 1], b[j, 1]) - oy,
-                            min(a[j, 1], b[j, 1]) + oy - max(a[i, 1], b[i, 1]),
-                            0.0,
-                        )
-                        gb = math.sqrt(gx * gx + gy * gy) * (1.0 - 1e-12)
-                        if not (facing and gb < window):
-                            slb = 0.5 * (gb - d) if sel else 0.5 * (gb - 0.5 * d)
-                            if slb < floor_:
-                                slb = floor_
-                            if U[x] + slb >= lim[x] and U[y] + slb >= lim[y]:
+                        if fq == 2 and scur[r] == xq:
+                            # as in _local_limits_kernel
+                            Pq = perim[xq]
+                            if s0[j] - s1[i] < arc_min or s0[i] - (s1[j] - Pq) < arc_min:
                                 continue
-                        if x == y:
-                            g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
-                            if g < arc_min:
-                                continue
-                        d2 = _seg_seg_dist2(
-                            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy
-                        )  # fmt: skip
-                        if d2 >= d2max:
-                            continue
-                        g = math.sqrt(d2)
-                        s = 0.5 * (g - 0.5 * d)
-                        if sel and g >= window:
-                            s = min(s, 0.5 * (g - d))
-                        if s < floor_:
-                            s = floor_
-                        v = U[x] + s
-                        if v < lim[x]:
-                            lim[x] = v
-                        v = U[y] + s
-                        if v < lim[y]:
-                            lim[y] = v
-                        if facing and g < window:
-                            if cnt < out_i.shape[0]:
-                                out_i[cnt] = i
-                                out_j[cnt] = j
-                                out_s[cnt, 0] = sx
-                                out_s[cnt, 1] = sy
-                                out_d[cnt] = g
-                            cnt += 1
-    return cnt
+                        ci[nc] = i
+                        cj[nc] = j
+                        csx[nc] = sx
+                        csy[nc] = sy
+                        nc += 1
+                        if nc == _SINK_BATCH:
+                            cnt = _pair_sink(
+                                ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L,
+                                d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i,
+                                out_j, out_s, out_d, cnt,
+                            )  # fmt: skip
+                            nc = 0
+    return _self_pairs(
+        a, b, seg_curve, s0, s1, perim, winding, L, n, mx, my, hl, cxs, cys, flag, dist,
+        arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, ci,
+        cj, csx, csy, nc,
+    )  # fmt: skip
 
 
 @njit

@@ -422,3 +422,78 @@ def test_local_check_matches_reference(seed, esc_mode, every):
     lim2 = lim.copy()
     _spatial.local_check(f, R, Q, U, lim2, d, 2.0 * d, esc_mode, window, 1e-3 * d)
     np.testing.assert_array_equal(lim2, lim)
+
+
+def _rectangle(x0, y0, w, h, step, rng):
+    """Counter-clockwise closed polygon around the rectangle ``[x0, x0+w] x [y0, y0+h]``,
+    markers about ``step`` apart, jittered by 2 % of ``step`` (no exact alignments)."""
+    out = []
+    for (ax, ay), (bx, by) in zip(
+        [(x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)],
+        [(x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h), (x0, y0)],
+    ):
+        k = max(1, int(round(np.hypot(bx - ax, by - ay) / step)))
+        t = np.arange(k) / k
+        out.append(np.c_[ax + t * (bx - ax), ay + t * (by - ay)])
+    p = np.vstack(out)
+    return p + rng.uniform(-0.02, 0.02, p.shape) * step
+
+
+def _self_path_scene(rng):
+    """Thin closed loops whose long sides face each other within R = 3 (arc gap > 2; the first
+    two at gaps in [d, 1.5 d), so their facing pairs come back, down to the arc criterion's
+    edge at the loops' ends): one of
+    <= 96 segments spanning < L/4 (its pairs with itself by the direct per-curve loop), one
+    of > 96 segments spanning < L/4 (the hash with the arc test before the buffer), one
+    spanning > L/4 (the hash and the general arc test), and circles 1.0 and 1.4 from the first
+    two (so that a query of one loop has a neighbour: the subset loop, not the every-curve one)."""
+    L = 60.0
+    small = _rectangle(5.0, 5.0, 8.0, 1.3, 0.5, rng)
+    big = _rectangle(5.0, 20.0, 12.0, 1.2, 0.25, rng)
+    long_ = _rectangle(5.0, 35.0, 20.0, 2.6, 0.5, rng)
+    th = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    circ = np.c_[9.0 + 2.0 * np.cos(th), 10.3 + 2.0 * np.sin(th)]
+    circ2 = np.c_[11.0 + 2.0 * np.cos(th), 24.6 + 2.0 * np.sin(th)]
+    return FrontState.from_curves([small, big, long_, circ, circ2], L)
+
+
+@pytest.mark.parametrize("esc_mode", [0, 1, 2])
+@pytest.mark.parametrize("every", [False, True])
+def test_local_check_self_pair_paths_match_reference(esc_mode, every):
+    """The three ways a curve's pairs with itself are found (direct loop over a small closed
+    curve's own segments; arc test inside the hash loop for a large one; the general path
+    for a curve spanning L/4 or more) against the brute-force reference: limits, returned
+    pairs; and each curve takes the path meant for it."""
+    from naive_local_checks import naive_local_check
+
+    rng = np.random.default_rng(77)
+    f = _self_path_scene(rng)
+    n = f.n_curves
+    sizes = np.diff(f.offsets)
+    assert sizes[0] <= _spatial._SELF_LOOP_MAX < sizes[1]
+    # the path flags of the packed segments (all curves queried)
+    tab = _spatial.segment_table(f)
+    a, b = tab["a"], tab["b"]
+    mx, my = 0.5 * (a[:, 0] + b[:, 0]), 0.5 * (a[:, 1] + b[:, 1])
+    cx = np.empty(a.shape[0], np.int64)
+    cy = np.empty(a.shape[0], np.int64)
+    cell = np.zeros(a.shape[0], np.int64)
+    flags = _spatial._self_loop_flags(
+        tab["curve"], f.winding, np.ones(a.shape[0], np.int64), mx, my, f.L, cx, cy, cell, 5
+    )
+    assert [int(flags[f.offsets[c]]) for c in range(n)] == [1, 2, 0, 1, 1]
+    d, R = 1.0, 3.0
+    window = 1.5 * d if esc_mode else d
+    U = rng.uniform(0.0, 1.0, n)
+    lim0 = U + 2.0
+    for Q in [np.arange(n)] if every else [np.array([0]), np.array([1]), np.array([2, 3])]:
+        lim = lim0.copy()
+        lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
+        want_lim, want = naive_local_check(f, Q, U, lim, d, R, 2.0 * d, esc_mode, window, 1e-3 * d)
+        # each queried curve's own opposite sides (gap 1.2-2.6 < R) set its limit
+        for q in Q[Q < 3]:
+            assert want_lim[q] < U[q] + 0.5 * (R - 0.5 * d) - 0.1
+        pairs, _, _ = _spatial.local_check(f, R, Q, U, lim, d, 2.0 * d, esc_mode, window, 1e-3 * d)
+        np.testing.assert_allclose(lim, want_lim, rtol=0, atol=1e-12)
+        got = {(int(i), int(j), int(s[0]), int(s[1])): g for i, j, s, g in zip(*pairs[:4])}
+        assert set(got) == set(want)
