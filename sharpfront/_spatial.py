@@ -662,8 +662,18 @@ def _curve_summary_kernel(pts, off, shift, box, area, perim):
     contains every segment, unwrapped), the signed area (shoelace with the winding term, as
     :func:`sharpfront._geometry_kernels._signed_areas`) and the length (as
     :func:`_segment_table_kernel`)."""
+    _curve_summary_masked(pts, off, shift, np.zeros(0, np.int64), box, area, perim)
+
+
+@njit
+def _curve_summary_masked(pts, off, shift, skip, box, area, perim):
+    """:func:`_curve_summary_kernel` for the curves with ``skip[c] == 0`` only (``skip``
+    (n,) int64, or empty: every curve); the others' rows are left as they are."""
     n = off.shape[0] - 1
+    masked = skip.shape[0] == n
     for c in range(n):
+        if masked and skip[c]:
+            continue
         o0 = off[c]
         o1 = off[c + 1]
         wx = shift[c, 0]
@@ -1333,18 +1343,41 @@ def _table_slots_k(n, m):
 @njit
 def _local_check_kernel(
     pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
-    out_i, out_j, out_s, out_d, out_c,
+    out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have,
 ):  # fmt: skip
     """The whole of :func:`local_check` in one call (see there): writes ``area``/``perim``
     (n,), updates ``lim``, and writes the facing pairs below ``window`` (global segment
-    indices, shift, gap, curves) into ``out_*``; returns their number (-1: box too small)."""
+    indices, shift, gap, curves) into ``out_*``; returns their number (-1: box too small).
+
+    ``have`` (n,) int64, or empty: the curves with ``have[c] != 0`` take their box, area and
+    length from ``sbox`` (n, 4) ``(xmin, ymin, xmax, ymax)`` of the markers, ``sarea``,
+    ``sperim`` (the box grown by the closing end ``points[first] + L * winding``), the others
+    are measured here (one pass over their markers)."""
     n = off.shape[0] - 1
     shift = np.empty((n, 2))
     for c in range(n):
         shift[c, 0] = L * winding[c, 0]
         shift[c, 1] = L * winding[c, 1]
     box = np.empty((n, 4))
-    _curve_summary_kernel(pts, off, shift, box, area, perim)
+    if have.shape[0] == n:
+        for c in range(n):
+            if have[c] == 0:
+                continue
+            o0 = off[c]
+            if off[c + 1] == o0:
+                box[c, 0] = box[c, 1] = box[c, 2] = box[c, 3] = np.nan
+                area[c] = 0.0
+                perim[c] = 0.0
+                continue
+            ex = pts[o0, 0] + shift[c, 0]
+            ey = pts[o0, 1] + shift[c, 1]
+            box[c, 0] = min(sbox[c, 0], ex)
+            box[c, 1] = max(sbox[c, 2], ex)
+            box[c, 2] = min(sbox[c, 1], ey)
+            box[c, 3] = max(sbox[c, 3], ey)
+            area[c] = sarea[c]
+            perim[c] = sperim[c]
+    _curve_summary_masked(pts, off, shift, have, box, area, perim)
     sgn = np.zeros(n)
     for c in range(n):
         if winding[c, 0] == 0 and winding[c, 1] == 0:
@@ -1784,9 +1817,12 @@ def near_pairs(front, distance, curves, arc_min=None, antiparallel_only=False, s
     )
 
 
-def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, floor):
+def local_check(
+    front, radius, curves, U, lim, d, arc_min, esc_mode, window, floor, summary=None, valid=None
+):
     r"""The limit update of a local contact check in one compiled call, without the table of
-    all segments: per-curve boxes, areas and lengths (one O(M) pass, a few ns per marker), the
+    all segments: per-curve boxes, areas and lengths (one O(M) pass, a few ns per marker, or
+    handed in: ``summary``), the
     candidate curves (:func:`near_curves`), the packed segments of those and of ``curves``,
     their hash, and the pairs within ``radius`` (:math:`R`) with a segment on one of
     ``curves``, reduced to the limits inside the pair loop: for every such pair (curves x, y,
@@ -1816,6 +1852,19 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
     d, arc_min, window, floor : float
         Contact distance, arc criterion of distant parts, escape window, slack floor.
     esc_mode : {0, 1, 2}
+    summary : tuple of ndarray, optional
+        ``(box, area, perimeter)``, shapes (n, 4), (n,), (n,), float64: per curve the exact
+        bounding box ``(xmin, ymin, xmax, ymax)`` of its (unwrapped) markers, its signed
+        area and its length, as the compiled step leaves them
+        (:attr:`sharpfront.stepper.StepperState.curve_box`, ``curve_area``,
+        ``curve_perimeter`` with ``summary_ok``). The box pass over the markers (O(M), the
+        largest part of a check with few due curves at 10^4 clusters) is then skipped for
+        those curves, and their ``area``/``perimeter`` are returned as given. The box must
+        contain the markers (a larger box costs time, never pairs); the closing end
+        ``points[first] + L * winding`` is added here.
+    valid : array_like of bool, shape (n,), optional
+        With ``summary``: the curves whose rows of ``summary`` describe ``front`` (default:
+        all); the others (curves changed since, e.g. by a surgery) are measured here.
 
     Returns
     -------
@@ -1824,7 +1873,7 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
         (contacts and the escape window), global segment indices ``i < j``, canonical order
         (by i, then j, then shift).
     area, perimeter : ndarray, shape (n,)
-        Signed area and length of every curve.
+        Signed area and length of every curve (from ``summary`` where given and valid).
     """
     R, am = _check_dist(radius, arc_min)
     n = front.n_curves
@@ -1832,6 +1881,7 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
         raise ValueError(f"lim must be a contiguous float64 array of shape ({n},)")
     if esc_mode not in (0, 1, 2):
         raise ValueError(f"esc_mode = {esc_mode!r}; allowed values: 0, 1, 2")
+    sbox, sarea, sper, have = _summary_args(summary, valid, n)
     pts = np.ascontiguousarray(front.points, dtype=np.float64)
     off = np.ascontiguousarray(front.offsets, dtype=np.int64)
     winding = np.ascontiguousarray(front.winding, dtype=np.int64)
@@ -1846,7 +1896,7 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
         bufs = _check_buffers(cap)
         cnt = _local_check_kernel(
             pts, off, winding, L, Q, Uc, lim, R, float(d), am, int(esc_mode), float(window),
-            float(floor), area, perim, *bufs,
+            float(floor), area, perim, *bufs, sbox, sarea, sper, have,
         )  # fmt: skip
         if cnt <= cap:
             break
@@ -1867,6 +1917,31 @@ def local_check(front, radius, curves, U, lim, d, arc_min, esc_mode, window, flo
         oc[:cnt, 1][srt],
     )
     return pairs, area, perim
+
+
+def _summary_args(summary, valid, n):
+    """Validated ``summary``/``valid`` of :func:`local_check` -> the kernel's ``(sbox, sarea,
+    sperim, have)`` (``have`` empty: no summary)."""
+    if summary is None:
+        if valid is not None:
+            raise ValueError("valid is given without summary")
+        return np.zeros((0, 4)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
+    if not isinstance(summary, (tuple, list)) or len(summary) != 3:
+        raise TypeError("summary must be a tuple (box, area, perimeter)")
+    box, area, per = (np.ascontiguousarray(x, dtype=np.float64) for x in summary)
+    if box.shape != (n, 4) or area.shape != (n,) or per.shape != (n,):
+        raise ValueError(
+            f"summary must have shapes ({n}, 4), ({n},), ({n},); got {box.shape}, "
+            f"{area.shape}, {per.shape}"
+        )
+    if valid is None:
+        have = np.ones(n, np.int64)
+    else:
+        v = np.asarray(valid)
+        if v.shape != (n,) or v.dtype != np.bool_:
+            raise ValueError(f"valid must be a bool array of shape ({n},)")
+        have = v.astype(np.int64)
+    return box, area, per, have
 
 
 def _subset_segments(front, curves):

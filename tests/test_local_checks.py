@@ -497,3 +497,81 @@ def test_local_check_self_pair_paths_match_reference(esc_mode, every):
         np.testing.assert_allclose(lim, want_lim, rtol=0, atol=1e-12)
         got = {(int(i), int(j), int(s[0]), int(s[1])): g for i, j, s, g in zip(*pairs[:4])}
         assert set(got) == set(want)
+
+
+def _marker_boxes(f):
+    """(xmin, ymin, xmax, ymax) of each curve's markers (not its closing end), shape (n, 4)."""
+    out = np.empty((f.n_curves, 4))
+    for c in range(f.n_curves):
+        p = f.curve(c)
+        out[c] = (p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max())
+    return out
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_local_check_with_a_given_summary(seed):
+    """Boxes, areas and lengths handed in (the stepper's summary) instead of the pass over the
+    markers: the same limits and pairs bit for bit (wrapping stripes included: their closing
+    end is added to the given box), the given areas and lengths returned; ``valid`` False
+    curves measured; a larger box changes nothing; boxes moved away lose the pairs with those
+    curves (so the given boxes are used)."""
+    f, rng = _scene(seed, move=False)
+    n = f.n_curves
+    d, R = 1.0, 3.0
+    U = rng.uniform(0.0, 5.0, n)
+    lim0 = U + rng.uniform(0.0, 2.0, n)
+    Q = np.flatnonzero(rng.uniform(size=n) < 0.5)
+    Q = Q if Q.size else np.array([0])
+    lim0[Q] = U[Q] + 0.5 * (R - 0.5 * d)
+    args = (d, 2.0 * d, 1, 1.5 * d, 1e-3 * d)
+
+    def check(**kw):
+        lim = lim0.copy()
+        pairs, area, per = _spatial.local_check(f, R, Q, U, lim, *args, **kw)
+        return lim, pairs, area, per
+
+    lim_w, pairs_w, area_w, per_w = check()
+    box = _marker_boxes(f)
+    area = f.signed_areas() * (1.0 + 1e-13)  # not the kernel's own values
+    per = f.perimeters()
+    valid = rng.uniform(size=n) < 0.5
+    for kw in (
+        {"summary": (box, area, per)},
+        {"summary": (box, area, per), "valid": valid},
+        {"summary": (box + np.array([-1.0, -2.0, 0.5, 3.0]), area, per)},
+    ):
+        lim, pairs, a, p = check(**kw)
+        np.testing.assert_array_equal(lim, lim_w)
+        for w, g in zip(pairs_w, pairs):
+            np.testing.assert_array_equal(w, g)
+        v = kw.get("valid", np.ones(n, bool))
+        np.testing.assert_array_equal(a[v], area[v])
+        np.testing.assert_array_equal(a[~v], area_w[~v])
+        np.testing.assert_array_equal(p[~v], per_w[~v])
+    # the curves not due get boxes half a period away: pairs with them are lost (seed 3:
+    # 34 -> 22 pairs), never gained
+    far = box.copy()
+    out = np.setdiff1d(np.arange(n), Q)
+    far[out] += 0.5 * f.L
+    lim, pairs, _, _ = check(summary=(far, area, per))
+    assert pairs[0].size <= pairs_w[0].size and np.all(lim >= lim_w)
+    if seed == 3:
+        assert pairs[0].size < pairs_w[0].size
+
+
+def test_local_check_summary_validates_input():
+    f, _ = _scene(3)
+    n = f.n_curves
+    lim = np.ones(n)
+    U = np.zeros(n)
+    good = (np.zeros((n, 4)), np.zeros(n), np.zeros(n))
+    bad = [
+        ({"summary": (np.zeros((n, 3)), np.zeros(n), np.zeros(n))}, ValueError, "shapes"),
+        ({"summary": good[:2]}, TypeError, "summary"),
+        ({"summary": good, "valid": np.ones(n)}, ValueError, "valid"),
+        ({"summary": good, "valid": np.ones(n + 1, bool)}, ValueError, "valid"),
+        ({"valid": np.ones(n, bool)}, ValueError, "valid"),
+    ]
+    for kw, exc, word in bad:
+        with pytest.raises(exc, match=word):
+            _spatial.local_check(f, 3.0, [0], U, lim, 1.0, 2.0, 0, 1.0, 1e-3, **kw)
