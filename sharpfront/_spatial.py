@@ -1142,65 +1142,97 @@ def _local_limits_kernel(
     cj = np.empty(_SINK_BATCH, np.int64)
     csx = np.empty(_SINK_BATCH, np.int64)
     csy = np.empty(_SINK_BATCH, np.int64)
+    # the candidates of the 3 x 3 cells around a query's cell (true cell keys checked),
+    # copied once per run of queries in the same cell (consecutive segments of a curve mostly
+    # share theirs): the queries then loop over contiguous copies
+    cand = np.empty(m, np.int64)
+    cmx = np.empty(m)
+    cmy = np.empty(m)
+    chl = np.empty(m)
+    ccur = np.empty(m, np.int64)
+    cins = np.empty(m, np.int64)
+    ncand = 0
+    last = -1
     for q0 in range(sub.shape[0]):
         p = sub[q0]
         xp = seg_curve[p]
         fp = flag[p]
         Pp = perim[xp]
-        cix = cx[p]
-        ciy = cy[p]
-        for dyc in range(-1, 2):
-            ny = ciy + dyc
-            if ny < 0:
-                ny += n
-            elif ny >= n:
-                ny -= n
-            for dxc in range(-1, 2):
-                nx = cix + dxc
-                if nx < 0:
-                    nx += n
-                elif nx >= n:
-                    nx -= n
-                key = ny * n + nx
-                sl = _bucket(nx, ny, n, T)
-                for q in range(start[sl], start[sl + 1]):
-                    t = order[q]
-                    if t == p or cell[t] != key:
-                        continue
-                    if in_sub[t] and t < p:
-                        continue
-                    if fp == 1 and seg_curve[t] == xp:
-                        continue  # _self_pairs
-                    if p < t:
-                        i = p
-                        j = t
-                    else:
-                        i = t
-                        j = p
-                    sx = _period(mx[i] - mx[j], L)
-                    sy = _period(my[i] - my[j], L)
-                    ex = mx[i] - mx[j] - sx * L
-                    ey = my[i] - my[j] - sy * L
-                    rr = hl[i] + hl[j] + dist
-                    if ex * ex + ey * ey >= rr * rr:
-                        continue
-                    if fp == 2 and seg_curve[t] == xp:
-                        # a large closed curve with itself (shift 0): the arc criterion of
-                        # _self_pairs here, before the buffer (exactly _pair_sink's test)
-                        if s0[j] - s1[i] < arc_min or s0[i] - (s1[j] - Pp) < arc_min:
+        if cell[p] != last:
+            last = cell[p]
+            ncand = 0
+            cix = cx[p]
+            ciy = cy[p]
+            for dyc in range(-1, 2):
+                ny = ciy + dyc
+                if ny < 0:
+                    ny += n
+                elif ny >= n:
+                    ny -= n
+                for dxc in range(-1, 2):
+                    nx = cix + dxc
+                    if nx < 0:
+                        nx += n
+                    elif nx >= n:
+                        nx -= n
+                    key = ny * n + nx
+                    sl = _bucket(nx, ny, n, T)
+                    for q in range(start[sl], start[sl + 1]):
+                        t = order[q]
+                        if cell[t] != key:
                             continue
-                    ci[nc] = i
-                    cj[nc] = j
-                    csx[nc] = sx
-                    csy[nc] = sy
-                    nc += 1
-                    if nc == _SINK_BATCH:
-                        cnt = _pair_sink(
-                            ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L,
-                            d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i,
-                            out_j, out_s, out_d, cnt,
-                        )  # fmt: skip
-                        nc = 0
+                        cand[ncand] = t
+                        cmx[ncand] = mx[t]
+                        cmy[ncand] = my[t]
+                        chl[ncand] = hl[t]
+                        ccur[ncand] = seg_curve[t]
+                        cins[ncand] = in_sub[t]
+                        ncand += 1
+        pmx = mx[p]
+        pmy = my[p]
+        phl = hl[p]
+        for u in range(ncand):
+            t = cand[u]
+            if t == p:
+                continue
+            if cins[u] and t < p:
+                continue
+            if fp == 1 and ccur[u] == xp:
+                continue  # _self_pairs
+            if p < t:
+                i = p
+                j = t
+                dxm = pmx - cmx[u]
+                dym = pmy - cmy[u]
+            else:
+                i = t
+                j = p
+                dxm = cmx[u] - pmx
+                dym = cmy[u] - pmy
+            sx = _period(dxm, L)
+            sy = _period(dym, L)
+            ex = dxm - sx * L
+            ey = dym - sy * L
+            rr = phl + chl[u] + dist
+            if ex * ex + ey * ey >= rr * rr:
+                continue
+            if fp == 2 and ccur[u] == xp:
+                # a large closed curve with itself (shift 0): the arc criterion of
+                # _self_pairs here, before the buffer (exactly _pair_sink's test)
+                if s0[j] - s1[i] < arc_min or s0[i] - (s1[j] - Pp) < arc_min:
+                    continue
+            ci[nc] = i
+            cj[nc] = j
+            csx[nc] = sx
+            csy[nc] = sy
+            nc += 1
+            if nc == _SINK_BATCH:
+                cnt = _pair_sink(
+                    ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max,
+                    arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s,
+                    out_d, cnt,
+                )  # fmt: skip
+                nc = 0
     return _self_pairs(
         a, b, seg_curve, s0, s1, perim, winding, L, n, mx, my, hl, cx, cy, flag, dist, arc_min,
         d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, ci, cj, csx,
