@@ -531,6 +531,16 @@ class Simulation:
         f = self._f if math.isfinite(self._f) else 0.0
         return default_dt(self.spacing, self._rho(), f)
 
+    def _closed_mask(self) -> np.ndarray:
+        """Which curves are closed loops (winding 0), (n,) bool; kept until the front is
+        replaced (``_winding`` is only ever replaced, never written in place)."""
+        w = self._winding
+        c = getattr(self, "_closed_of", None)
+        if c is None or c[0] is not w:
+            c = (w, ~np.any(w != 0, axis=1))
+            self._closed_of = c
+        return c[1]
+
     def _rho(self) -> float:
         """The smallest radius of a closed loop (``sqrt(|area| / pi)``) or circle, for the
         step rule. Where the stepper's per-curve summary shows a loop whose
@@ -543,7 +553,7 @@ class Simulation:
         rho = math.inf
         if self.state.offsets.size > 1:
             st = self.state
-            closed = np.all(self._winding == 0, axis=1)
+            closed = self._closed_mask()
             if getattr(st, "summary_ok", False) and closed.any():
                 a_min = float(np.abs(st.curve_area[closed]).min())
                 # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
@@ -617,7 +627,7 @@ class Simulation:
         X, off, sh = self.state.X, self.state.offsets, self.state.shift
         a = _signed_areas(X, off, sh)
         P = float(np.sum(_perimeters(X, off, sh)))
-        closed = np.all(self._winding == 0, axis=1)
+        closed = self._closed_mask()
         r = np.sqrt(np.maximum(self.state.S, 0.0))
         cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])
         holes = int(np.sum(closed & (a < 0)) + np.sum(self.state.csign < 0))
@@ -1420,7 +1430,7 @@ class Simulation:
                 (np.abs(st.curve_area) < math.pi * r2 * (1.0 + 1e-6) + 1e-9)
                 | (sizes < topo.min_markers)
             )
-            & ~np.any(self._winding != 0, axis=1)
+            & self._closed_mask()
         )
         if cand.size == 0:
             return cand
@@ -1476,18 +1486,18 @@ class Simulation:
         here so that both go into one check (the caller passes twice the last step; a
         longer next step is caught by the check before it). Sorted indices."""
         ids = self._ids
-        q = np.zeros(0, np.int64)
+        if self._disp_rate > 0.0 and self._lc_rate.size == ids.size:
+            sel = (self._lc_U + _PREDICT * self._lc_rate * dt_next > self._lc_lim) & (
+                self._lc_U > self._lc_U0
+            )
+        else:
+            sel = np.zeros(ids.size, bool)
         if due_ids is not None and due_ids.size and ids.size:
             srt = np.argsort(ids, kind="stable")
             pos = np.minimum(np.searchsorted(ids[srt], due_ids), ids.size - 1)
             hit = ids[srt[pos]] == due_ids
-            q = srt[pos[hit]]
-        if self._disp_rate > 0.0 and self._lc_rate.size == ids.size:
-            pred = (self._lc_U + _PREDICT * self._lc_rate * dt_next > self._lc_lim) & (
-                self._lc_U > self._lc_U0
-            )
-            q = np.union1d(q, np.flatnonzero(pred))
-        return np.unique(q)
+            sel[srt[pos[hit]]] = True
+        return np.flatnonzero(sel)
 
     def _check_local(self, curves):
         """Local contact check of ``curves`` (Topology(local_checks=True)), surgery when
