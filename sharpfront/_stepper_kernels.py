@@ -911,10 +911,16 @@ NR = 16  # RK4 steps in r for the final approach to a vanishing
 S_TINY = 1e-15  # relative: a circle below this fraction of the largest is gone
 
 
+@njit(inline="always")
+def _dS_r(r, sg, g):
+    """dS/ds from the radius ``r = sqrt(S)`` (the area closure's g needs r anyway)."""
+    return 2.0 * (sg * r * g - 1.0)
+
+
 @njit
 def _dS(S, sg, g):
     r = np.sqrt(S) if S > 0.0 else 0.0
-    return 2.0 * (sg * r * g - 1.0)
+    return _dS_r(r, sg, g)
 
 
 @njit
@@ -937,12 +943,28 @@ def _closure_g(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp):
 
 
 @njit
-def _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, out):
-    """Fills ``out[act[:na]]`` with dS/ds; returns (g, dAp/ds)."""
-    g = _closure_g(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp)
+def _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, out, rt):
+    """Fills ``out[act[:na]]`` with dS/ds; returns (g, dAp/ds). ``rt`` (k,) scratch: under
+    the area closure the radii of the sum in g, reused for the rates (one square root per
+    circle; the same values as ``_closure_g`` and ``_dS``)."""
+    if lin > 0.0:
+        g = _closure_g(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp)
+        for q in range(na):
+            j = act[q]
+            out[j] = _dS(S[j], csign[j], g)
+        return g, g * (P0 + P1 * s) - Kp
+    num = Kp
+    den = P0 + P1 * s
     for q in range(na):
         j = act[q]
-        out[j] = _dS(S[j], csign[j], g)
+        r = np.sqrt(S[j]) if S[j] > 0.0 else 0.0
+        rt[j] = r
+        num += 2.0 * np.pi * csign[j]
+        den += 2.0 * np.pi * r
+    g = num / den if den > 0.0 else 0.0
+    for q in range(na):
+        j = act[q]
+        out[j] = _dS_r(rt[j], csign[j], g)
     return g, g * (P0 + P1 * s) - Kp
 
 
@@ -992,12 +1014,13 @@ def _slow_sum_r(mom, tau, G, G1, G2, H, J):
 
 
 @njit
-def _rform(S, csign, v, fi, m, mom, Ap0, s0, target, lin, P0, P1, Kp, Sw, kk, Y, ka, y):
+def _rform(S, csign, v, fi, m, mom, Ap0, s0, target, lin, P0, P1, Kp, Sw, kk, Y, ka, y, rt):
     """Final approach of circle ``v`` to r = 0: RK4 in r_v on the time, the polygon area, the
     carried circles ``fi[:m]`` (S each; ``Sw[fi]`` receives their S at r_v = 0) and the slow
     circles (all other living ones) through their moments ``mom`` (NMOM,) at the start: their
     radii follow ``_slow_dr`` (sum: ``_slow_sum_r``; third order in the displacement, relative
     error O((t / tau)^4) for a circle of time scale tau), their area dAs/dt = 2 pi (g Rs - Ns).
+    ``rt`` (k,) scratch for the carried circles' radii (area closure).
     ``y`` (NY,) receives the end state (t, Ap, G, G1, G2, H, J, As). Returns the elapsed time,
     -1 when ``v`` is not clearly shrinking on the way."""
     r0 = np.sqrt(S[v])
@@ -1045,16 +1068,23 @@ def _rform(S, csign, v, fi, m, mom, Ap0, s0, target, lin, P0, P1, Kp, Sw, kk, Y,
                 den = rr + Rs
                 for q in range(m):
                     j = fi[q]
-                    den += np.sqrt(Y[j]) if Y[j] > 0.0 else 0.0
+                    rj = np.sqrt(Y[j]) if Y[j] > 0.0 else 0.0
+                    rt[j] = rj
+                    den += rj
                 den = P0 + P1 * ts + 2.0 * np.pi * den
                 g = num / den if den > 0.0 else 0.0
             dv = sv * rr * g - 1.0
             if dv > -0.05:
                 return -1.0
             T = rr / dv
-            for q in range(m):
-                j = fi[q]
-                kk[st, j] = _dS(Y[j], csign[j], g) * T
+            if lin > 0.0:
+                for q in range(m):
+                    j = fi[q]
+                    kk[st, j] = _dS(Y[j], csign[j], g) * T
+            else:
+                for q in range(m):
+                    j = fi[q]
+                    kk[st, j] = _dS_r(rt[j], csign[j], g) * T
             ka[st, 0] = T
             ka[st, 1] = (g * (P0 + P1 * ts) - Kp) * T
             ka[st, 2] = g * T
@@ -1119,6 +1149,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
     kk = np.zeros((4, k))
     Y = np.zeros(k)
     Sw = np.zeros(k)
+    rt = np.zeros(k)
     fi = np.empty(k, np.int64)
     ka = np.zeros((4, NY))
     ka4 = np.zeros(4)
@@ -1133,7 +1164,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
         if rem <= 0.0 or na == 0:
             break
         hmax = rem
-        _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d)
+        _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d, rt)
         v = -1
         tau_v = np.inf
         gone = False
@@ -1179,7 +1210,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
                     mom[6] += u2 * u2 * uj
                     mom[7] += np.pi * csign[j] * S[j]
             tv = _rform(
-                S, csign, v, fi, m, mom, Ap, s, target, lin, P0, P1, Kp, Sw, kk, Y, ka, yend
+                S, csign, v, fi, m, mom, Ap, s, target, lin, P0, P1, Kp, Sw, kk, Y, ka, yend, rt
             )
             if tv >= 0.0 and tv <= rem:
                 n_slow = na - 1 - m
@@ -1231,7 +1262,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
                     Y[j] = S[j] + c * h * kk[st - 1, j]
                 As = Ap + c * h * ka4[st - 1]
             _, ka4[st] = _coupled_rates(
-                Y, csign, act, na, As, s + c * h, target, lin, P0, P1, Kp, kk[st]
+                Y, csign, act, na, As, s + c * h, target, lin, P0, P1, Kp, kk[st], rt
             )
         for q in range(na):
             j = act[q]
