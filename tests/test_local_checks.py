@@ -575,3 +575,39 @@ def test_local_check_summary_validates_input():
     for kw, exc, word in bad:
         with pytest.raises(exc, match=word):
             _spatial.local_check(f, 3.0, [0], U, lim, 1.0, 2.0, 0, 1.0, 1e-3, **kw)
+
+
+def test_local_check_with_the_steppers_summary():
+    """The stepper's own per-curve summary (``StepperState.curve_box`` / ``curve_area`` /
+    ``curve_perimeter`` after a committed chunk, ``summary_ok``), the hand-over it is meant
+    for, on a running coarsening with wrapping stripes: the same limits and pairs bit for bit
+    as the kernel's own pass."""
+    from naive_topology import random_scene
+
+    rng = np.random.default_rng(2019)  # _scene(19): wrapping stripes
+    f, _ = random_scene(rng, L=40.0, h=1.0, n_max=7, max_overlap=0.2)
+    assert np.any(f.winding != 0)
+    sim = Simulation(
+        f, Params(0.2, 0.3125, 0.3, f.L), spacing=1.0, topology=Topology(), model="polygons"
+    )
+    sim.run(2.0)
+    st = sim.state
+    fr = sim.front
+    assert st.summary_ok and st.curve_box.shape == (fr.n_curves, 4)
+    assert np.any(fr.winding != 0)
+    np.testing.assert_array_equal(fr.points, st.X)
+    n = fr.n_curves
+    U = rng.uniform(0.0, 1.0, n)
+    Q = np.arange(0, n, 2)
+    for esc in (0, 1):
+        runs = []
+        for summ in (None, (st.curve_box, st.curve_area, st.curve_perimeter)):
+            lim = U + 2.0
+            lim[Q] = U[Q] + 1.25
+            pairs, _, _ = _spatial.local_check(
+                fr, 3.0, Q, U, lim, 1.0, 2.0, esc, 1.5, 1e-3, summary=summ
+            )
+            runs.append((lim, pairs))
+        np.testing.assert_array_equal(runs[0][0], runs[1][0])
+        for w, g in zip(runs[0][1], runs[1][1]):
+            np.testing.assert_array_equal(w, g)
