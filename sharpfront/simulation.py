@@ -126,6 +126,20 @@ def _check_circles(circles, L):
     }
 
 
+def _takes_areas(cls) -> bool:
+    """Whether ``cls.apply`` (a Topology or a subclass) accepts the ``areas`` keyword (a
+    subclass written against the older signature gets the call without it)."""
+    import inspect
+
+    from .topology import Topology
+
+    f = cls.apply
+    if f is Topology.apply:
+        return True
+    ps = inspect.signature(f).parameters.values()
+    return any(p.name == "areas" or p.kind is p.VAR_KEYWORD for p in ps)
+
+
 def _marker_index(offsets, curves):
     """Marker indices of ``curves`` (k,) in order, concatenated: shape (sum of sizes,)."""
     start = offsets[curves]
@@ -848,13 +862,15 @@ class Simulation:
             fr = self._front_view()
             st = self.state
             ok = getattr(st, "summary_ok", False) and st.curve_area.shape == self._ids.shape
+            hint = {}
+            memo = getattr(self, "_takes_areas", None)
+            if memo is None or memo[0] is not type(self.topology):
+                memo = (type(self.topology), _takes_areas(type(self.topology)))
+                self._takes_areas = memo
+            if ok and memo[1]:
+                hint["areas"] = st.curve_area  # selects the vanishing candidates (O(n))
             new_front, new_circles = self.topology.apply(
-                fr,
-                self.t,
-                self.event_log,
-                spacing=self.spacing,
-                contacts=contacts,
-                areas=st.curve_area if ok else None,
+                fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts, **hint
             )
             keep = self.topology.kept
             if keep is None or keep.shape != (new_front.n_curves,):

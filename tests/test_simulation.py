@@ -632,3 +632,26 @@ def test_summary_carried_over_events_describes_the_markers(monkeypatch):
     monkeypatch.setattr(Simulation, "_remesh", remesh)
     assert sim.run(15.0).success
     assert seen["carried"] > 10 and seen["checked"] > 10 and seen["remesh"] > 2, seen
+
+
+def test_topology_subclass_with_the_older_apply_signature():
+    """A Topology subclass whose ``apply`` has no ``areas`` keyword (written against the
+    older signature) is called without it, and the run is the same bit for bit."""
+    from sharpfront.topology import Topology
+
+    class OldApply(Topology):
+        def apply(self, front, t, log, spacing=None, contacts=True):
+            return super().apply(front, t, log, spacing, contacts)
+
+    runs = []
+    for topo in (Topology(), OldApply()):
+        sim = _coarsening_sim(30, seed=5)
+        sim.topology = topo
+        assert sim.run(10.0).success
+        runs.append(sim)
+    a, b = runs
+    assert len(a.event_log) > 10
+    assert list(a.event_log.rows()) == list(b.event_log.rows())
+    assert np.array_equal(a.state.X, b.state.X) and a.t == b.t
+    with pytest.raises(ValueError, match="areas must have shape"):
+        Topology().apply(a.front, a.t, a.event_log, spacing=1.0, areas=np.zeros(3))

@@ -62,10 +62,10 @@ def _timed_topology():
                 self.t_detect += time.perf_counter() - t0
                 self.n_detect += 1
 
-        def apply(self, front, t, log, spacing=None, contacts=True):
+        def apply(self, front, t, log, spacing=None, contacts=True, **kw):
             t0 = time.perf_counter()
             try:
-                return super().apply(front, t, log, spacing, contacts)
+                return super().apply(front, t, log, spacing, contacts, **kw)
             finally:
                 self.t_apply += time.perf_counter() - t0
                 self.n_apply += 1
