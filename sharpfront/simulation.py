@@ -1515,6 +1515,30 @@ class Simulation:
             sel[srt[pos[hit]]] = True
         return np.flatnonzero(sel)
 
+    def _lc_summary(self) -> dict:
+        """``{"summary": (box, area, perimeter)}`` for :meth:`Topology.check_local` when the
+        stepper's per-curve summary describes the current markers (it then skips its O(M)
+        box and area pass), else ``{}``; also ``{}`` for a subclass whose ``check_local``
+        has no ``summary`` keyword."""
+        st = self.state
+        if not (
+            getattr(st, "summary_ok", False)
+            and getattr(st, "_summary_of", None) is st.X
+            and st.curve_area.shape == self._ids.shape
+        ):
+            return {}
+        memo = getattr(self, "_takes_summary", None)
+        if memo is None or memo[0] is not type(self.topology):
+            import inspect
+
+            ps = inspect.signature(type(self.topology).check_local).parameters.values()
+            ok = any(p.name == "summary" or p.kind is p.VAR_KEYWORD for p in ps)
+            memo = (type(self.topology), ok)
+            self._takes_summary = memo
+        if not memo[1]:
+            return {}
+        return {"summary": (st.curve_box, st.curve_area, st.curve_perimeter)}
+
     def _check_local(self, curves):
         """Local contact check of ``curves`` (Topology(local_checks=True)), surgery when
         due, then the check of the curves the surgery made."""
@@ -1526,7 +1550,9 @@ class Simulation:
         q = q[q < self._ids.size]
         if self.state.X.shape[0] == 0:
             return None
-        due = topo.check_local(self._front_view(), self.spacing, q, self._lc_U, self._lc_lim)
+        due = topo.check_local(
+            self._front_view(), self.spacing, q, self._lc_U, self._lc_lim, **self._lc_summary()
+        )
         self._lc_U0[q] = self._lc_U[q]
         if not due:
             return None
@@ -1538,7 +1564,10 @@ class Simulation:
         if new.size:
             # the curves the surgery made (apply left no contact from them; a refused
             # reconnection is found again at the next check)
-            topo.check_local(self._front_view(), self.spacing, new, self._lc_U, self._lc_lim)
+            topo.check_local(
+                self._front_view(), self.spacing, new, self._lc_U, self._lc_lim,
+                **self._lc_summary(),
+            )  # fmt: skip
             self._lc_U0[new] = self._lc_U[new]
         return None
 

@@ -460,7 +460,7 @@ class Topology:
         d = self.distances(spacing)[0]
         return 0.5 * (self.local_radius * d - 0.5 * d)
 
-    def check_local(self, front: FrontState, spacing: float, curves, U, lim) -> bool:
+    def check_local(self, front: FrontState, spacing: float, curves, U, lim, summary=None) -> bool:
         r"""Local contact check of ``curves``; updates the per-curve limits ``lim`` in place.
 
         Every segment pair within :math:`R` = ``local_radius * d`` with a segment on one of
@@ -492,6 +492,13 @@ class Topology:
             :math:`Q`, curve indices.
         U, lim : ndarray, shape (n_curves,)
             Cumulative displacements (read) and limits (updated).
+        summary : tuple of ndarray, optional
+            ``(box, area, perimeter)`` of every curve of ``front``, shapes (n, 4), (n,), (n,)
+            (the stepper's per-curve summary, ``StepperState.curve_box``, ``curve_area``,
+            ``curve_perimeter`` with ``summary_ok``): handed to
+            :func:`sharpfront._spatial.local_check`, which then skips its O(M) box and area
+            pass; the areas and lengths used for the vanishing test are then those values
+            (equal to the markers' sums up to rounding).
 
         Returns
         -------
@@ -530,7 +537,7 @@ class Topology:
         floor = 1e-3 * d
         lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
         (ci, cj, cs, cg, ca, cb), areas, perims = _spatial.local_check(
-            front, R, Q, U, lim, d, self.arc_factor * d, esc_mode, window, floor
+            front, R, Q, U, lim, d, self.arc_factor * d, esc_mode, window, floor, summary=summary
         )
         if esc_mode:
             # the escape refinement inside the window [d, window): per pair of loops (few)
