@@ -538,7 +538,8 @@ def test_loop_meeting_its_periodic_image_becomes_a_band(closure):
 def test_per_curve_summary_shortcuts_change_nothing(monkeypatch):
     """The stepper's per-curve summary (areas within round-off) only selects candidates: the
     vanishing test after a chunk, the step rule's smallest radius, Topology.apply's
-    vanishing stage (``areas=``) and the summary carried over an event. A run with every
+    vanishing stage (``areas=``), the local checks' boxes (``summary=``) and the summary
+    carried over an event. A run with every
     summary declared invalid (all the exact O(M) paths) gives the same event log, state
     and step count bit for bit; the shortcuts were taken many times."""
     import sharpfront.stepper as stepper
@@ -547,8 +548,8 @@ def test_per_curve_summary_shortcuts_change_nothing(monkeypatch):
     runs = []
     for off in (False, True):
         sim = _coarsening_sim(40, seed=3)
-        used = {"hint": 0}
-        adv, app = stepper.StepperState.advance, Topology.apply
+        used = {"hint": 0, "summary": 0}
+        adv, app, chk = stepper.StepperState.advance, Topology.apply, Topology.check_local
 
         def advance(self, *a, _adv=adv, _off=off, **k):
             r = _adv(self, *a, **k)
@@ -562,16 +563,22 @@ def test_per_curve_summary_shortcuts_change_nothing(monkeypatch):
                 k["areas"] = None
             return _app(self, *a, **k)
 
+        def check_local(self, *a, _chk=chk, _u=used, **k):
+            _u["summary"] += k.get("summary") is not None
+            return _chk(self, *a, **k)
+
         monkeypatch.setattr(stepper.StepperState, "advance", advance)
         monkeypatch.setattr(Topology, "apply", apply)
+        monkeypatch.setattr(Topology, "check_local", check_local)
         if off:
             monkeypatch.setattr(Simulation, "_carry_summary", staticmethod(lambda *a: None))
         r = sim.run(15.0)
         monkeypatch.undo()
         assert r.success
-        runs.append((sim, used["hint"]))
-    (a, n_a), (b, n_b) = runs
+        runs.append((sim, used["hint"], used["summary"]))
+    (a, n_a, s_a), (b, n_b, s_b) = runs
     assert n_a > 10 and n_b == 0 and len(a.event_log) > 20
+    assert s_a > 10 and s_b == 0  # local checks given the summary (no O(M) box pass)
     assert list(a.event_log.rows()) == list(b.event_log.rows())
     assert np.array_equal(a.state.X, b.state.X) and np.array_equal(a.state.Xp, b.state.Xp)
     assert np.array_equal(a.state.S, b.state.S) and a._f == b._f and a.t == b.t
