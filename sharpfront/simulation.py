@@ -453,11 +453,7 @@ class Simulation:
         markers)); so the O(M) passes that would follow an event (the step rule's smallest
         radius, the vanishing candidates) stay O(n). Nothing is set unless the old summary
         described the old markers."""
-        if not (
-            getattr(old, "summary_ok", False)
-            and getattr(old, "_summary_of", None) is old.X
-            and getattr(old, "curve_area", np.zeros(0)).shape == (old.offsets.size - 1,)
-        ):
+        if not getattr(old, "summary_ok", False):
             return
         from ._geometry_kernels import _perimeters, _signed_areas
 
@@ -481,9 +477,7 @@ class Simulation:
             cb[made, 1] = np.minimum.reduceat(Xs[:, 1], first)
             cb[made, 2] = np.maximum.reduceat(Xs[:, 0], first)
             cb[made, 3] = np.maximum.reduceat(Xs[:, 1], first)
-        st.curve_area, st.curve_perimeter, st.curve_box = ca, cp, cb
-        st.summary_ok = True
-        st._summary_of = st.X
+        st.set_summary(ca, cp, cb)
 
     @property
     def front(self) -> FrontState:
@@ -1521,11 +1515,7 @@ class Simulation:
         box and area pass), else ``{}``; also ``{}`` for a subclass whose ``check_local``
         has no ``summary`` keyword."""
         st = self.state
-        if not (
-            getattr(st, "summary_ok", False)
-            and getattr(st, "_summary_of", None) is st.X
-            and st.curve_area.shape == self._ids.shape
-        ):
+        if not (getattr(st, "summary_ok", False) and st.curve_area.shape == self._ids.shape):
             return {}
         memo = getattr(self, "_takes_summary", None)
         if memo is None or memo[0] is not type(self.topology):

@@ -92,9 +92,11 @@ class StepperState:
         The last step taken (0 before the first).
     summary_ok : bool
         True when :attr:`curve_area`, :attr:`curve_perimeter` and :attr:`curve_box` describe the
-        current ``X``: set by :meth:`advance` when it commits a step, kept by a call that
-        commits none (``X`` unchanged), False after construction and after :meth:`copy`'s
-        caller replaces ``X``. Valid only as long as nobody writes into ``X`` in place.
+        current ``X`` (read-only in effect: assigning False discards the summary). Set by
+        :meth:`advance` when it commits a step, kept by a call that commits none, and by
+        :meth:`set_summary`; False after construction and whenever ``X`` is no longer the array
+        the summary was made for (checked by identity). Valid only as long as nobody writes
+        into ``X`` in place.
     curve_area : ndarray, shape (n,)
         Raw signed area of each curve after the last committed step (shoelace incl. the
         winding term, as ``FrontState.signed_areas``), taken from the exact closure's
@@ -121,10 +123,46 @@ class StepperState:
         self.chas_prev = np.zeros(self.S.size, np.int64)
         self.dt_prev = 0.0
         n = self.offsets.size - 1
-        self.summary_ok = False
+        self._summary_valid = False
+        self._summary_of = None  # the X array the summary describes (identity)
         self.curve_area = np.zeros(n)
         self.curve_perimeter = np.zeros(n)
         self.curve_box = np.zeros((n, 4))
+
+    @property
+    def summary_ok(self) -> bool:
+        n = self.offsets.size - 1
+        return bool(
+            getattr(self, "_summary_valid", False)
+            and getattr(self, "_summary_of", None) is self.X
+            and self.curve_area.shape == (n,)
+        )
+
+    @summary_ok.setter
+    def summary_ok(self, value: bool) -> None:
+        if value:
+            raise ValueError(
+                "summary_ok can only be set to False; use set_summary(area, perimeter, box) "
+                "to hand in a summary of the current markers"
+            )
+        self._summary_valid = False
+
+    def set_summary(self, area, perimeter, box) -> None:
+        """Declare ``(area (n,), perimeter (n,), box (n, 4))`` the per-curve summary of the
+        current ``X`` (e.g. carried over a topology event: kept curves' values, new curves'
+        computed); :attr:`summary_ok` then holds until ``X`` is replaced."""
+        n = self.offsets.size - 1
+        area = np.ascontiguousarray(area, dtype=np.float64)
+        perimeter = np.ascontiguousarray(perimeter, dtype=np.float64)
+        box = np.ascontiguousarray(box, dtype=np.float64)
+        if area.shape != (n,) or perimeter.shape != (n,) or box.shape != (n, 4):
+            raise ValueError(
+                f"area, perimeter and box must have shapes ({n},), ({n},), ({n}, 4); got "
+                f"{area.shape}, {perimeter.shape}, {box.shape}"
+            )
+        self.curve_area, self.curve_perimeter, self.curve_box = area, perimeter, box
+        self._summary_valid = True
+        self._summary_of = self.X
 
     def adopt_workspace(self, other: StepperState) -> None:
         """Take over ``other``'s compiled-step workspaces (scratch arrays, grown as needed),
@@ -169,8 +207,7 @@ class StepperState:
         for k, v in self.__dict__.items():
             if k not in ("_summary_of", "_ws", "_mmax"):
                 setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
-        if getattr(self, "_summary_of", None) is self.X:
-            new._summary_of = new.X
+        new._summary_of = new.X if getattr(self, "_summary_of", None) is self.X else None
         return new
 
     def advance(
@@ -387,15 +424,9 @@ class StepperState:
             self.curve_area = carea
             self.curve_perimeter = cper
             self.curve_box = cbox
-            self.summary_ok = True
+            self._summary_valid = True
             self._summary_of = X_in
-        else:
-            # no step committed: X unchanged, the last summary still holds if it was of X
-            self.summary_ok = bool(
-                getattr(self, "summary_ok", False)
-                and getattr(self, "_summary_of", None) is X_in
-                and self.curve_area.shape == (n,)
-            )
+        # else no step was committed: X is unchanged, and a summary of X still holds
         #: per-curve normal displacement of the committed steps (with ``curve_limits``)
         self.curve_used = cused
         #: per-curve normal displacement of the last step tried (with ``curve_limits``)

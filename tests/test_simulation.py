@@ -620,7 +620,7 @@ def test_summary_carried_over_events_describes_the_markers(monkeypatch):
 
     def check(self):
         st = self.state
-        if st.summary_ok and getattr(st, "_summary_of", None) is st.X:
+        if st.summary_ok:
             seen["carried"] += 1
             fr = self._front_view(copy=True)
             ref_a, ref_p = np.empty(fr.n_curves), np.empty(fr.n_curves)

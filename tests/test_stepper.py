@@ -340,6 +340,31 @@ def test_curve_summary_describes_returned_markers(rng):
     assert np.sum(st2.curve_area) + lin * f == pytest.approx(target + 5.0, rel=1e-13)
 
 
+def test_summary_validity_follows_the_markers(rng):
+    """``summary_ok`` holds only for the X array the summary was made for: replacing ``X``
+    voids it; ``set_summary`` declares one for the current X (shapes checked); assigning
+    False discards it and assigning True is refused (a stale summary cannot be revived)."""
+    L, curves, windings = _scene(rng)
+    fr, st = _state(curves, windings, L, [4.0], [1.0])
+    target = float(np.sum(fr.signed_areas())) + np.pi * 4.0
+    st.advance(0.05, 2, target=target, lin=0.0, **KW)
+    assert st.summary_ok
+    st.X = st.X.copy()  # same values, another array: the summary no longer vouches for it
+    assert not st.summary_ok
+    n = st.offsets.size - 1
+    with pytest.raises(ValueError, match="box"):
+        st.set_summary(np.zeros(n), np.zeros(n), np.zeros((n, 3)))
+    a, p, b = st.curve_area.copy(), st.curve_perimeter.copy(), st.curve_box.copy()
+    st.set_summary(a, p, b)
+    assert st.summary_ok
+    np.testing.assert_array_equal(st.curve_box, b)
+    with pytest.raises(ValueError, match="summary_ok"):
+        st.summary_ok = True
+    st.summary_ok = False
+    assert not st.summary_ok
+    assert not st.copy().summary_ok
+
+
 def test_rejected_step_leaves_state_bit_for_bit(rng):
     """A step that is not committed (budget, per-curve limit, too far) leaves X and Xp exactly
     as they were (the chunk commits curve by curve and undoes a rejected step)."""
