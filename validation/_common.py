@@ -122,6 +122,28 @@ def write_json(out_dir: str | Path, name: str, data) -> Path:
     return out
 
 
+def coarsening_simulation(n0: int):
+    """The polygon tracker's coarsening benchmark scene (validation/bench_topology.py): ``n0``
+    random non-overlapping circles, radii uniform in [2.5, 4.5], rims >= 2 apart, area fraction
+    0.2, n* = 0.2, C = 0.3125, eps = 0.3, area closure, spacing 1, ``Topology()`` defaults,
+    ``model="polygons"`` (seed 44). Returns the :class:`~sharpfront.Simulation` at t = 0."""
+    import math
+
+    import numpy as np
+
+    from sharpfront import Params, Simulation, scenes
+    from sharpfront.topology import Topology
+
+    rng = np.random.default_rng(44)
+    radii = rng.uniform(2.5, 4.5, n0)
+    L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
+    front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
+    return Simulation(
+        front, Params(0.2, 0.3125, 0.3, L), closure="area", spacing=1.0, topology=Topology(),
+        model="polygons",
+    )  # fmt: skip
+
+
 @contextmanager
 def timer():
     """``with timer() as t: ...`` then ``t()`` is the elapsed wall time in seconds."""

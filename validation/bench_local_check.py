@@ -27,14 +27,13 @@ times against the markers of the front).
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from _common import bench_main, figure_path
+from _common import bench_main, coarsening_simulation, figure_path
 
 
 def _instrument(use_summary, sim_ref):
@@ -90,22 +89,8 @@ def _instrument(use_summary, sim_ref):
 
 
 def _coarsening(quick):
-    from sharpfront import Params, Simulation, scenes
-    from sharpfront.topology import Topology
-
     n0 = 1000 if quick else 10000
-    rng = np.random.default_rng(44)
-    radii = rng.uniform(2.5, 4.5, n0)
-    L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
-    front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
-    sim = Simulation(
-        front,
-        Params(0.2, 0.3125, 0.3, L),
-        closure="area",
-        spacing=1.0,
-        topology=Topology(),
-        model="polygons",
-    )
+    sim = coarsening_simulation(n0)
 
     def go():
         t_sim, sl = 0.0, 1.0

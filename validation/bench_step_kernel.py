@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import coarsening_simulation
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "out" / "bench_step_kernel"
@@ -46,22 +47,9 @@ STATE_KEYS = ("X", "Xp", "offsets", "shift", "has_prev", "S", "Sp", "csign", "ch
 
 def capture(path: Path, n0: int = 10000) -> None:
     """Run the coarsening scene to ``max(TIMES)`` and save the states and advance arguments."""
-    from sharpfront import Params, Simulation, scenes
     from sharpfront.stepper import StepperState
-    from sharpfront.topology import Topology
 
-    rng = np.random.default_rng(44)
-    radii = rng.uniform(2.5, 4.5, n0)
-    L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
-    front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
-    sim = Simulation(
-        front,
-        Params(0.2, 0.3125, 0.3, L),
-        closure="area",
-        spacing=1.0,
-        topology=Topology(),
-        model="polygons",
-    )
+    sim = coarsening_simulation(n0)
     saved: dict[str, np.ndarray] = {}
     todo = list(TIMES)
     real = StepperState.advance
