@@ -148,9 +148,26 @@ class StepperState:
         self._summary_valid = False
 
     def set_summary(self, area, perimeter, box) -> None:
-        """Declare ``(area (n,), perimeter (n,), box (n, 4))`` the per-curve summary of the
-        current ``X`` (e.g. carried over a topology event: kept curves' values, new curves'
-        computed); :attr:`summary_ok` then holds until ``X`` is replaced."""
+        """Declare the per-curve summary of the current ``X``.
+
+        Used when a state replaces another (e.g. after a topology event): kept curves take
+        their old values, new curves are computed. :attr:`summary_ok` then holds until ``X``
+        is replaced.
+
+        Parameters
+        ----------
+        area : array_like, shape (n,)
+            Signed area of each curve (shoelace incl. the winding term).
+        perimeter : array_like, shape (n,)
+            Length of each curve.
+        box : array_like, shape (n, 4)
+            ``(xmin, ymin, xmax, ymax)`` of each curve's unwrapped markers.
+
+        Raises
+        ------
+        ValueError
+            If a shape does not match the ``n`` curves of the state.
+        """
         n = self.offsets.size - 1
         area = np.ascontiguousarray(area, dtype=np.float64)
         perimeter = np.ascontiguousarray(perimeter, dtype=np.float64)
