@@ -116,6 +116,24 @@ def shape_errors(front: FrontState) -> dict[str, np.ndarray]:
     return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
 
 
+def _shape_errors_of(points, offsets, shift=None) -> dict[str, np.ndarray]:
+    """:func:`shape_errors` of the curves ``offsets`` (n + 1,) of ``points`` (M, 2) (closed
+    loops unless ``shift`` (n, 2) says otherwise), without a :class:`FrontState`."""
+    from ._hybrid_kernels import _shape_errors
+
+    n = offsets.size - 1
+    area, rad, inter, err = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    cen = np.empty((n, 2))
+    sh = np.zeros((n, 2)) if shift is None else shift
+    _shape_errors(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(offsets, dtype=np.int64),
+        np.ascontiguousarray(sh, dtype=np.float64),
+        area, cen, rad, inter, err,
+    )  # fmt: skip
+    return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
+
+
 def shape_floor(m) -> np.ndarray:
     r"""Shape error of the equal-area regular m-gon against its disc (the discretisation floor).
 
@@ -307,9 +325,7 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
             # cells of about one typical pair reach (the kernel enters large or fast targets
             # in several cells instead of widening every query's search)
             reach_t = te + w * np.maximum(tgas, tprec)
-            span = (
-                cutv + float(np.median(qr)) + float(np.median(reach_t)) + w * float(np.median(qu))
-            )
+            span = cutv + _median(qr) + _median(reach_t) + w * _median(qu)
             m = int(L / span) if span > 0 else 1
             m = max(1, min(m, 4 * int(math.sqrt(tx.size)) + 1, 2048))
         else:
@@ -354,6 +370,16 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
         "effective_gap": egap,
         "effective_partner": epartner,
     }
+
+
+def _median(x: np.ndarray) -> float:
+    """``float(np.median(x))`` of a non-empty 1-d float array, bit for bit (the mean of the
+    two middle values is their half sum, exact either way), without ``np.median``'s
+    generic-reduction overhead (tens of microseconds per call on the switcher's arrays)."""
+    n = x.size
+    lo, hi = (n - 1) // 2, n // 2
+    p = np.partition(x, (lo, hi)) if lo != hi else np.partition(x, lo)
+    return float(p[lo]) if lo == hi else float((p[lo] + p[hi]) / 2.0)
 
 
 def _speed_array(value, shape, name, default=None):
@@ -441,7 +467,7 @@ def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]
     curves = np.unique(np.asarray(curves, dtype=np.int64).reshape(-1))
     if curves.size == 0:
         return []
-    fr = sim.front
+    fr = sim._front_view()  # the stepper's arrays, read only (the new front is sliced out)
     if curves.min() < 0 or curves.max() >= fr.n_curves:
         raise ValueError(f"curves must be curve indices in 0..{fr.n_curves - 1}")
     if np.any(fr.winding[curves] != 0):
@@ -480,7 +506,7 @@ def promote_circles(sim, index, gaps=None) -> list[int]:
     k = c["radii"].size
     if index.min() < 0 or index.max() >= k:
         raise ValueError(f"index must be circle indices in 0..{k - 1}")
-    fr = sim.front
+    fr = sim._front_view()  # read only: the new front is a concatenated copy
     new_curves = [
         circle_polygon(c["centers"][j], c["radii"][j], sim.spacing, int(c["sign"][j]))
         for j in index
@@ -496,10 +522,9 @@ def promote_circles(sim, index, gaps=None) -> list[int]:
     new = FrontState._trusted(
         pts, off, fr.L, winding, ids, fr.background, max(fr.next_id, int(ids.max()) + 1)
     )
-    # shape error of the new polygon against its circle (the discretisation floor)
-    se = shape_errors(
-        FrontState.from_curves(new_curves, fr.L, ids=c["ids"][index], background=fr.background)
-    )
+    # shape error of the new polygon against its circle (the discretisation floor): the
+    # appended curves of the new front, by the compiled kernel (no FrontState re-validation)
+    se = _shape_errors_of(pts[fr.offsets[-1] :], off[fr.n_curves :] - fr.offsets[-1])
     keep = np.concatenate([np.arange(fr.n_curves), np.full(index.size, -1)]).astype(np.int64)
     sim._remove_circles(index)
     sim._set_front(new, keep_prev=keep)
@@ -602,6 +627,11 @@ class ModelSwitcher(Tracker):
     Attributes
     ----------
     n_checks, n_promoted, n_demoted : int
+    n_product_checks : int
+        Of ``n_checks``, the re-checks after topology events: only the circles closing on
+        the event's products (its logged children) within the horizon up to the scheduled
+        check are promoted (every other pair was checked up to then by the last full check;
+        an event without logged products gets a full re-check).
     check_time : float
         Wall seconds spent in checks.
     min_circle_gap : float
@@ -683,6 +713,7 @@ class ModelSwitcher(Tracker):
         self._next_check = None  # time of the next scheduled check (None: none yet)
         self._f_range = None  # (f_lo, f_hi) assumed at the last check
         self.n_checks = 0
+        self.n_product_checks = 0
         self.n_promoted = 0
         self.n_demoted = 0
         self.check_time = 0.0
@@ -746,12 +777,66 @@ class ModelSwitcher(Tracker):
         # a topology event (merger, split, ...) changes the neighbourhoods and speeds: re-check
         # now, over the horizon up to the check already scheduled (the run loop keeps it);
         # circle vanishings only widen gaps; switches are our own
-        kinds = model.event_log.kind[first_new_event:]
-        if any(k not in ("promote", "demote", "vanish", "hole_vanish") for k in kinds):
+        log = model.event_log
+        kinds = log.kind[first_new_event:]
+        quiet = ("promote", "demote", "vanish", "hole_vanish")
+        if any(k not in quiet for k in kinds):
             if self._next_check is not None and self._next_check > model.t:
-                self.check(model, horizon=self._next_check - float(model.t))
+                w = self._next_check - float(model.t)
+                kids = [
+                    ch for k, ch in zip(kinds, log.children[first_new_event:]) if k not in quiet
+                ]
+                if all(kids):
+                    # what an event changes is its products (new curves, new speeds: a fresh
+                    # neck advances into gas at several h per unit time); every other pair
+                    # keeps the bound of the last check up to the scheduled one
+                    self._product_check(model, w, {c for ch in kids for c in ch})
+                else:
+                    self.check(model, horizon=w)
 
     # ------------------------------------------------------------------ the check
+    def _product_check(self, sim, w: float, ids) -> list[int]:
+        """The re-check after a topology event: the circles whose effective gap over ``w``
+        (the time to the scheduled check) to the event's products (curve ids ``ids``) is
+        below the margin are promoted (the rest of the box was checked up to the scheduled
+        check by the last full check). Returns the promoted ids."""
+        import time
+
+        w0 = time.perf_counter()
+        self.n_checks += 1
+        self.n_product_checks += 1
+        promoted: list[int] = []
+        st = sim.state
+        k = st.S.size
+        f = sim._f if math.isfinite(sim._f) else 0.0
+        if self._f_range is not None and not (self._f_range[0] <= f <= self._f_range[1]):
+            self.n_f_violations += 1
+        cur = np.flatnonzero(np.isin(sim._ids, np.fromiter(ids, np.int64)))
+        if k and cur.size and self.promote:
+            h = sim.spacing
+            margin = self.resolved_margin(h)
+            rmin = self.min_promote_radius if self.min_promote_radius is not None else 2.5 * h
+            sp = closing_speeds(sim, self.f_slack)
+            c = sim.circles
+            sub = _subfront(sim._front_view(), cur)
+            none = {"centers": np.zeros((0, 2)), "radii": np.zeros(0)}
+            tg = _gap_target_arrays(sub, none, {"curves": sp["curves"][cur]})
+            q = {
+                "centers": c["centers"],
+                "radii": c["radii"],
+                "curve": -1 - np.arange(k, dtype=np.int64),
+                "sign": c["sign"],
+            }
+            qs = {"queries": sp["circles"][np.arange(k), (c["sign"] < 0).astype(np.int64)]}
+            g = _gaps_from_targets(tg, q, margin, max(float(w), 0.0), qs)
+            self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
+            due = np.flatnonzero((g["effective_gap"] < margin) & (c["radii"] >= rmin))
+            if due.size:
+                promoted = promote_circles(sim, due, gaps=g["gap"][due])
+                self.n_promoted += len(promoted)
+        self.check_time += time.perf_counter() - w0
+        return promoted
+
     def speed_bound(self, sim, speeds=None) -> float:
         r"""The speed that sets the check cadence: the fastest a *round* interface can close a
         gap. :math:`\max |f_\pm|` (a convex rim advances into gas at most at :math:`f_+`), the
@@ -768,10 +853,15 @@ class ModelSwitcher(Tracker):
             v = max(v, float(c[np.arange(c.shape[0]), col].max()))
         holes = bool(np.any(sim.state.csign < 0))
         if not holes and p.size:
-            from ._geometry_kernels import _signed_areas
-
             st = sim.state
-            holes = bool(np.any(_signed_areas(st.X, st.offsets, st.shift) < 0))
+            if getattr(st, "summary_ok", False) and st.curve_area.shape == (p.shape[0],):
+                # the stepper's per-curve areas of the current markers (their signs are
+                # those of the exact areas: a loop near zero area is handed off long before)
+                holes = bool(np.any(st.curve_area < 0))
+            else:
+                from ._geometry_kernels import _signed_areas
+
+                holes = bool(np.any(_signed_areas(st.X, st.offsets, st.shift) < 0))
         if holes and p.size:
             v = max(v, float(p[:, 1].max()))
         return v

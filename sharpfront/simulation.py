@@ -559,6 +559,11 @@ class Simulation:
         from ._geometry_kernels import _signed_areas
 
         rho = math.inf
+        # circle scheme 1 (vanish="ode") integrates the circles by their own RK4 substeps
+        # inside the step: under the switching models they do not set the step
+        circ = self.state.S.size and not (
+            self.vanish == "ode" and getattr(self, "model", "polygons") != "polygons"
+        )
         if self.state.offsets.size > 1:
             st = self.state
             closed = self._closed_mask()
@@ -567,13 +572,13 @@ class Simulation:
                 # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
                 if a_min < math.pi * 100.0 * self.spacing**2 * (1.0 - 1e-6):
                     rho = math.sqrt(a_min / math.pi)
-                    if self.state.S.size:
+                    if circ:
                         rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
                     return rho
             a = _signed_areas(st.X, st.offsets, st.shift)  # no FrontState copy
             if np.any(closed):
                 rho = float(np.sqrt(np.abs(a[closed]).min() / np.pi))
-        if self.state.S.size:
+        if circ:
             rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
         return rho
 

@@ -732,3 +732,128 @@ def test_boundary_gaps_with_targets_reaching_across_the_box(rng):
     assert close.sum() > 100  # curve 0 closes on most circles within w
     np.testing.assert_allclose(g["effective_gap"][close], ref[close], rtol=0, atol=1e-12)
     assert np.all(g["effective_gap"][~close] > cut)
+
+
+# ------------------------------------------------------------------------------ sixth session
+def _ring_of_circles(center, rim, gaps, radii, angles):
+    """Circles outside a disc of radius ``rim`` at ``center``, boundary gaps ``gaps``."""
+    c = np.asarray(center, float)
+    d = rim + np.asarray(gaps, float) + np.asarray(radii, float)
+    return c + d[:, None] * np.c_[np.cos(angles), np.sin(angles)]
+
+
+def test_product_check_promotes_exactly_the_circles_closing_on_the_products():
+    """The re-check after a topology event (``ModelSwitcher._product_check``): the circles
+    whose effective gap over ``w`` to the event's products (segments of those curves only,
+    speeds from ``closing_speeds``) is below the margin are promoted, against the
+    pair-by-pair numpy reference; circles close to another curve, or to each other, are left
+    to the scheduled check (they were covered by the last full check)."""
+    L = 120.0
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=L)
+    curves = [circle_polygon((40.0, 60.0), 10.0, 1.0), circle_polygon((88.0, 60.0), 8.0, 1.0)]
+    fr = FrontState.from_curves(curves, L, ids=[1, 2])
+    n0 = 8
+    ang = np.linspace(0, 2 * np.pi, n0, endpoint=False) + 0.3
+    gaps0 = np.array([0.6, 0.9, 1.2, 1.5, 1.8, 2.4, 3.5, 6.0])
+    r0 = np.array([3.0, 4.0, 3.5, 5.0, 3.0, 4.5, 3.2, 4.0])
+    c0 = _ring_of_circles((40.0, 60.0), 10.0, gaps0, r0, ang)
+    # near the other curve (not a product), and a close pair of circles far from both
+    c1 = _ring_of_circles((88.0, 60.0), 8.0, [0.5], [3.0], [0.0])
+    c2 = np.array([[60.0, 15.0], [60.0 + 3.0 + 3.0 + 0.4, 15.0]])
+    centers = np.vstack([c0, c1, c2])
+    radii = np.r_[r0, 3.0, 3.0, 3.0]
+    k = radii.size
+    circ = {"centers": centers, "radii": radii, "ids": np.arange(k) + 10, "sign": np.ones(k)}
+    sw = ModelSwitcher()
+    sim = Simulation(
+        fr, p, "area", spacing=1.0, topology=Topology(), circles=circ, model="auto", switcher=sw
+    )
+    w = 2.0
+    sp = closing_speeds(sim, sw.f_slack)
+    qu = sp["circles"][:, 0]
+    a = curves[0]
+    ref = naive.effective_gaps(
+        centers, radii, -1 - np.arange(k), qu, np.zeros(k, bool), np.zeros((0, 2)), [], [],
+        list(a), list(np.roll(a, -1, axis=0)), [0] * len(a), [sp["curves"][0]] * len(a), L, w,
+    )  # fmt: skip
+    margin = sw.resolved_margin(1.0)
+    assert np.all(np.abs(ref - margin) > 1e-6)  # no decision within round-off
+    want = sorted(int(i) for i in circ["ids"][ref < margin])
+    assert 2 <= len(want) < n0  # some of the ring, not all of it
+    full = boundary_gaps(sim.front, sim.circles, cut=margin, horizon=w, speeds=sp)
+    # a full check would also promote the circle at the other curve and the close pair
+    assert {18, 19, 20} <= set(int(i) for i in circ["ids"][full["effective_gap"] < margin])
+    got = sw._product_check(sim, w, {1})
+    assert sorted(got) == want
+    assert sorted(sim.front.ids[2:].tolist()) == want  # appended as polygons, same ids
+    assert sorted(set(circ["ids"].tolist()) - set(sim.circles["ids"].tolist())) == want
+    assert sim.event_log.kind.count("promote") == len(want)
+    assert sw.n_product_checks == 1 and sw.n_promoted == len(want)
+
+
+def test_event_recheck_only_after_events_with_products(rng):
+    """``on_event``: switches and circle vanishings trigger nothing; a merger (products
+    logged as its children) triggers the product check, not a full one."""
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=150.0)
+    circ = {
+        "centers": [[50.0, 75.0], [50.0 + 20.0 + 8.0, 75.0], [50.0, 75.0 + 20.0 + 6.0]],
+        "radii": [10.0, 10.0, 10.0],
+        "ids": [1, 2, 3],
+        "sign": [1, 1, 1],
+    }
+    sw = ModelSwitcher()
+    calls = []
+    orig_check, orig_prod = sw.check, sw._product_check
+    sw.check = lambda sim, horizon=None: (
+        calls.append(("check", horizon)) or orig_check(sim, horizon)
+    )
+    sw._product_check = lambda sim, w, ids: (
+        calls.append(("product", set(ids))) or orig_prod(sim, w, ids)
+    )
+    sim = Simulation(
+        FrontState.empty(p.L), p, "reservoir", spacing=1.0, topology=Topology(), circles=circ,
+        model="auto", switcher=sw,
+    )  # fmt: skip
+    res = sim.run(80.0)
+    assert res.success, res.message
+    ev = sim.event_log
+    merges = [i for i, k in enumerate(ev.kind) if k == "merge"]
+    assert len(merges) == 2
+    assert all(h is None for kind, h in calls if kind == "check")  # no full re-check
+    prods = [ids for kind, ids in calls if kind == "product"]
+    # (a merger at a scheduled check's own time needs no re-check: that check follows)
+    assert len(prods) >= 1
+    assert all(any(ids == set(ev.children[i]) for i in merges) for ids in prods)
+    assert sw.n_product_checks == len(prods)
+
+
+def test_step_rule_ignores_circles_under_the_switching_models():
+    """With circle scheme 1 (``vanish="ode"``: the circles' own RK4 substeps inside the
+    step) the step of ``"auto"`` and ``"circles"`` comes from the polygons alone; the
+    ``"polygons"`` model, and ``vanish="exact"``, keep the smallest circle in the rule."""
+    from sharpfront.stepper import default_dt
+
+    p = Params(n_star=0.2, C=0.3125, eps=0.3, L=120.0)
+    fr = FrontState.from_curves([circle_polygon((40.0, 60.0), 30.0, 1.0)], p.L)
+    circ = {"centers": [[100.0, 100.0]], "radii": [2.0], "ids": [7], "sign": [1]}
+    for model, vanish, rho in (
+        ("polygons", "ode", 2.0),
+        ("auto", "ode", 30.0),
+        ("auto", "exact", 2.0),
+    ):
+        sim = Simulation(
+            fr, p, "area", spacing=1.0, topology=Topology(), circles=circ, model=model,
+            vanish=vanish,
+        )  # fmt: skip
+        assert sim.dt == pytest.approx(default_dt(1.0, rho, sim._f), rel=1e-9), (model, vanish)
+    sim = Simulation(FrontState.empty(p.L), p, "area", spacing=1.0, circles=circ, model="circles")
+    assert sim.dt == default_dt(1.0, math.inf, sim._f)  # circles alone: min(100 h^2, h/|f|)
+
+
+def test_median_helper_is_numpy_median_bit_for_bit(rng):
+    from sharpfront.hybrid import _median
+
+    for n in (1, 2, 3, 4, 7, 64, 999, 1000):
+        for _ in range(20):
+            x = rng.standard_normal(n) * rng.uniform(0.1, 100.0)
+            assert _median(x) == float(np.median(x))
