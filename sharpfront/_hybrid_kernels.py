@@ -181,15 +181,29 @@ def _boundary_gaps(
     indices of the targets with the smallest raw / effective gap (-1 if none). ``m`` x ``m``
     cells; ``cut`` finite (the wrapper passes ``2 L`` for "every pair").
     """
+    count, order, m_used = _gap_grid(tx, ty, te, tgas, tprec, L, w, m)
+    _gap_query(
+        qx, qy, qr, qown, qu, qph, tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, L, cut, w,
+        m_used, count, order, gap, inside, partner, egap, epartner,
+    )  # fmt: skip
+
+
+@njit
+def _gap_grid(tx, ty, te, tgas, tprec, L, w, m):
+    """The cell list of :func:`_boundary_gaps`: every target entered in the cells its reach
+    disc (radius ``te + w max(tgas, tprec)``) can touch, on ``m`` x ``m`` cells (coarsened
+    while the entries exceed 64 per target). Returns ``(count, order, m)``: the cell ``c``
+    holds the targets ``order[count[c]:count[c + 1]]``. A grid built for a horizon ``w``
+    serves every query of the same targets with a horizon ``<= w`` (their reach discs are
+    contained in those used here)."""
     nt = tx.size
-    nq = qx.size
     # every target is entered in the cells its *reach* disc can touch, radius
     # R_t = te + w max(u_gas, u_prec) (a square of cells around its own), so a query scans only
     # the cells of its own reach, radius qr + cut + w u_q: a pair whose effective gap can be
     # <= cut has intersecting reach discs, hence a common cell (a few large or fast targets
-    # fill many cells instead of widening every query's search); ``seen`` visits each target
-    # once per query; the grid is coarsened while the entries exceed 64 per target (a few
-    # targets that reach across the box would otherwise fill every cell)
+    # fill many cells instead of widening every query's search); the grid is coarsened while
+    # the entries exceed 64 per target (a few targets that reach across the box would
+    # otherwise fill every cell)
     ax = np.empty(nt, np.int64)
     while True:
         s = L / m
@@ -230,6 +244,20 @@ def _boundary_gaps(
                 c = ix * m + iy
                 order[fill[c]] = k
                 fill[c] += 1
+    return count, order, m
+
+
+@njit
+def _gap_query(
+    qx, qy, qr, qown, qu, qph, tx, ty, te, tkind, tdx, tdy, town, tgas, tprec, L, cut, w, m,
+    count, order, gap, inside, partner, egap, epartner,
+):  # fmt: skip
+    """The queries of :func:`_boundary_gaps` on the cell list ``(count, order)`` of
+    :func:`_gap_grid` (``m`` x ``m`` cells, built for a horizon ``>= w``); ``seen`` visits
+    each target once per query."""
+    nt = tx.size
+    nq = qx.size
+    s = L / m
     seen = np.full(nt, -1, np.int64)
     for q in range(nq):
         reach = qr[q] + cut + w * qu[q]

@@ -249,10 +249,11 @@ def boundary_gaps(
     return _gaps_from_targets(tg, queries, cutv, w, speeds)
 
 
-def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
+def _gap_target_arrays(front: FrontState, circles: dict, speeds=None, check=True) -> dict:
     """The targets of :func:`boundary_gaps` (the circles, then one segment per marker, with
     their closing speeds), assembled in one compiled pass; reusable for several queries of
-    the same front, circles and speeds."""
+    the same front, circles and speeds. ``check=False``: the speeds come from
+    :func:`closing_speeds` (shapes and values not re-validated)."""
     from ._hybrid_kernels import _gap_targets
 
     L = front.L
@@ -265,8 +266,11 @@ def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
     n = front.n_curves
     M = P.shape[0]
     sp = {} if speeds is None else speeds
-    cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
-    pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
+    if check or sp.get("circles") is None or sp.get("curves") is None:
+        cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
+        pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
+    else:
+        cu, pu = sp["circles"], sp["curves"]
     nt = k + M
     tx, ty, te, tdx, tdy, tgas, tprec = (np.empty(nt) for _ in range(7))
     tkind, town, tid = (np.empty(nt, np.int64) for _ in range(3))
@@ -293,10 +297,38 @@ def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
     }  # fmt: skip
 
 
-def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) -> dict:
+def _gap_cells(tg: dict, qr, qu, cutv: float, w: float) -> int:
+    """Cells per box side for the gap kernel: about one typical pair reach (the kernel
+    enters large or fast targets in several cells instead of widening every query's
+    search). The gaps do not depend on it (only which cells are scanned)."""
+    if not math.isfinite(cutv):
+        return 1
+    reach_t = tg["te"] + w * np.maximum(tg["tgas"], tg["tprec"])
+    span = cutv + _median(qr) + _median(reach_t) + w * _median(qu)
+    m = int(tg["L"] / span) if span > 0 else 1
+    return max(1, min(m, 4 * int(math.sqrt(tg["tx"].size)) + 1, 2048))
+
+
+def _gap_grid_of(tg: dict, qr, qu, cutv: float, w: float) -> dict:
+    """The kernel's cell list of the targets ``tg`` for queries of horizon ``<= w`` (built
+    once, shared by the promotion and the demotion query of a check)."""
+    from ._hybrid_kernels import _gap_grid
+
+    m = _gap_cells(tg, qr, qu, cutv, w) if tg["tx"].size and np.size(qr) else 1
+    count, order, m = _gap_grid(tg["tx"], tg["ty"], tg["te"], tg["tgas"], tg["tprec"],
+                                tg["L"], float(w), int(m))  # fmt: skip
+    return {"count": count, "order": order, "m": int(m), "w": float(w)}
+
+
+def _gaps_from_targets(
+    tg: dict, queries, cutv: float, w: float, speeds=None, grid=None, check=True
+) -> dict:
     """:func:`boundary_gaps` for the targets ``tg`` of :func:`_gap_target_arrays` (``cut``
-    and ``horizon`` already validated)."""
-    from ._hybrid_kernels import _boundary_gaps
+    and ``horizon`` already validated). ``grid``: a cell list of these targets from
+    :func:`_gap_grid_of` built for a horizon ``>= w`` (the same gaps: it only decides which
+    cells are scanned); ``check=False``: ``speeds['queries']`` comes from
+    :func:`closing_speeds` (not re-validated)."""
+    from ._hybrid_kernels import _gap_grid, _gap_query
 
     L = tg["L"]
     cc, cr, cu, csign = tg["cc"], tg["cr"], tg["cu"], tg["csign"]
@@ -313,7 +345,10 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
         qsign = np.asarray(queries.get("sign", np.ones(qr.size)), np.int64).reshape(qr.size)
         qdef = np.zeros(qr.size)
     nq = qr.size
-    qu = _speed_array(sp.get("queries"), (nq,), "speeds['queries']", qdef)
+    if check or sp.get("queries") is None:
+        qu = _speed_array(sp.get("queries"), (nq,), "speeds['queries']", qdef)
+    else:
+        qu = np.ascontiguousarray(sp["queries"], dtype=np.float64)
     qph = (qsign < 0).astype(np.int64)
     gap = np.full(nq, np.inf)
     egap = np.full(nq, np.inf)
@@ -321,24 +356,23 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
     partner = np.full(nq, -1, np.int64)
     epartner = np.full(nq, -1, np.int64)
     if nq and tx.size:
-        if math.isfinite(cutv):
-            # cells of about one typical pair reach (the kernel enters large or fast targets
-            # in several cells instead of widening every query's search)
-            reach_t = te + w * np.maximum(tgas, tprec)
-            span = cutv + _median(qr) + _median(reach_t) + w * _median(qu)
-            m = int(L / span) if span > 0 else 1
-            m = max(1, min(m, 4 * int(math.sqrt(tx.size)) + 1, 2048))
+        if grid is not None and grid["w"] >= w:
+            count, order, m = grid["count"], grid["order"], grid["m"]
         else:
-            m = 1
+            # a few queries (a demotion check of a few round loops): every target directly
+            # (~20 ns a pair) costs less than the cell list (O(targets + cells), ~0.1-0.2 ms
+            # on 10^3 targets); the same pairs pass the cut test, so the same gaps
+            m = 1 if nq <= 8 else _gap_cells(tg, qr, qu, cutv, w)
+            count, order, m = _gap_grid(tx, tg["ty"], te, tgas, tprec, float(L), float(w), m)
         cut_k = cutv if math.isfinite(cutv) else 2.0 * L
         pidx = np.full(nq, -1, np.int64)
         epidx = np.full(nq, -1, np.int64)
-        _boundary_gaps(
+        _gap_query(
             np.ascontiguousarray(qc[:, 0] % L),
             np.ascontiguousarray(qc[:, 1] % L),
             np.ascontiguousarray(qr),
             np.ascontiguousarray(qown),
-            np.ascontiguousarray(qu),
+            qu,
             qph,
             tx,
             tg["ty"],
@@ -353,6 +387,8 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
             float(cut_k),
             float(w),
             int(m),
+            count,
+            order,
             gap,
             inside,
             pidx,
@@ -485,7 +521,7 @@ def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]
         "sign": np.where(a > 0, 1, -1).astype(np.int64),
     }
     sim._set_front(new, keep_prev=keep.astype(np.int64))
-    sim._add_circles(circ)
+    sim._add_circles(circ, trusted=True)  # built here: float centres/radii, int64 ids/signs
     ids = [int(i) for i in fr.ids[curves]]
     for q, cid in enumerate(ids):
         e = float(se["error"][curves[q]]) if errors is None else float(errors[q])
@@ -820,7 +856,7 @@ class ModelSwitcher(Tracker):
             c = sim.circles
             sub = _subfront(sim._front_view(), cur)
             none = {"centers": np.zeros((0, 2)), "radii": np.zeros(0)}
-            tg = _gap_target_arrays(sub, none, {"curves": sp["curves"][cur]})
+            tg = _gap_target_arrays(sub, none, {"curves": sp["curves"][cur]}, check=False)
             q = {
                 "centers": c["centers"],
                 "radii": c["radii"],
@@ -910,10 +946,14 @@ class ModelSwitcher(Tracker):
         c = sim.circles
         # the gap targets (circles and segments with their speeds) of this front, shared by
         # the promotion and the demotion query unless a promotion changes the front
-        tg = None
+        tg = grid = None
         if c["radii"].size:
-            tg = _gap_target_arrays(sim._front_view(), c, sp)
-            g = _gaps_from_targets(tg, None, margin, w, sp)
+            tg = _gap_target_arrays(sim._front_view(), c, sp, check=False)
+            # one cell list for both queries: built for the demotion's longer horizon
+            wg = self.hysteresis * w if (self.demote and sim.state.X.shape[0]) else w
+            qu = sp["circles"][np.arange(c["radii"].size), (c["sign"] < 0).astype(np.int64)]
+            grid = _gap_grid_of(tg, c["radii"], qu, self.hysteresis * margin, wg)
+            g = _gaps_from_targets(tg, None, margin, w, sp, grid=grid)
             if g["gap"].size:
                 self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
             if self.promote:
@@ -921,7 +961,7 @@ class ModelSwitcher(Tracker):
                 if due.size:
                     promoted = promote_circles(sim, due, gaps=g["gap"][due])
                     sp = closing_speeds(sim, self.f_slack)
-                    tg = None
+                    tg = grid = None
         se = None
         if self._shaped is None:
             # the first check of a fresh run: loops whose shape the scene imposed stay polygons
@@ -951,8 +991,8 @@ class ModelSwitcher(Tracker):
                 }
                 qs = dict(sp, queries=sp["curves"][cand, (sgn < 0).astype(np.int64)])
                 if tg is None:
-                    tg = _gap_target_arrays(fr, sim.circles, sp)
-                g = _gaps_from_targets(tg, q, dm, self.hysteresis * w, qs)
+                    tg = _gap_target_arrays(fr, sim.circles, sp, check=False)
+                g = _gaps_from_targets(tg, q, dm, self.hysteresis * w, qs, grid=grid, check=False)
                 ok = (g["effective_gap"] >= dm) & (g["inside"] == 0)
                 sel = cand[ok]
                 if sel.size:
