@@ -510,7 +510,9 @@ def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]
         raise ValueError("a wrapping curve cannot become a circle")
     se = shape_errors(fr) if shapes is None else shapes
     L = fr.L
-    keep = np.setdiff1d(np.arange(fr.n_curves), curves)
+    keepmask = np.ones(fr.n_curves, bool)
+    keepmask[curves] = False
+    keep = np.flatnonzero(keepmask)  # = setdiff1d(arange(n), curves), without its sort
     new = _subfront(fr, keep)
     a = se["area"][curves]
     cen = se["centroid"][curves] % L

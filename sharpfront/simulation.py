@@ -551,7 +551,11 @@ class Simulation:
 
     def _rho(self) -> float:
         """The smallest radius of a closed loop (``sqrt(|area| / pi)``) or circle, for the
-        step rule. Where the stepper's per-curve summary shows a loop whose
+        step rule. Under the switching models (``"auto"``, ``"circles"``) with
+        ``vanish="ode"`` the circles are left out: circle scheme 1 integrates them by their
+        own RK4 substeps (at most ``CSUB`` of each circle's time scale) with in-step
+        vanishing, so the step need not follow the smallest circle (it pinned the step at
+        the rule's ``h^2/2`` clip); ``"polygons"`` keeps them (its runs are unchanged). Where the stepper's per-curve summary shows a loop whose
         ``0.005 rho^2`` lies below the rule's lower clip ``h^2/2`` by far more than its
         rounding, that loop's radius is returned (the rule's step is ``h^2/2`` whatever
         the exact smallest radius, so the step is bit for bit the same) without the O(M)

@@ -233,6 +233,7 @@ def _split_one(params, front, model, t_end, times):
     wrap(topology.Topology, "check_local", None, full_or_partial)
     wrap(simulation.Simulation, "_apply_topology", "surgery (apply)")
     wrap(hybrid.ModelSwitcher, "check", "switcher checks")
+    wrap(hybrid.ModelSwitcher, "_product_check", "switcher re-checks (event products)")
     wrap(simulation.Simulation, "observables", "records (observables)")
     try:
         c0 = time.thread_time()
