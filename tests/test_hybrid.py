@@ -432,7 +432,10 @@ def test_circles_model_matches_circle_ensemble(rng):
     ens = CircleEnsemble(r0, p)
     ens.run(t_end=200.0)
     rb = np.sort(ens.radii)
-    # second order in dt: measured 1.2e-3 at the default step (0.5), 4.8e-5 at 0.1
+    # the tolerances date from the linearised circle step (second order in dt: 1.2e-3 at
+    # 0.5, 4.8e-5 at 0.1); with circle scheme 1 (vanish="ode", the default) the error is
+    # ~4e-7 at both (sixth session, another seed: 3.7e-7 at the default step, which for
+    # circles alone is min(100 h^2, h/|f|): 37 steps to t = 200 instead of 403)
     for dt, rtol in ((None, 2e-3), (0.1, 1e-4)):
         sim = Simulation(fr, p, spacing=1.0, model="circles", dt=dt)
         sim.run(200.0)
