@@ -116,6 +116,24 @@ def shape_errors(front: FrontState) -> dict[str, np.ndarray]:
     return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
 
 
+def _shape_errors_of(points, offsets, shift=None) -> dict[str, np.ndarray]:
+    """:func:`shape_errors` of the curves ``offsets`` (n + 1,) of ``points`` (M, 2) (closed
+    loops unless ``shift`` (n, 2) says otherwise), without a :class:`FrontState`."""
+    from ._hybrid_kernels import _shape_errors
+
+    n = offsets.size - 1
+    area, rad, inter, err = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    cen = np.empty((n, 2))
+    sh = np.zeros((n, 2)) if shift is None else shift
+    _shape_errors(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(offsets, dtype=np.int64),
+        np.ascontiguousarray(sh, dtype=np.float64),
+        area, cen, rad, inter, err,
+    )  # fmt: skip
+    return {"error": err, "area": area, "centroid": cen, "radius": rad, "intersection": inter}
+
+
 def shape_floor(m) -> np.ndarray:
     r"""Shape error of the equal-area regular m-gon against its disc (the discretisation floor).
 
@@ -231,10 +249,11 @@ def boundary_gaps(
     return _gaps_from_targets(tg, queries, cutv, w, speeds)
 
 
-def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
+def _gap_target_arrays(front: FrontState, circles: dict, speeds=None, check=True) -> dict:
     """The targets of :func:`boundary_gaps` (the circles, then one segment per marker, with
     their closing speeds), assembled in one compiled pass; reusable for several queries of
-    the same front, circles and speeds."""
+    the same front, circles and speeds. ``check=False``: the speeds come from
+    :func:`closing_speeds` (shapes and values not re-validated)."""
     from ._hybrid_kernels import _gap_targets
 
     L = front.L
@@ -247,8 +266,11 @@ def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
     n = front.n_curves
     M = P.shape[0]
     sp = {} if speeds is None else speeds
-    cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
-    pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
+    if check or sp.get("circles") is None or sp.get("curves") is None:
+        cu = _speed_array(sp.get("circles"), (k, 2), "speeds['circles']")
+        pu = _speed_array(sp.get("curves"), (n, 2), "speeds['curves']")
+    else:
+        cu, pu = sp["circles"], sp["curves"]
     nt = k + M
     tx, ty, te, tdx, tdy, tgas, tprec = (np.empty(nt) for _ in range(7))
     tkind, town, tid = (np.empty(nt, np.int64) for _ in range(3))
@@ -275,10 +297,38 @@ def _gap_target_arrays(front: FrontState, circles: dict, speeds=None) -> dict:
     }  # fmt: skip
 
 
-def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) -> dict:
+def _gap_cells(tg: dict, qr, qu, cutv: float, w: float) -> int:
+    """Cells per box side for the gap kernel: about one typical pair reach (the kernel
+    enters large or fast targets in several cells instead of widening every query's
+    search). The gaps do not depend on it (only which cells are scanned)."""
+    if not math.isfinite(cutv):
+        return 1
+    reach_t = tg["te"] + w * np.maximum(tg["tgas"], tg["tprec"])
+    span = cutv + _median(qr) + _median(reach_t) + w * _median(qu)
+    m = int(tg["L"] / span) if span > 0 else 1
+    return max(1, min(m, 4 * int(math.sqrt(tg["tx"].size)) + 1, 2048))
+
+
+def _gap_grid_of(tg: dict, qr, qu, cutv: float, w: float) -> dict:
+    """The kernel's cell list of the targets ``tg`` for queries of horizon ``<= w`` (built
+    once, shared by the promotion and the demotion query of a check)."""
+    from ._hybrid_kernels import _gap_grid
+
+    m = _gap_cells(tg, qr, qu, cutv, w) if tg["tx"].size and np.size(qr) else 1
+    count, order, m = _gap_grid(tg["tx"], tg["ty"], tg["te"], tg["tgas"], tg["tprec"],
+                                tg["L"], float(w), int(m))  # fmt: skip
+    return {"count": count, "order": order, "m": int(m), "w": float(w)}
+
+
+def _gaps_from_targets(
+    tg: dict, queries, cutv: float, w: float, speeds=None, grid=None, check=True
+) -> dict:
     """:func:`boundary_gaps` for the targets ``tg`` of :func:`_gap_target_arrays` (``cut``
-    and ``horizon`` already validated)."""
-    from ._hybrid_kernels import _boundary_gaps
+    and ``horizon`` already validated). ``grid``: a cell list of these targets from
+    :func:`_gap_grid_of` built for a horizon ``>= w`` (the same gaps: it only decides which
+    cells are scanned); ``check=False``: ``speeds['queries']`` comes from
+    :func:`closing_speeds` (not re-validated)."""
+    from ._hybrid_kernels import _gap_grid, _gap_query
 
     L = tg["L"]
     cc, cr, cu, csign = tg["cc"], tg["cr"], tg["cu"], tg["csign"]
@@ -295,7 +345,10 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
         qsign = np.asarray(queries.get("sign", np.ones(qr.size)), np.int64).reshape(qr.size)
         qdef = np.zeros(qr.size)
     nq = qr.size
-    qu = _speed_array(sp.get("queries"), (nq,), "speeds['queries']", qdef)
+    if check or sp.get("queries") is None:
+        qu = _speed_array(sp.get("queries"), (nq,), "speeds['queries']", qdef)
+    else:
+        qu = np.ascontiguousarray(sp["queries"], dtype=np.float64)
     qph = (qsign < 0).astype(np.int64)
     gap = np.full(nq, np.inf)
     egap = np.full(nq, np.inf)
@@ -303,26 +356,23 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
     partner = np.full(nq, -1, np.int64)
     epartner = np.full(nq, -1, np.int64)
     if nq and tx.size:
-        if math.isfinite(cutv):
-            # cells of about one typical pair reach (the kernel enters large or fast targets
-            # in several cells instead of widening every query's search)
-            reach_t = te + w * np.maximum(tgas, tprec)
-            span = (
-                cutv + float(np.median(qr)) + float(np.median(reach_t)) + w * float(np.median(qu))
-            )
-            m = int(L / span) if span > 0 else 1
-            m = max(1, min(m, 4 * int(math.sqrt(tx.size)) + 1, 2048))
+        if grid is not None and grid["w"] >= w:
+            count, order, m = grid["count"], grid["order"], grid["m"]
         else:
-            m = 1
+            # a few queries (a demotion check of a few round loops): every target directly
+            # (~20 ns a pair) costs less than the cell list (O(targets + cells), ~0.1-0.2 ms
+            # on 10^3 targets); the same pairs pass the cut test, so the same gaps
+            m = 1 if nq <= 8 else _gap_cells(tg, qr, qu, cutv, w)
+            count, order, m = _gap_grid(tx, tg["ty"], te, tgas, tprec, float(L), float(w), m)
         cut_k = cutv if math.isfinite(cutv) else 2.0 * L
         pidx = np.full(nq, -1, np.int64)
         epidx = np.full(nq, -1, np.int64)
-        _boundary_gaps(
+        _gap_query(
             np.ascontiguousarray(qc[:, 0] % L),
             np.ascontiguousarray(qc[:, 1] % L),
             np.ascontiguousarray(qr),
             np.ascontiguousarray(qown),
-            np.ascontiguousarray(qu),
+            qu,
             qph,
             tx,
             tg["ty"],
@@ -337,6 +387,8 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
             float(cut_k),
             float(w),
             int(m),
+            count,
+            order,
             gap,
             inside,
             pidx,
@@ -354,6 +406,16 @@ def _gaps_from_targets(tg: dict, queries, cutv: float, w: float, speeds=None) ->
         "effective_gap": egap,
         "effective_partner": epartner,
     }
+
+
+def _median(x: np.ndarray) -> float:
+    """``float(np.median(x))`` of a non-empty 1-d float array, bit for bit (the mean of the
+    two middle values is their half sum, exact either way), without ``np.median``'s
+    generic-reduction overhead (tens of microseconds per call on the switcher's arrays)."""
+    n = x.size
+    lo, hi = (n - 1) // 2, n // 2
+    p = np.partition(x, (lo, hi)) if lo != hi else np.partition(x, lo)
+    return float(p[lo]) if lo == hi else float((p[lo] + p[hi]) / 2.0)
 
 
 def _speed_array(value, shape, name, default=None):
@@ -441,14 +503,16 @@ def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]
     curves = np.unique(np.asarray(curves, dtype=np.int64).reshape(-1))
     if curves.size == 0:
         return []
-    fr = sim.front
+    fr = sim._front_view()  # the stepper's arrays, read only (the new front is sliced out)
     if curves.min() < 0 or curves.max() >= fr.n_curves:
         raise ValueError(f"curves must be curve indices in 0..{fr.n_curves - 1}")
     if np.any(fr.winding[curves] != 0):
         raise ValueError("a wrapping curve cannot become a circle")
     se = shape_errors(fr) if shapes is None else shapes
     L = fr.L
-    keep = np.setdiff1d(np.arange(fr.n_curves), curves)
+    keepmask = np.ones(fr.n_curves, bool)
+    keepmask[curves] = False
+    keep = np.flatnonzero(keepmask)  # = setdiff1d(arange(n), curves), without its sort
     new = _subfront(fr, keep)
     a = se["area"][curves]
     cen = se["centroid"][curves] % L
@@ -459,7 +523,7 @@ def demote_curves(sim, curves, errors=None, gaps=None, shapes=None) -> list[int]
         "sign": np.where(a > 0, 1, -1).astype(np.int64),
     }
     sim._set_front(new, keep_prev=keep.astype(np.int64))
-    sim._add_circles(circ)
+    sim._add_circles(circ, trusted=True)  # built here: float centres/radii, int64 ids/signs
     ids = [int(i) for i in fr.ids[curves]]
     for q, cid in enumerate(ids):
         e = float(se["error"][curves[q]]) if errors is None else float(errors[q])
@@ -480,7 +544,7 @@ def promote_circles(sim, index, gaps=None) -> list[int]:
     k = c["radii"].size
     if index.min() < 0 or index.max() >= k:
         raise ValueError(f"index must be circle indices in 0..{k - 1}")
-    fr = sim.front
+    fr = sim._front_view()  # read only: the new front is a concatenated copy
     new_curves = [
         circle_polygon(c["centers"][j], c["radii"][j], sim.spacing, int(c["sign"][j]))
         for j in index
@@ -496,10 +560,9 @@ def promote_circles(sim, index, gaps=None) -> list[int]:
     new = FrontState._trusted(
         pts, off, fr.L, winding, ids, fr.background, max(fr.next_id, int(ids.max()) + 1)
     )
-    # shape error of the new polygon against its circle (the discretisation floor)
-    se = shape_errors(
-        FrontState.from_curves(new_curves, fr.L, ids=c["ids"][index], background=fr.background)
-    )
+    # shape error of the new polygon against its circle (the discretisation floor): the
+    # appended curves of the new front, by the compiled kernel (no FrontState re-validation)
+    se = _shape_errors_of(pts[fr.offsets[-1] :], off[fr.n_curves :] - fr.offsets[-1])
     keep = np.concatenate([np.arange(fr.n_curves), np.full(index.size, -1)]).astype(np.int64)
     sim._remove_circles(index)
     sim._set_front(new, keep_prev=keep)
@@ -602,6 +665,11 @@ class ModelSwitcher(Tracker):
     Attributes
     ----------
     n_checks, n_promoted, n_demoted : int
+    n_product_checks : int
+        Of ``n_checks``, the re-checks after topology events: only the circles closing on
+        the event's products (its logged children) within the horizon up to the scheduled
+        check are promoted (every other pair was checked up to then by the last full check;
+        an event without logged products gets a full re-check).
     check_time : float
         Wall seconds spent in checks.
     min_circle_gap : float
@@ -683,6 +751,7 @@ class ModelSwitcher(Tracker):
         self._next_check = None  # time of the next scheduled check (None: none yet)
         self._f_range = None  # (f_lo, f_hi) assumed at the last check
         self.n_checks = 0
+        self.n_product_checks = 0
         self.n_promoted = 0
         self.n_demoted = 0
         self.check_time = 0.0
@@ -746,12 +815,66 @@ class ModelSwitcher(Tracker):
         # a topology event (merger, split, ...) changes the neighbourhoods and speeds: re-check
         # now, over the horizon up to the check already scheduled (the run loop keeps it);
         # circle vanishings only widen gaps; switches are our own
-        kinds = model.event_log.kind[first_new_event:]
-        if any(k not in ("promote", "demote", "vanish", "hole_vanish") for k in kinds):
+        log = model.event_log
+        kinds = log.kind[first_new_event:]
+        quiet = ("promote", "demote", "vanish", "hole_vanish")
+        if any(k not in quiet for k in kinds):
             if self._next_check is not None and self._next_check > model.t:
-                self.check(model, horizon=self._next_check - float(model.t))
+                w = self._next_check - float(model.t)
+                kids = [
+                    ch for k, ch in zip(kinds, log.children[first_new_event:]) if k not in quiet
+                ]
+                if all(kids):
+                    # what an event changes is its products (new curves, new speeds: a fresh
+                    # neck advances into gas at several h per unit time); every other pair
+                    # keeps the bound of the last check up to the scheduled one
+                    self._product_check(model, w, {c for ch in kids for c in ch})
+                else:
+                    self.check(model, horizon=w)
 
     # ------------------------------------------------------------------ the check
+    def _product_check(self, sim, w: float, ids) -> list[int]:
+        """The re-check after a topology event: the circles whose effective gap over ``w``
+        (the time to the scheduled check) to the event's products (curve ids ``ids``) is
+        below the margin are promoted (the rest of the box was checked up to the scheduled
+        check by the last full check). Returns the promoted ids."""
+        import time
+
+        w0 = time.perf_counter()
+        self.n_checks += 1
+        self.n_product_checks += 1
+        promoted: list[int] = []
+        st = sim.state
+        k = st.S.size
+        f = sim._f if math.isfinite(sim._f) else 0.0
+        if self._f_range is not None and not (self._f_range[0] <= f <= self._f_range[1]):
+            self.n_f_violations += 1
+        cur = np.flatnonzero(np.isin(sim._ids, np.fromiter(ids, np.int64)))
+        if k and cur.size and self.promote:
+            h = sim.spacing
+            margin = self.resolved_margin(h)
+            rmin = self.min_promote_radius if self.min_promote_radius is not None else 2.5 * h
+            sp = closing_speeds(sim, self.f_slack)
+            c = sim.circles
+            sub = _subfront(sim._front_view(), cur)
+            none = {"centers": np.zeros((0, 2)), "radii": np.zeros(0)}
+            tg = _gap_target_arrays(sub, none, {"curves": sp["curves"][cur]}, check=False)
+            q = {
+                "centers": c["centers"],
+                "radii": c["radii"],
+                "curve": -1 - np.arange(k, dtype=np.int64),
+                "sign": c["sign"],
+            }
+            qs = {"queries": sp["circles"][np.arange(k), (c["sign"] < 0).astype(np.int64)]}
+            g = _gaps_from_targets(tg, q, margin, max(float(w), 0.0), qs)
+            self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
+            due = np.flatnonzero((g["effective_gap"] < margin) & (c["radii"] >= rmin))
+            if due.size:
+                promoted = promote_circles(sim, due, gaps=g["gap"][due])
+                self.n_promoted += len(promoted)
+        self.check_time += time.perf_counter() - w0
+        return promoted
+
     def speed_bound(self, sim, speeds=None) -> float:
         r"""The speed that sets the check cadence: the fastest a *round* interface can close a
         gap. :math:`\max |f_\pm|` (a convex rim advances into gas at most at :math:`f_+`), the
@@ -768,10 +891,15 @@ class ModelSwitcher(Tracker):
             v = max(v, float(c[np.arange(c.shape[0]), col].max()))
         holes = bool(np.any(sim.state.csign < 0))
         if not holes and p.size:
-            from ._geometry_kernels import _signed_areas
-
             st = sim.state
-            holes = bool(np.any(_signed_areas(st.X, st.offsets, st.shift) < 0))
+            if getattr(st, "summary_ok", False) and st.curve_area.shape == (p.shape[0],):
+                # the stepper's per-curve areas of the current markers (their signs are
+                # those of the exact areas: a loop near zero area is handed off long before)
+                holes = bool(np.any(st.curve_area < 0))
+            else:
+                from ._geometry_kernels import _signed_areas
+
+                holes = bool(np.any(_signed_areas(st.X, st.offsets, st.shift) < 0))
         if holes and p.size:
             v = max(v, float(p[:, 1].max()))
         return v
@@ -820,10 +948,14 @@ class ModelSwitcher(Tracker):
         c = sim.circles
         # the gap targets (circles and segments with their speeds) of this front, shared by
         # the promotion and the demotion query unless a promotion changes the front
-        tg = None
+        tg = grid = None
         if c["radii"].size:
-            tg = _gap_target_arrays(sim._front_view(), c, sp)
-            g = _gaps_from_targets(tg, None, margin, w, sp)
+            tg = _gap_target_arrays(sim._front_view(), c, sp, check=False)
+            # one cell list for both queries: built for the demotion's longer horizon
+            wg = self.hysteresis * w if (self.demote and sim.state.X.shape[0]) else w
+            qu = sp["circles"][np.arange(c["radii"].size), (c["sign"] < 0).astype(np.int64)]
+            grid = _gap_grid_of(tg, c["radii"], qu, self.hysteresis * margin, wg)
+            g = _gaps_from_targets(tg, None, margin, w, sp, grid=grid)
             if g["gap"].size:
                 self.min_circle_gap = min(self.min_circle_gap, float(g["gap"].min()))
             if self.promote:
@@ -831,7 +963,7 @@ class ModelSwitcher(Tracker):
                 if due.size:
                     promoted = promote_circles(sim, due, gaps=g["gap"][due])
                     sp = closing_speeds(sim, self.f_slack)
-                    tg = None
+                    tg = grid = None
         se = None
         if self._shaped is None:
             # the first check of a fresh run: loops whose shape the scene imposed stay polygons
@@ -861,8 +993,8 @@ class ModelSwitcher(Tracker):
                 }
                 qs = dict(sp, queries=sp["curves"][cand, (sgn < 0).astype(np.int64)])
                 if tg is None:
-                    tg = _gap_target_arrays(fr, sim.circles, sp)
-                g = _gaps_from_targets(tg, q, dm, self.hysteresis * w, qs)
+                    tg = _gap_target_arrays(fr, sim.circles, sp, check=False)
+                g = _gaps_from_targets(tg, q, dm, self.hysteresis * w, qs, grid=grid, check=False)
                 ok = (g["effective_gap"] >= dm) & (g["inside"] == 0)
                 sel = cand[ok]
                 if sel.size:

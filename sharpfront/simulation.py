@@ -551,7 +551,11 @@ class Simulation:
 
     def _rho(self) -> float:
         """The smallest radius of a closed loop (``sqrt(|area| / pi)``) or circle, for the
-        step rule. Where the stepper's per-curve summary shows a loop whose
+        step rule. Under the switching models (``"auto"``, ``"circles"``) with
+        ``vanish="ode"`` the circles are left out: circle scheme 1 integrates them by their
+        own RK4 substeps (at most ``CSUB`` of each circle's time scale) with in-step
+        vanishing, so the step need not follow the smallest circle (it pinned the step at
+        the rule's ``h^2/2`` clip); ``"polygons"`` keeps them (its runs are unchanged). Where the stepper's per-curve summary shows a loop whose
         ``0.005 rho^2`` lies below the rule's lower clip ``h^2/2`` by far more than its
         rounding, that loop's radius is returned (the rule's step is ``h^2/2`` whatever
         the exact smallest radius, so the step is bit for bit the same) without the O(M)
@@ -559,6 +563,11 @@ class Simulation:
         from ._geometry_kernels import _signed_areas
 
         rho = math.inf
+        # circle scheme 1 (vanish="ode") integrates the circles by their own RK4 substeps
+        # inside the step: under the switching models they do not set the step
+        circ = self.state.S.size and not (
+            self.vanish == "ode" and getattr(self, "model", "polygons") != "polygons"
+        )
         if self.state.offsets.size > 1:
             st = self.state
             closed = self._closed_mask()
@@ -567,13 +576,13 @@ class Simulation:
                 # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
                 if a_min < math.pi * 100.0 * self.spacing**2 * (1.0 - 1e-6):
                     rho = math.sqrt(a_min / math.pi)
-                    if self.state.S.size:
+                    if circ:
                         rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
                     return rho
             a = _signed_areas(st.X, st.offsets, st.shift)  # no FrontState copy
             if np.any(closed):
                 rho = float(np.sqrt(np.abs(a[closed]).min() / np.pi))
-        if self.state.S.size:
+        if circ:
             rho = min(rho, float(np.sqrt(max(self.state.S.min(), 0.0))))
         return rho
 
