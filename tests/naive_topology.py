@@ -7,6 +7,7 @@ Brute force over all segment pairs and all nine period shifts; segment distances
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import shapely
@@ -297,3 +298,237 @@ def window_min_distances(A0, A1, B0, B1, arcs=None, perimeter=0.0, arc_min=0.0, 
                 g = np.minimum(g, g2)
         dist = np.where(g < arc_min, np.inf, dist)
     return dist.min(axis=1), dist.min(axis=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The reconnection move's area restoration and junction-crossing test as numpy code (the
+# implementation of sharpfront.topology up to the fifth session): the references the compiled
+# kernels of sharpfront._events_kernels must match bit for bit.
+
+
+def _proper_cross(a, b, c, e):
+    """Whether segments a-b and c-e cross at one interior point (strict orientation signs;
+    shared end points and collinear overlaps do not count)."""
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    o1, o2 = orient(a, b, c), orient(a, b, e)
+    o3, o4 = orient(c, e, a), orient(c, e, b)
+    return o1 * o2 < 0.0 and o3 * o4 < 0.0
+
+
+def _junction_crosses(p, lw, junction, window=8):
+    """Whether a junction edge of a new piece crosses the other junction edge or one of the
+    ``window`` segments on either side of it. ``p`` (m, 2) lifted markers, ``lw`` (2,) the
+    lift of the closing edge (L * winding), ``junction``: marker indices, consecutive pairs
+    (k, k + 1 mod m) being the junction edges."""
+    m = p.shape[0]
+    if m < 4:
+        return False
+
+    def seg(k):
+        k0 = k % m
+        a = p[k0] + lw * ((k - k0) // m)
+        k1 = (k + 1) % m
+        b = p[k1] + lw * ((k + 1 - k1) // m)
+        return a, b
+
+    edges = [int(junction[q]) for q in range(0, len(junction), 2)]
+    for e in edges:
+        a, b = seg(e)
+        for q in range(-window, window + 1):
+            if abs(q) <= 1 or 2 * window + 3 > m and (q % m) in (0, 1, m - 1):
+                continue
+            c, f = seg(e + q)
+            if _proper_cross(a, b, c, f):
+                return True
+        for e2 in edges:
+            if e2 != e and (e2 - e) % m not in (1, m - 1):
+                c, f = seg(e2)
+                if _proper_cross(a, b, c, f):
+                    return True
+    return False
+
+
+def _compensate_candidates(pieces, radius, L):
+    r"""Markers that restore a surgery's area defect: ``[(piece, marker, weight), ...]``.
+
+    Markers within arc distance ``radius`` of each junction (the junction markers themselves
+    excluded when possible), weighted by a tent :math:`\max(1 - s / r, 0.05)` in the arc
+    distance ``s`` from the nearest junction; every marker of a piece of at most 6 markers.
+    """
+    cand = []  # (piece index, marker index, weight)
+    for q, (p, w, junction) in enumerate(pieces):
+        m = p.shape[0]
+        if m <= 6:
+            for k in range(m):
+                cand.append((q, k, 1.0))
+            continue
+        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
+        # arc distance of every marker from each junction marker
+        cum = np.concatenate([[0.0], np.cumsum(seg)])[:m]
+        P = float(seg.sum())
+        best = np.full(m, np.inf)
+        for jk in junction:
+            dd = np.abs(cum - cum[jk])
+            dd = np.minimum(dd, P - dd)
+            best = np.minimum(best, dd)
+        sel = np.flatnonzero(best <= radius)
+        jset = set(junction)
+        for k in sel:
+            if k in jset:
+                continue
+            cand.append((q, int(k), max(1.0 - best[k] / (radius * 1.0001), 0.05)))
+        if not sel.size:
+            for k in range(m):
+                cand.append((q, k, 1.0))
+    return cand
+
+
+def _smooth_normal_move(pieces, cand, target, L, max_move=math.inf):
+    r"""Move all candidate markers at once by :math:`\alpha\,w_k\,\hat n_k` (unit normal of
+    the chord :math:`p_{k+1} - p_{k-1}`, pointing out of the precipitate), with :math:`\alpha`
+    the root of the exact quadratic :math:`A(\alpha) - A(0) = B\alpha + C\alpha^2 =`
+    ``target``. Returns the realised area change (from the rounded new positions), or None when
+    no suitable root exists (nothing is moved then).
+
+    A simultaneous, smooth displacement field keeps the strands smooth however many markers
+    share the defect; moving them one at a time along their current chord normals (each
+    exact) zigzags once the per-marker move is comparable to the spacing, which happens when
+    the spacing is much smaller than the contact distance (long zones, large defects).
+    """
+    D = [np.zeros_like(p) for p, _, _ in pieces]
+    for q, k, wt in cand:
+        p, w, _ = pieces[q]
+        m = p.shape[0]
+        prev = p[k - 1] if k > 0 else p[m - 1] - L * w
+        nxt = p[k + 1] if k + 1 < m else p[0] + L * w
+        c = nxt - prev
+        cn = math.hypot(float(c[0]), float(c[1]))
+        if cn > 0.0:
+            D[q][k, 0] = wt * c[1] / cn
+            D[q][k, 1] = -wt * c[0] / cn
+    B = 0.0
+    C = 0.0
+    for (p, w, _), Dq in zip(pieces, D):
+        pn = np.vstack([p[1:], p[:1] + L * w])  # p_{k+1} (lifted)
+        Dn = np.roll(Dq, -1, axis=0)  # D_{k+1}
+        lw = L * w
+        B += 0.5 * float(
+            np.sum(
+                p[:, 0] * Dn[:, 1] - p[:, 1] * Dn[:, 0] + Dq[:, 0] * pn[:, 1] - Dq[:, 1] * pn[:, 0]
+            )
+        )
+        B += 0.5 * float(Dq[0, 0] * lw[1] - Dq[0, 1] * lw[0])
+        C += 0.5 * float(np.sum(Dq[:, 0] * Dn[:, 1] - Dq[:, 1] * Dn[:, 0]))
+    if not (B > 0.0 and math.isfinite(B) and math.isfinite(C)):
+        return None
+    disc = B * B + 4.0 * C * target
+    if disc < 0.0:
+        return None
+    alpha = 2.0 * target / (B + math.sqrt(disc))
+    if abs(alpha) * max(float(np.abs(Dq).max()) if Dq.size else 0.0 for Dq in D) > max_move:
+        return None  # too large a move for the local spacing: the caller widens the region
+    realised = 0.0
+    for (p, w, _), Dq in zip(pieces, D):
+        old = p.copy()
+        p += alpha * Dq
+        dl = p - old  # the rounded displacement actually made
+        pn = np.vstack([old[1:], old[:1] + L * w])
+        dn = np.roll(dl, -1, axis=0)
+        lw = L * w
+        realised += 0.5 * float(
+            np.sum(
+                dl[:, 0] * pn[:, 1]
+                - dl[:, 1] * pn[:, 0]
+                + old[:, 0] * dn[:, 1]
+                - old[:, 1] * dn[:, 0]
+                + dl[:, 0] * dn[:, 1]
+                - dl[:, 1] * dn[:, 0]
+            )
+        )
+        realised += 0.5 * float(dl[0, 0] * lw[1] - dl[0, 1] * lw[0])
+    return realised
+
+
+def _compensate(pieces, target, radius, L):
+    r"""Change the total signed area of ``pieces`` by ``target``, exactly.
+
+    First one smooth simultaneous normal displacement of the markers near the junctions
+    (:func:`_smooth_normal_move`, weights of :func:`_compensate_candidates`); the round-off
+    residual (or, should no root exist, the whole target) then goes through exact
+    single-marker moves: moving marker ``k`` along the normal of its chord
+    :math:`c = p_{k+1} - p_{k-1}` by :math:`\delta` changes the area by exactly
+    :math:`\tfrac12 \delta \times c`, so every move realises its share.
+    """
+    if target == 0.0:
+        return
+    # the smooth move may not exceed a third of the shortest nearby segment (a larger one folds
+    # the curve at concave corners, where the normals converge): widen the region until it
+    # fits (the whole of every piece at most)
+    seg_min = math.inf
+    total = 0.0
+    for p, w, _ in pieces:
+        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
+        seg_min = min(seg_min, float(seg.min()))
+        total = max(total, float(seg.sum()))
+    cand = []
+    realised = None
+    for _ in range(8):
+        cand = _compensate_candidates(pieces, radius, L)
+        if not cand:
+            return
+        last = radius >= total
+        realised = _smooth_normal_move(pieces, cand, target, L, math.inf if last else seg_min / 3.0)
+        if realised is not None or last:
+            break
+        radius *= 2.0
+    if realised is not None:
+        target = target - realised
+        if target == 0.0:
+            return
+    _sequential_moves(pieces, cand, target, L)
+
+
+def _sequential_moves(pieces, cand, target, L):
+    """Exact single-marker normal moves realising ``target`` (see :func:`_compensate`)."""
+    wsum = sum(c[2] for c in cand)
+    remaining = target
+    for n_pass in range(3):
+        for q, k, wt in cand:
+            p, w, _ = pieces[q]
+            m = p.shape[0]
+            prev = p[k - 1] if k > 0 else p[m - 1] - L * w
+            nxt = p[k + 1] if k + 1 < m else p[0] + L * w
+            c = nxt - prev
+            cc = float(c @ c)
+            if cc == 0.0:
+                continue
+            share = remaining if n_pass else target * wt / wsum
+            alpha = 2.0 * share / cc
+            delta = alpha * np.array([c[1], -c[0]])
+            # exact area change of this move (recomputed, not assumed)
+            old = _local_terms(prev, p[k], nxt)
+            p[k] = p[k] + delta
+            new = _local_terms(prev, p[k], nxt)
+            remaining -= new - old
+            if n_pass:
+                break
+        if abs(remaining) <= 1e-15 * max(abs(target), 1.0):
+            break
+
+
+def _local_terms(prev, x, nxt):
+    """Half shoelace terms involving marker x: (prev x x + x x next) / 2."""
+    return 0.5 * (prev[0] * x[1] - prev[1] * x[0] + x[0] * nxt[1] - x[1] * nxt[0])
+
+
+def compensate(pieces, target, radius, L):
+    """Reference of :func:`sharpfront._events_kernels.compensate` (in place)."""
+    _compensate(pieces, target, radius, L)
+
+
+def junction_crosses(p, lw, junction, window=8):
+    """Reference of :func:`sharpfront._events_kernels.junction_crosses`."""
+    return _junction_crosses(p, lw, junction, window)
