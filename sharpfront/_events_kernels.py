@@ -22,7 +22,7 @@ import numpy as np
 
 from sharpfront._jit import njit
 
-__all__ = ["compensate", "junction_crosses", "pack_pieces"]
+__all__ = ["compensate", "junction_crosses", "loop_centroids", "pack_pieces"]
 
 #: Compiled exactly as written: no fast-math flags (no FMA contraction, no reciprocal
 #: rewriting), so the kernels round as the numpy code does.
@@ -562,9 +562,19 @@ def compensate(pieces, target, radius, L):
     P, poff, lw, junc, joff = pack_pieces(pieces, L)
     if junc.size and (np.any(junc < 0) or np.any(junc >= np.repeat(np.diff(poff), np.diff(joff)))):
         raise ValueError("junction indices must lie in 0..m-1 of their piece")
-    _compensate_kernel(P, poff, lw, junc, joff, target, radius)
-    for q, (p, _, _) in enumerate(pieces):
-        p[...] = P[poff[q] : poff[q + 1]]
+    _compensate_packed(pieces, P, poff, lw, junc, joff, target, radius)
+
+
+def _compensate_packed(pieces, P, poff, lw, junc, joff, target, radius):
+    """The kernel on packed pieces, the moved markers written back into ``pieces``."""
+    if _compensate_kernel(P, poff, lw, junc, joff, float(target), float(radius)):
+        for q, (p, _, _) in enumerate(pieces):
+            p[...] = P[poff[q] : poff[q + 1]]
+
+
+def _compensate_trusted(pieces, target, radius, L):
+    """:func:`compensate` without the argument checks (the topology hook's own pieces)."""
+    _compensate_packed(pieces, *pack_pieces(pieces, L), target, radius)
 
 
 def junction_crosses(p, lw, junction, window=8):
@@ -596,3 +606,76 @@ def junction_crosses(p, lw, junction, window=8):
             P, 0, P.shape[0], float(lw[0]), float(lw[1]), jn, 0, jn.size, window
         )
     )
+
+
+@njit(**_EXACT)
+def _centroids_kernel(points, offsets, idx, L, out, degenerate, tmp):
+    """Area centroids of the closed loops ``idx`` (markers ``points``, offsets ``offsets``),
+    wrapped into ``[0, L)``, into ``out`` (k, 2): shoelace terms
+    :math:`c_k = p_k \\times p_{k+1}`, :math:`A = \\tfrac12 \\sum c_k`,
+    :math:`x_c = \\sum (x_k + x_{k+1}) c_k / 6A` (numpy's pairwise sums, as
+    ``Topology._centroids`` computed them). ``degenerate[q] = 1`` where ``A == 0`` (the row is
+    then left for the caller)."""
+    for q in range(idx.shape[0]):
+        c = idx[q]
+        o0 = offsets[c]
+        m = offsets[c + 1] - o0
+        for k in range(m):
+            kn = o0 + k + 1 if k + 1 < m else o0
+            tmp[k] = points[o0 + k, 0] * points[kn, 1] - points[o0 + k, 1] * points[kn, 0]
+        A = 0.5 * _pairwise_sum(tmp, 0, m)
+        if A == 0.0:
+            degenerate[q] = 1
+            continue
+        degenerate[q] = 0
+        for j in range(2):
+            for k in range(m):
+                kn = o0 + k + 1 if k + 1 < m else o0
+                cr = points[o0 + k, 0] * points[kn, 1] - points[o0 + k, 1] * points[kn, 0]
+                tmp[m + k] = (points[o0 + k, j] + points[kn, j]) * cr
+            v = _pairwise_sum(tmp, m, m) / (6.0 * A)
+            out[q, j] = v - L * math.floor(v / L)
+
+
+def loop_centroids(points, offsets, idx, L):
+    r"""Area centroids of closed loops, wrapped into the box.
+
+    Parameters
+    ----------
+    points : ndarray, shape (M, 2)
+        Markers (unwrapped), float64.
+    offsets : ndarray, shape (n + 1,)
+        Curve offsets, int64.
+    idx : array_like of int, shape (k,)
+        The loops (closed curves: no winding term is added).
+    L : float
+        Box side (> 0).
+
+    Returns
+    -------
+    ndarray, shape (k, 2)
+        :math:`\bigl(\sum (x_k + x_{k+1}) c_k,\ \sum (y_k + y_{k+1}) c_k\bigr) / 6A` with
+        :math:`c_k = x_k y_{k+1} - y_k x_{k+1}`, :math:`A = \tfrac12 \sum c_k`, each
+        coordinate wrapped into ``[0, L)``; the marker mean where :math:`A = 0`.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int64)
+    ix = np.ascontiguousarray(np.asarray(idx, np.int64).reshape(-1))
+    L = float(L)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must have shape (M, 2), got {pts.shape}")
+    if not (math.isfinite(L) and L > 0):
+        raise ValueError(f"L = {L!r}; allowed range: finite L > 0")
+    n = off.size - 1
+    if ix.size and (ix.min() < 0 or ix.max() >= n):
+        raise ValueError(f"idx must be curve indices in [0, {n})")
+    out = np.empty((ix.size, 2))
+    if ix.size == 0:
+        return out
+    sizes = off[ix + 1] - off[ix]
+    degenerate = np.zeros(ix.size, np.int64)
+    _centroids_kernel(pts, off, ix, L, out, degenerate, np.empty(2 * int(sizes.max())))
+    for q in np.flatnonzero(degenerate):
+        cx, cy = pts[off[ix[q]] : off[ix[q] + 1]].mean(axis=0)
+        out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
+    return out

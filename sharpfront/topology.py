@@ -111,6 +111,67 @@ class _Curve:
         self.id = int(cid)
 
 
+class _SegTable:
+    """The segment table of ``front`` (:func:`sharpfront._spatial.segment_table`), built
+    only as far as it is read: a surgery reads the rows of the few curves it reconnects
+    (:meth:`rows`, from a table of that curve alone: the same per-curve values, bit for bit,
+    since every row depends on its own curve only) and the curve of a segment
+    (:meth:`curve_of`); indexing (``table["a"]`` etc.) builds the whole table (O(M), once),
+    as the fallback, the global detection and the refusal check need."""
+
+    __slots__ = ("front", "_full", "_rows")
+
+    def __init__(self, front, full=None):
+        self.front = front
+        self._full = full
+        self._rows = {}
+
+    def full(self) -> dict:
+        """The table of all segments (built on first use)."""
+        if self._full is None:
+            from sharpfront import _spatial
+
+            self._full = _spatial.segment_table(self.front)
+        return self._full
+
+    def __getitem__(self, key):
+        return self.full()[key]
+
+    def curve_of(self, i) -> int:
+        """The curve of segment (marker) ``i``."""
+        if self._full is not None:
+            return int(self._full["curve"][i])
+        return int(np.searchsorted(self.front.offsets, i, side="right")) - 1
+
+    def rows(self, c):
+        """``(s0, s1, length, perimeter)`` of curve ``c``: arc intervals and lengths of its
+        segments, shapes (m_c,), and its length."""
+        c = int(c)
+        t = self._full
+        if t is not None:
+            o0, o1 = int(self.front.offsets[c]), int(self.front.offsets[c + 1])
+            return t["s0"][o0:o1], t["s1"][o0:o1], t["length"][o0:o1], float(t["perimeter"][c])
+        r = self._rows.get(c)
+        if r is None:
+            from sharpfront import _spatial
+
+            f = self.front
+            o0, o1 = int(f.offsets[c]), int(f.offsets[c + 1])
+            sub = FrontState._trusted(
+                f.points[o0:o1],
+                np.array([0, o1 - o0], np.int64),
+                f.L,
+                f.winding[c : c + 1],
+                f.ids[c : c + 1],
+                f.background,
+                f.next_id,
+            )
+            t = _spatial.segment_table(sub)
+            r = (t["s0"], t["s1"], t["length"], float(t["perimeter"][0]))
+            self._rows[c] = r
+        return r
+
+
 class Topology:
     r"""Topology hook: detection (O(M) spatial hash) and area-conserving surgery.
 
@@ -566,14 +627,13 @@ class Topology:
                         np.minimum.at(lim, cb[grp], U[cb[grp]] + sl)
                     prev[key] = gk
         if self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size:
-            # the surgery needs the table of all segments (apply reuses it); kept in the
-            # hook's workspace (fresh O(M) arrays at every due check cost more than the table)
-            self._remember(front, d, _spatial.segment_table(front, self._work), None)
+            # apply reuses this detection; its segment table is built as far as the
+            # surgery reads it (the rows of the curves it reconnects), not here (O(M))
+            self._remember(front, d, None, None)
             return True
         near = cg < d  # facing pairs only come back
         if np.any(near):
-            table = _spatial.segment_table(front, self._work)
-            self._remember(front, d, table, (ci[near], cj[near], cs[near], cg[near]))
+            self._remember(front, d, None, (ci[near], cj[near], cs[near], cg[near]))
             return True
         return False
 
@@ -713,8 +773,11 @@ class Topology:
         # neither its table nor its pairs)
         known = self._recall(front, d) if contacts or a_in is None else None
         # the segment table of the current `front` while it is known (reused for the
-        # vanishing stage when no contact pass changed the front)
-        table_now = known[0] if known is not None else None
+        # vanishing stage when no contact pass changed the front), built lazily
+        table_now = None
+        if known is not None:
+            table_now = _SegTable(front, known[0])
+            known = (table_now, known[1])
         if not contacts or (known is not None and known[1] is None):
             known = None
         kept = np.arange(front.n_curves, dtype=np.int64)  # input curve of each curve, -1: new
@@ -735,17 +798,17 @@ class Topology:
                     ci, cj, cs, cd = self._contacts_from(front, fresh, d)
                     if ci.size == 0:
                         break  # no table of all segments needed (O(M))
-                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table = table_now if table_now is not None else _SegTable(front)
                     table_now = table
                 else:
-                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table = table_now if table_now is not None else _SegTable(front)
                     table_now = table
                     ci, cj, cs, cd = _spatial.close_segment_pairs(
                         front,
                         d,
                         self.arc_factor * d,
                         antiparallel_only=True,
-                        table=table,
+                        table=table.full(),
                         curves=fresh,
                     )
             if ci.size == 0:
@@ -764,7 +827,7 @@ class Topology:
             for stage in (0, 1):
                 for k in order if stage == 0 else list(deferred):
                     i, j = int(ci[k]), int(cj[k])
-                    a, b = int(table["curve"][i]), int(table["curve"][j])
+                    a, b = table.curve_of(i), table.curve_of(j)
                     if touched[a] or touched[b]:
                         continue
                     key = (
@@ -982,20 +1045,11 @@ class Topology:
 
     @staticmethod
     def _centroids(front, idx):
-        out = np.empty((len(idx), 2))
-        L = front.L
-        for q, c in enumerate(idx):
-            p = front.curve(c)
-            r = np.concatenate((p[1:], p[:1]))  # np.roll(p, -1, axis=0)
-            cr = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]
-            A = 0.5 * cr.sum()
-            if A != 0.0:
-                cx = np.sum((p[:, 0] + r[:, 0]) * cr) / (6.0 * A)
-                cy = np.sum((p[:, 1] + r[:, 1]) * cr) / (6.0 * A)
-            else:
-                cx, cy = p.mean(axis=0)
-            out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
-        return out
+        """Area centroids of the closed loops ``idx``, wrapped into the box, shape (k, 2)
+        (compiled: :func:`sharpfront._events_kernels.loop_centroids`)."""
+        from sharpfront._events_kernels import loop_centroids
+
+        return loop_centroids(front.points, front.offsets, idx, front.L)
 
     def _reconnect(self, front, table, i, j, shift, d, h, refused=None):
         """The reconnection move at the segment pair (i, j + L*shift): ``(pieces, kind, where,
@@ -1016,8 +1070,8 @@ class Topology:
         """
         from sharpfront import _surgery_boolean as sb
 
-        a = int(table["curve"][i])
-        b = int(table["curve"][j])
+        a = table.curve_of(i)
+        b = table.curve_of(j)
         key = ("morph", min(a, b), max(a, b))
         if key in refused:
             return None
@@ -1055,8 +1109,8 @@ class Topology:
         once."""
         L = front.L
         off = front.offsets
-        a = int(table["curve"][i])
-        b = int(table["curve"][j])
+        a = table.curve_of(i)
+        b = table.curve_of(j)
         S = np.asarray(shift, np.int64)
         ma = int(off[a + 1] - off[a])
         mb = int(off[b + 1] - off[b])
@@ -1108,9 +1162,7 @@ class Topology:
                 return "strand order"
         base_a = np.zeros(2)
         # arc positions of lifted segments
-        s0a = table["s0"][fa : fa + ma]
-        s1a = table["s1"][fa : fa + ma]
-        Pa = float(table["perimeter"][a])
+        s0a, s1a, len_a, Pa = table.rows(a)
 
         def arcs(s0, s1, P, m, lidx):
             k = np.floor_divide(lidx, m)
@@ -1131,14 +1183,15 @@ class Topology:
             ia = np.arange(la - KA, la + KA + 1)
             lbb = lb if same else j - fb
             ib = np.arange(lbb - KB, lbb + KB + 1)
-            A0 = coords(pa, ma, wa, ia, base_a)
-            A1 = coords(pa, ma, wa, ia + 1, base_a)
+            # segment ends: the markers of the window and one more (the same values as
+            # coordinates of ia and ia + 1 taken apart)
+            CA = coords(pa, ma, wa, np.arange(ia[0], ia[-1] + 2), base_a)
+            A0, A1 = CA[:-1], CA[1:]
             if same:
-                B0 = coords(pa, ma, wa, ib, baseB)
-                B1 = coords(pa, ma, wa, ib + 1, baseB)
+                CB = coords(pa, ma, wa, np.arange(ib[0], ib[-1] + 2), baseB)
             else:
-                B0 = coords(pb, mb, wb, ib, baseB)
-                B1 = coords(pb, mb, wb, ib + 1, baseB)
+                CB = coords(pb, mb, wb, np.arange(ib[0], ib[-1] + 2), baseB)
+            B0, B1 = CB[:-1], CB[1:]
             nA, nB = ia.size, ib.size
             from sharpfront._surgery_kernels import window_min_distances
 
@@ -1209,9 +1262,7 @@ class Topology:
         Q_end = coords(pp, mm, ww, [lbb + fB + 1], baseB)[0]
         # the two new junction edges join strand ends that lay within ~d of the other strand:
         # a much longer edge means the zone was mis-grown (e.g. across a fold); refuse it
-        seg_max = float(
-            max(table["length"][fa : fa + ma].max(), table["length"][fb : fb + mb].max())
-        )
+        seg_max = float(max(len_a.max(), (len_a if same else table.rows(b)[2]).max()))
         j_max = 2.0 * (d + seg_max)
         if max(np.hypot(*(Q_end - P_start)), np.hypot(*(P_end - Q_start))) > j_max:
             return refuse("junction edge too long")
@@ -1260,7 +1311,9 @@ class Topology:
             return refuse("no piece left")
         # exact change of the precipitate area (mod L^2: the sum of curve areas may jump by a
         # multiple of L^2 when the wrapping state changes; the background fix-up handles that)
-        old = _curve_area(pa, L * wa) + (0.0 if same else _curve_area(pb, L * wb))
+        area_a = _curve_area(pa, L * wa)
+        area_b = area_a if same else _curve_area(pb, L * wb)
+        old = area_a + (0.0 if same else area_b)
         new = sum(_curve_area(p, L * w) for (p, w, _) in kept)
         L2 = L * L
         defect_f = new - old
@@ -1290,7 +1343,7 @@ class Topology:
         for p, w, _ in kept:
             sh = L * np.floor(p[0] / L)
             out.append(_Curve(p - sh, w, -1))
-        kind, info = _classify(front, a, b, same, out, S, L)
+        kind, info = _classify(front, a, b, same, out, S, L, (area_a, area_b))
         return out, kind, where, info
 
 
@@ -1428,11 +1481,11 @@ def _compensate(pieces, target, radius, L):
     numpy code it replaced (``tests/naive_topology.py::compensate``). ``pieces``:
     ``[(p (m, 2) float64, changed in place, w (2,), junction), ...]``.
     """
-    from sharpfront._events_kernels import compensate
+    from sharpfront._events_kernels import _compensate_trusted
 
     if target == 0.0:
         return
-    compensate(pieces, target, radius, L)
+    _compensate_trusted(pieces, target, radius, L)
 
 
 def _sequential_moves(pieces, cand, target, L):
@@ -1468,17 +1521,21 @@ def _local_terms(prev, x, nxt):
     return 0.5 * (prev[0] * x[1] - prev[1] * x[0] + x[0] * nxt[1] - x[1] * nxt[0])
 
 
-def _classify(front, a, b, same, out, S, L):
-    """Event kind and info for a reconnection of curves a, b into ``out``."""
+def _classify(front, a, b, same, out, S, L, parent_areas=None):
+    """Event kind and info for a reconnection of curves a, b into ``out``; ``parent_areas``:
+    the signed areas of a and b when the caller has them (``_curve_area`` of their markers)."""
     wa = front.winding[a]
     wb = front.winding[b]
-    areas_out = [_curve_area(c.p, L * c.w) for c in out]
+    if parent_areas is None:
+        parent_areas = (
+            _curve_area(front.curve(a), L * wa),
+            _curve_area(front.curve(b), L * wb),
+        )
     wrap_out = [bool(np.any(c.w != 0)) for c in out]
     across = bool(np.any(S != 0))
     info = "across boundary" if across else ""
     if not same:
-        pa = _curve_area(front.curve(a), L * wa)
-        pb = _curve_area(front.curve(b), L * wb)
+        pa, pb = parent_areas
         if np.any(wa != 0) or np.any(wb != 0):
             kind = "unwrap" if not any(wrap_out) else "merge"
             return kind, (info + " rims").strip()
@@ -1491,8 +1548,8 @@ def _classify(front, a, b, same, out, S, L):
         return "wrap", info
     if np.any(wa != 0):
         return ("split" if any(not w for w in wrap_out) else "other"), (info + " rim").strip()
-    signs = [np.sign(x) for x in areas_out]
-    parent = _curve_area(front.curve(a), L * wa)
+    signs = [np.sign(_curve_area(c.p, L * c.w)) for c in out]
+    parent = parent_areas[0]
     if len(out) == 2 and parent > 0 and signs.count(-1) == 1:
         return "merge_hole", info
     return "split", info

@@ -532,3 +532,22 @@ def compensate(pieces, target, radius, L):
 def junction_crosses(p, lw, junction, window=8):
     """Reference of :func:`sharpfront._events_kernels.junction_crosses`."""
     return _junction_crosses(p, lw, junction, window)
+
+
+def loop_centroids(front, idx):
+    """Reference of :func:`sharpfront._events_kernels.loop_centroids` (the numpy code of
+    ``Topology._centroids`` up to the fifth session)."""
+    out = np.empty((len(idx), 2))
+    L = front.L
+    for q, c in enumerate(idx):
+        p = front.curve(c)
+        r = np.concatenate((p[1:], p[:1]))  # np.roll(p, -1, axis=0)
+        cr = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]
+        A = 0.5 * cr.sum()
+        if A != 0.0:
+            cx = np.sum((p[:, 0] + r[:, 0]) * cr) / (6.0 * A)
+            cy = np.sum((p[:, 1] + r[:, 1]) * cr) / (6.0 * A)
+        else:
+            cx, cy = p.mean(axis=0)
+        out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
+    return out

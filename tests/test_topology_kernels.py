@@ -227,3 +227,22 @@ def test_surgery_calls_match_reference(name, monkeypatch):
     A1 = g.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
     assert abs(A1 - A0) <= 1e-12 * A0
     assert calls["compensate"] >= 1 and calls["junction"] >= 1
+
+
+def test_loop_centroids_match_reference(rng):
+    curves = [
+        circle(rng.uniform(0, L, 2), rng.uniform(0.5, 30), cw=bool(k % 3 == 0)) for k in range(40)
+    ]
+    curves += [c + rng.normal(0, 0.3, c.shape) for c in curves[:10]]  # rough loops
+    curves.append(np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]]))  # zero area: marker mean
+    curves.append(circle((L - 0.5, L - 0.5), 3.0))  # centroid wraps into the box
+    f = FrontState.from_curves(curves, L)
+    idx = np.array([0, 5, 7, 49, len(curves) - 2, len(curves) - 1, 3])
+    got = ek.loop_centroids(f.points, f.offsets, idx, L)
+    assert np.array_equal(got, naive.loop_centroids(f, idx))
+    assert np.all((got >= 0) & (got < L))
+    assert ek.loop_centroids(f.points, f.offsets, [], L).shape == (0, 2)
+    with pytest.raises(ValueError, match="idx"):
+        ek.loop_centroids(f.points, f.offsets, [len(curves)], L)
+    with pytest.raises(ValueError, match="L ="):
+        ek.loop_centroids(f.points, f.offsets, [0], -1.0)
