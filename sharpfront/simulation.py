@@ -838,6 +838,14 @@ class Simulation:
         )
         return cid
 
+    @staticmethod
+    def _hook_takes(cls, name) -> bool:
+        """Whether ``cls.apply`` (a Topology or a subclass) accepts the keyword ``name``."""
+        import inspect
+
+        ps = inspect.signature(cls.apply).parameters.values()
+        return any(p.name == name or p.kind is p.VAR_KEYWORD for p in ps)
+
     def _apply_topology(self, contacts: bool = True) -> None:
         from .topology import Topology
 
@@ -859,10 +867,16 @@ class Simulation:
             hint = {}
             memo = getattr(self, "_takes_areas", None)
             if memo is None or memo[0] is not type(self.topology):
-                memo = (type(self.topology), _takes_areas(type(self.topology)))
+                memo = (
+                    type(self.topology),
+                    _takes_areas(type(self.topology)),
+                    self._hook_takes(type(self.topology), "summary"),
+                )
                 self._takes_areas = memo
             if ok and memo[1]:
                 hint["areas"] = st.curve_area  # selects the vanishing candidates (O(n))
+                if memo[2]:  # boxes for the re-detection after a contact pass (O(n))
+                    hint["summary"] = (st.curve_box, st.curve_area, st.curve_perimeter)
             new_front, new_circles = self.topology.apply(
                 fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts, **hint
             )

@@ -711,7 +711,14 @@ class Topology:
 
     # ------------------------------------------------------------------ surgery
     def apply(
-        self, front: FrontState, t: float, log: EventLog, spacing=None, contacts=True, areas=None
+        self,
+        front: FrontState,
+        t: float,
+        log: EventLog,
+        spacing=None,
+        contacts=True,
+        areas=None,
+        summary=None,
     ):
         """Perform every due surgery; log each event.
 
@@ -733,6 +740,12 @@ class Topology:
             per-curve summary). Only used to select the loops that may be due for the circle
             law (with a relative margin of 1e-6); the test itself uses exact values. Without
             it that selection costs one O(M) pass.
+        summary : tuple of ndarray, optional
+            ``(box, area, perimeter)`` of ``front``'s curves, shapes (n, 4), (n,), (n,) (the
+            stepper's per-curve summary, see :meth:`check_local`): the re-detection after a
+            contact pass (the compiled local query from the curves it made) then takes the
+            kept curves' boxes from it instead of an O(M) pass over the markers (the same
+            pairs: a box only selects candidates).
 
         Returns
         -------
@@ -758,6 +771,14 @@ class Topology:
                 raise ValueError(
                     f"areas must have shape ({front.n_curves},) (one per curve of front), "
                     f"got {a_in.shape}"
+                )
+        s_in = None
+        if summary is not None:
+            s_in = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in summary)
+            n0 = front.n_curves
+            if len(s_in) != 3 or [x.shape for x in s_in] != [(n0, 4), (n0,), (n0,)]:
+                raise ValueError(
+                    f"summary must be (box, area, perimeter) of shapes ({n0}, 4), ({n0},), ({n0},)"
                 )
         h = self._resolve_spacing(front, spacing)
         d, r_round, r_forced = self.distances(h)
@@ -795,7 +816,11 @@ class Topology:
                 # after a pass every contact left involves a curve it created (the others
                 # were reconnected or refused): query only from those
                 if fresh is not None and self.local_checks:
-                    ci, cj, cs, cd = self._contacts_from(front, fresh, d)
+                    sub = None
+                    if s_in is not None:  # the kept curves' rows (the new ones are measured)
+                        k0 = np.maximum(kept, 0)
+                        sub = (s_in[0][k0], s_in[1][k0], s_in[2][k0], kept >= 0)
+                    ci, cj, cs, cd = self._contacts_from(front, fresh, d, sub)
                     if ci.size == 0:
                         break  # no table of all segments needed (O(M))
                     table = table_now if table_now is not None else _SegTable(front)
@@ -956,13 +981,15 @@ class Topology:
         return front, circles
 
     # ------------------------------------------------------------------ helpers
-    def _contacts_from(self, front, curves, d):
+    def _contacts_from(self, front, curves, d, summary=None):
         """The contacts (facing segment pairs closer than ``d``) with a segment on one of
         ``curves`` (sorted indices): ``(i, j, shift, dist)`` as from
         :func:`sharpfront._spatial.close_segment_pairs` on the whole table restricted to
         ``curves``, from the compiled local query of the per-curve checks
         (:func:`sharpfront._spatial.local_check` with radius ``d``, which returns the same
-        pairs and distances, canonical order) instead of a hash of all segments."""
+        pairs and distances, canonical order) instead of a hash of all segments.
+        ``summary``: ``(box, area, perimeter, valid)`` of ``front``'s curves, handed to the
+        query (its O(M) box pass then skips the valid curves; the same pairs)."""
         from sharpfront import _spatial
 
         n = front.n_curves
@@ -972,8 +999,11 @@ class Topology:
             return e, e, np.zeros((0, 2), np.int64), np.zeros(0)
         U = np.zeros(n)
         lim = np.full(n, np.inf)  # limits are not kept here (the Simulation's checks follow)
+        kw = {}
+        if summary is not None:
+            kw = {"summary": summary[:3], "valid": summary[3]}
         (ci, cj, cs, cg, _, _), _, _ = _spatial.local_check(
-            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d
+            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d, **kw
         )
         near = cg < d
         return ci[near], cj[near], cs[near], cg[near]
