@@ -132,25 +132,11 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
     by :func:`_restore_areas` afterwards.
     """
     n = offsets.size - 1
+    # one pass over the segments: each curve's length and whether it leaves the band (the
+    # resampling below reuses both; sixth session: the copy pass no longer measures again)
+    Pc = np.empty(n)
+    needc = np.zeros(n, np.int64)
     total = 0
-    for c in range(n):
-        o0 = offsets[c]
-        o1 = offsets[c + 1]
-        P = 0.0
-        for i in range(o0, o1):
-            if i + 1 < o1:
-                qx = points[i + 1, 0]
-                qy = points[i + 1, 1]
-            else:
-                qx = points[o0, 0] + shift[c, 0]
-                qy = points[o0, 1] + shift[c, 1]
-            P += _norm(qx - points[i, 0], qy - points[i, 1])
-        total += max(o1 - o0, max(n_min, int(np.round(P / h))))
-    out = np.empty((total, 2))
-    outp = np.empty((total, 2))
-    new_off = np.zeros(n + 1, np.int64)
-    changed = np.zeros(n, np.int64)
-    pos = 0
     for c in range(n):
         o0 = offsets[c]
         o1 = offsets[c + 1]
@@ -177,7 +163,22 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
                 need = True
         if smax > r_max * smin:
             need = True
-        if not need:
+        Pc[c] = P
+        needc[c] = need
+        total += max(n_min, int(np.round(P / h))) if need else m  # exactly the new size
+    out = np.empty((total, 2))
+    outp = np.empty((total, 2))
+    new_off = np.zeros(n + 1, np.int64)
+    changed = np.zeros(n, np.int64)
+    pos = 0
+    for c in range(n):
+        o0 = offsets[c]
+        o1 = offsets[c + 1]
+        m = o1 - o0
+        wx = shift[c, 0]
+        wy = shift[c, 1]
+        P = Pc[c]
+        if not needc[c]:
             for i in range(o0, o1):
                 out[pos, 0] = points[i, 0]
                 out[pos, 1] = points[i, 1]
@@ -216,7 +217,7 @@ def _remesh(points, prev, offsets, shift, h, h_lo, h_hi, n_min, r_max):
             _hermite(prev, o0, m, wx, wy, k, u, outp, pos)
             pos += 1
         new_off[c + 1] = pos
-    return out[:pos].copy(), outp[:pos].copy(), new_off, changed
+    return out, outp, new_off, changed  # pos == total: no trimming copy
 
 
 @njit
@@ -249,7 +250,7 @@ def _restore_areas(points, offsets, shift, targets, changed):
     ``targets[c]`` (in place). Returns the largest |lambda| * |n_j| used (a displacement)."""
     n = offsets.size - 1
     M = points.shape[0]
-    nv = np.zeros((M, 2))
+    nv = np.empty((M, 2))  # only the changed curves' rows are written and read
     dmax = 0.0
     for c in range(n):
         if changed[c] == 0:

@@ -465,11 +465,20 @@ class Simulation:
         cb[c] = old.curve_box[oc]
         made = np.flatnonzero(keep_prev < 0)
         if made.size:
-            sizes = st.offsets[made + 1] - st.offsets[made]
-            sub_off = np.zeros(made.size + 1, np.int64)
-            np.cumsum(sizes, out=sub_off[1:])
-            Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
-            sh = np.ascontiguousarray(st.shift[made])
+            c0, c1 = int(made[0]), int(made[-1]) + 1
+            if c1 - c0 == made.size:
+                # a run of curves (a surgery appends the curves it made): their markers are
+                # one slice of X, no gather (the same per-curve sums)
+                o0 = int(st.offsets[c0])
+                sub_off = st.offsets[c0 : c1 + 1] - o0
+                Xs = st.X[o0 : int(st.offsets[c1])]
+                sh = st.shift[c0:c1]
+            else:
+                sizes = st.offsets[made + 1] - st.offsets[made]
+                sub_off = np.zeros(made.size + 1, np.int64)
+                np.cumsum(sizes, out=sub_off[1:])
+                Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
+                sh = np.ascontiguousarray(st.shift[made])
             ca[made] = _signed_areas(Xs, sub_off, sh)
             cp[made] = _perimeters(Xs, sub_off, sh)
             first = sub_off[:-1]

@@ -395,9 +395,11 @@ class Topology:
         r2 = max(r_round, r_forced) ** 2
         # the roundness test only narrows the area test: no perimeters needed to select
         cand = np.flatnonzero(
-            ((a0 < math.pi * r2 * (1.0 + 1e-6) + 1e-9) | (sizes < self.min_markers))
-            & ~np.any(front.winding != 0, axis=1)
+            (a0 < math.pi * r2 * (1.0 + 1e-6) + 1e-9) | (sizes < self.min_markers)
         )
+        if cand.size:  # closed loops only (the winding of the few candidates)
+            w = front.winding[cand]
+            cand = cand[(w[:, 0] == 0) & (w[:, 1] == 0)]
         areas, perim = np.full(n, np.nan), np.full(n, np.nan)
         if cand.size == 0:
             return cand, areas, perim
@@ -602,12 +604,13 @@ class Topology:
         )
         if esc_mode:
             # the escape refinement inside the window [d, window): per pair of loops (few)
-            sel = cg >= d
-            if esc_mode == 1:
-                closed = ~np.any(front.winding != 0, axis=1)
-                sgn = np.where(closed, np.sign(areas), 0.0)
-                sel &= (ca != cb) & (sgn[ca] * sgn[cb] < 0)
-            k = np.flatnonzero(sel)
+            k = np.flatnonzero(cg >= d)
+            if esc_mode == 1 and k.size:
+                # two closed loops of opposite orientation (looked up for these pairs only)
+                x, y = ca[k], cb[k]
+                wx, wy = front.winding[x], front.winding[y]
+                closed = (wx[:, 0] == 0) & (wx[:, 1] == 0) & (wy[:, 0] == 0) & (wy[:, 1] == 0)
+                k = k[(x != y) & closed & (np.sign(areas[x]) * np.sign(areas[y]) < 0)]
             if k.size:
                 ia, ib = front.ids[ca[k]], front.ids[cb[k]]
                 lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
