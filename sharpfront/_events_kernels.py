@@ -22,7 +22,7 @@ import numpy as np
 
 from sharpfront._jit import njit
 
-__all__ = ["compensate", "junction_crosses", "loop_centroids", "pack_pieces"]
+__all__ = ["compensate", "junction_crosses", "loop_centroids", "pack_pieces", "shoelace"]
 
 #: Compiled exactly as written: no fast-math flags (no FMA contraction, no reciprocal
 #: rewriting), so the kernels round as the numpy code does.
@@ -679,3 +679,46 @@ def loop_centroids(points, offsets, idx, L):
         cx, cy = pts[off[ix[q]] : off[ix[q] + 1]].mean(axis=0)
         out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
     return out
+
+
+@njit(**_EXACT)
+def _shoelace_kernel(p, cx, cy, tmp):
+    """Half the shoelace sum of the polyline ``p`` (K, 2) closed by the edge ``p[-1] ->
+    (cx, cy)``: :math:`\\tfrac12 \\sum_k p_k \\times p_{k+1}` (numpy's pairwise sum)."""
+    K = p.shape[0]
+    for k in range(K):
+        if k + 1 < K:
+            qx = p[k + 1, 0]
+            qy = p[k + 1, 1]
+        else:
+            qx = cx
+            qy = cy
+        tmp[k] = p[k, 0] * qy - p[k, 1] * qx
+    return 0.5 * _pairwise_sum(tmp, 0, K)
+
+
+def shoelace(p, close_to):
+    r"""Half the shoelace sum of a polyline closed by one more edge.
+
+    Parameters
+    ----------
+    p : array_like, shape (K, 2)
+        The vertices, ``K >= 1``.
+    close_to : array_like, shape (2,)
+        The end of the closing edge from ``p[-1]`` (``p[0]`` plus a lattice vector for a
+        curve that wraps round the box).
+
+    Returns
+    -------
+    float
+        :math:`\tfrac12 \sum_{k} (x_k y_{k+1} - y_k x_{k+1})` with :math:`p_K` = ``close_to``,
+        summed as ``np.sum`` sums (bit for bit the numpy expression of
+        ``tests/naive_topology.py::shoelace``).
+    """
+    P = np.ascontiguousarray(p, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 1:
+        raise ValueError(f"p must have shape (K >= 1, 2), got {P.shape}")
+    c = np.asarray(close_to, dtype=np.float64).reshape(-1)
+    if c.shape != (2,):
+        raise ValueError(f"close_to must have shape (2,), got {c.shape}")
+    return float(_shoelace_kernel(P, float(c[0]), float(c[1]), np.empty(P.shape[0])))

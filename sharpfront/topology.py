@@ -64,11 +64,12 @@ def _check_opt_pos(name, value):
 
 
 def _shoelace(p, close_to):
-    """Half the shoelace sum of polyline p (K, 2) closed by the edge p[-1] -> close_to."""
-    q = np.empty_like(p)
-    q[:-1] = p[1:]
-    q[-1] = close_to
-    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
+    """Half the shoelace sum of polyline p (K, 2) closed by the edge p[-1] -> close_to
+    (compiled, bit for bit the numpy sum: :func:`sharpfront._events_kernels.shoelace`)."""
+    from sharpfront._events_kernels import _shoelace_kernel
+
+    P = np.ascontiguousarray(p, dtype=np.float64)
+    return float(_shoelace_kernel(P, float(close_to[0]), float(close_to[1]), np.empty(P.shape[0])))
 
 
 def _curve_area(p, W):

@@ -551,3 +551,12 @@ def loop_centroids(front, idx):
             cx, cy = p.mean(axis=0)
         out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
     return out
+
+
+def shoelace(p, close_to):
+    """Reference of :func:`sharpfront._events_kernels.shoelace` (``topology._shoelace`` up
+    to the fifth session)."""
+    q = np.empty_like(p)
+    q[:-1] = p[1:]
+    q[-1] = close_to
+    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))

@@ -246,3 +246,17 @@ def test_loop_centroids_match_reference(rng):
         ek.loop_centroids(f.points, f.offsets, [len(curves)], L)
     with pytest.raises(ValueError, match="L ="):
         ek.loop_centroids(f.points, f.offsets, [0], -1.0)
+
+
+def test_shoelace_matches_reference(rng):
+    for K in [*range(1, 40), 127, 128, 129, 300, 1000, 2049]:
+        p = rng.uniform(-50, 150, (K, 2))
+        close = p[0] + L * rng.integers(-1, 2, 2)
+        assert ek.shoelace(p, close) == naive.shoelace(p, close)
+        assert topology._shoelace(p, close) == naive.shoelace(p, close)
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert ek.shoelace(sq, sq[0]) == 1.0  # the unit square, counter-clockwise
+    with pytest.raises(ValueError, match="close_to"):
+        ek.shoelace(sq, [0.0])
+    with pytest.raises(ValueError, match="p must"):
+        ek.shoelace(np.zeros((0, 2)), [0.0, 0.0])
