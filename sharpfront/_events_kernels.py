@@ -22,7 +22,14 @@ import numpy as np
 
 from sharpfront._jit import njit
 
-__all__ = ["compensate", "junction_crosses", "loop_centroids", "pack_pieces", "shoelace"]
+__all__ = [
+    "carry_rows",
+    "compensate",
+    "junction_crosses",
+    "loop_centroids",
+    "pack_pieces",
+    "shoelace",
+]
 
 #: Compiled exactly as written: no fast-math flags (no FMA contraction, no reciprocal
 #: rewriting), so the kernels round as the numpy code does.
@@ -722,3 +729,52 @@ def shoelace(p, close_to):
     if c.shape != (2,):
         raise ValueError(f"close_to must have shape (2,), got {c.shape}")
     return float(_shoelace_kernel(P, float(c[0]), float(c[1]), np.empty(P.shape[0])))
+
+
+@njit
+def _carry_rows_kernel(keep, area, perim, box, ca, cp, cb):
+    """``ca[c], cp[c], cb[c] = area[keep[c]], perim[keep[c]], box[keep[c]]`` where
+    ``keep[c] >= 0`` (rows copied, no arithmetic); returns the number of rows left
+    (``keep[c] < 0``)."""
+    left = 0
+    for c in range(keep.shape[0]):
+        k = keep[c]
+        if k < 0:
+            left += 1
+            continue
+        ca[c] = area[k]
+        cp[c] = perim[k]
+        for j in range(4):
+            cb[c, j] = box[k, j]
+    return left
+
+
+def carry_rows(keep, area, perimeter, box):
+    """The per-curve summary rows of a replacing front: for each new curve ``c`` with
+    ``keep[c] >= 0`` the row of old curve ``keep[c]`` (one compiled pass over the curves).
+
+    Parameters
+    ----------
+    keep : array_like of int, shape (n_new,)
+        Old curve of each new curve, or -1 (its rows are left undefined: NaN here).
+    area, perimeter : ndarray, shape (n_old,)
+    box : ndarray, shape (n_old, 4)
+
+    Returns
+    -------
+    area, perimeter : ndarray, shape (n_new,)
+    box : ndarray, shape (n_new, 4)
+    """
+    keep = np.ascontiguousarray(keep, dtype=np.int64)
+    area = np.ascontiguousarray(area, dtype=np.float64)
+    perimeter = np.ascontiguousarray(perimeter, dtype=np.float64)
+    box = np.ascontiguousarray(box, dtype=np.float64)
+    n_old = area.shape[0]
+    if perimeter.shape != (n_old,) or box.shape != (n_old, 4):
+        raise ValueError("area, perimeter, box must have shapes (n,), (n,), (n, 4)")
+    if keep.ndim != 1 or (keep.size and keep.max() >= n_old):
+        raise ValueError(f"keep must be a 1-d array of old curve indices < {n_old} or -1")
+    n = keep.size
+    ca, cp, cb = np.full(n, np.nan), np.full(n, np.nan), np.full((n, 4), np.nan)
+    _carry_rows_kernel(keep, area, perimeter, box, ca, cp, cb)
+    return ca, cp, cb

@@ -455,15 +455,17 @@ class Simulation:
         described the old markers."""
         if not getattr(old, "summary_ok", False):
             return
+        from ._events_kernels import _carry_rows_kernel
         from ._geometry_kernels import _perimeters, _signed_areas
 
         n = st.offsets.size - 1
-        oc = keep_prev[c]
         ca, cp, cb = np.empty(n), np.empty(n), np.empty((n, 4))
-        ca[c] = old.curve_area[oc]
-        cp[c] = old.curve_perimeter[oc]
-        cb[c] = old.curve_box[oc]
-        made = np.flatnonzero(keep_prev < 0)
+        keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
+        # the kept curves' rows in one compiled pass (copies; the curves in ``c``)
+        left = _carry_rows_kernel(
+            keep_prev, old.curve_area, old.curve_perimeter, old.curve_box, ca, cp, cb
+        )
+        made = np.flatnonzero(keep_prev < 0) if left else np.zeros(0, np.int64)
         if made.size:
             c0, c1 = int(made[0]), int(made[-1]) + 1
             if c1 - c0 == made.size:

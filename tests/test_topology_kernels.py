@@ -260,3 +260,19 @@ def test_shoelace_matches_reference(rng):
         ek.shoelace(sq, [0.0])
     with pytest.raises(ValueError, match="p must"):
         ek.shoelace(np.zeros((0, 2)), [0.0, 0.0])
+
+
+def test_carry_rows_copies_the_kept_rows(rng):
+    n_old, n_new = 50, 40
+    area, perim, box = rng.normal(size=n_old), rng.random(n_old), rng.normal(size=(n_old, 4))
+    keep = rng.permutation(n_old)[:n_new]
+    keep[rng.random(n_new) < 0.3] = -1
+    ca, cp, cb = ek.carry_rows(keep, area, perim, box)
+    k = keep >= 0
+    assert np.array_equal(ca[k], area[keep[k]]) and np.array_equal(cp[k], perim[keep[k]])
+    assert np.array_equal(cb[k], box[keep[k]])
+    assert np.all(np.isnan(ca[~k])) and np.all(np.isnan(cb[~k]))
+    with pytest.raises(ValueError, match="keep"):
+        ek.carry_rows([n_old], area, perim, box)
+    with pytest.raises(ValueError, match="shapes"):
+        ek.carry_rows(keep, area, perim[:-1], box)
