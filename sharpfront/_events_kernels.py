@@ -778,3 +778,45 @@ def carry_rows(keep, area, perimeter, box):
     ca, cp, cb = np.full(n, np.nan), np.full(n, np.nan), np.full((n, 4), np.nan)
     _carry_rows_kernel(keep, area, perimeter, box, ca, cp, cb)
     return ca, cp, cb
+
+
+@njit
+def _compact_kernel(points, offsets, winding, ids, keep, extra_m, extra_n):
+    """The curves with ``keep[c] != 0`` of a front, in order, with room for ``extra_n``
+    more curves of ``extra_m`` markers in all at the end (filled by the caller): returns
+    ``(points (K + extra_m, 2), offsets (n_kept + 1,), winding (n_kept + extra_n, 2), ids
+    (n_kept + extra_n,), removed winding sum (2,), largest kept id (-1: none))``. Copies
+    only, in one pass over the kept curves."""
+    n = offsets.shape[0] - 1
+    nk = 0
+    mk = 0
+    for c in range(n):
+        if keep[c]:
+            nk += 1
+            mk += offsets[c + 1] - offsets[c]
+    pts = np.empty((mk + extra_m, 2))
+    off = np.empty(nk + 1, np.int64)
+    w = np.empty((nk + extra_n, 2), np.int64)
+    out_ids = np.empty(nk + extra_n, np.int64)
+    removed = np.zeros(2, np.int64)
+    id_max = -1
+    q = 0
+    pos = 0
+    off[0] = 0
+    for c in range(n):
+        if not keep[c]:
+            removed[0] += winding[c, 0]
+            removed[1] += winding[c, 1]
+            continue
+        for i in range(offsets[c], offsets[c + 1]):
+            pts[pos, 0] = points[i, 0]
+            pts[pos, 1] = points[i, 1]
+            pos += 1
+        off[q + 1] = pos
+        w[q, 0] = winding[c, 0]
+        w[q, 1] = winding[c, 1]
+        out_ids[q] = ids[c]
+        if ids[c] > id_max:
+            id_max = ids[c]
+        q += 1
+    return pts, off, w, out_ids, removed, id_max

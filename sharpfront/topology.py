@@ -1035,41 +1035,45 @@ class Topology:
     def _drop(front, keepmask, next_id, extra=()) -> FrontState:
         """The front without the curves where ``keepmask`` (n,) is False, followed by the
         curves ``extra`` (list of :class:`_Curve`); vectorised over the kept curves."""
-        from sharpfront.remesh import _gather_curves
+        from sharpfront._events_kernels import _compact_kernel
 
-        sizes = front.curve_sizes()
-        all_sizes = np.concatenate([sizes[keepmask], [c.p.shape[0] for c in extra]])
-        offsets = np.concatenate([[0], np.cumsum(all_sizes)]).astype(np.int64)
-        pts = np.empty((int(offsets[-1]), 2))
-        which = np.flatnonzero(keepmask).astype(np.int64)
-        src = np.ascontiguousarray(front.points, dtype=np.float64)
-        _gather_curves(pts, offsets, src, front.offsets, which)
-        k = int(offsets[which.size])
-        for c in extra:
-            pts[k : k + c.p.shape[0]] = c.p
-            k += c.p.shape[0]
-        winding = np.concatenate(
-            [front.winding[keepmask].reshape(-1, 2), *(c.w.reshape(1, 2) for c in extra)]
-        ).astype(np.int64)
-        ids = np.concatenate([front.ids[keepmask], [c.id for c in extra]]).astype(np.int64)
+        # the kept curves' markers, offsets, windings and ids in one compiled pass (copies),
+        # with room for the new curves at the end
+        extra_m = sum(c.p.shape[0] for c in extra)
+        pts, off_k, winding, ids, removed, id_max = _compact_kernel(
+            np.ascontiguousarray(front.points, dtype=np.float64),
+            np.ascontiguousarray(front.offsets, dtype=np.int64),
+            np.ascontiguousarray(front.winding, dtype=np.int64),
+            np.ascontiguousarray(front.ids, dtype=np.int64),
+            np.ascontiguousarray(keepmask, dtype=np.uint8),
+            extra_m,
+            len(extra),
+        )
+        nk = off_k.size - 1
         if not extra:
             # a subset of a valid front is valid: no O(M) re-validation (ids stay unique)
-            return FrontState._trusted(
-                pts, offsets, front.L, winding, ids, front.background, next_id
-            )
+            return FrontState._trusted(pts, off_k, front.L, winding, ids, front.background, next_id)
+        k0 = int(off_k[-1])
+        k = k0
+        sizes = []
+        for q, c in enumerate(extra):
+            m = c.p.shape[0]
+            pts[k : k + m] = c.p
+            k += m
+            sizes.append(k)
+            winding[nk + q] = c.w.reshape(2)
+            ids[nk + q] = c.id
+        offsets = np.concatenate([off_k, np.asarray(sizes, np.int64)])
         # the kept curves are valid; the new pieces are checked here (O(their markers)):
         # >= 3 markers each, finite, ids above every old one (unique), windings summing to
         # those of the curves they replace (total winding stays zero)
-        k0 = int(offsets[which.size])
         ok = (
             all(c.p.shape[0] >= 3 for c in extra)
             and bool(np.all(np.isfinite(pts[k0:])))
-            and (which.size == 0 or min(c.id for c in extra) > int(ids[: which.size].max()))
+            and (nk == 0 or min(c.id for c in extra) > int(id_max))
             and len({c.id for c in extra}) == len(extra)
             and next_id > max(c.id for c in extra)
-            and np.array_equal(
-                front.winding[~keepmask].sum(axis=0), winding[which.size :].sum(axis=0)
-            )
+            and np.array_equal(removed, winding[nk:].sum(axis=0))
         )
         if ok:
             return FrontState._trusted(
