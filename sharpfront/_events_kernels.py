@@ -820,3 +820,30 @@ def _compact_kernel(points, offsets, winding, ids, keep, extra_m, extra_n):
             id_max = ids[c]
         q += 1
     return pts, off, w, out_ids, removed, id_max
+
+
+@njit
+def _carry_prev_kernel(keep, old_prev, old_off, old_has_prev, X, off, Xp, has_prev):
+    """The previous markers of a replacing state in one pass over the curves: curve ``c``
+    takes old curve ``keep[c]``'s previous markers (``old_prev``, offsets ``old_off``) and
+    ``has_prev`` flag where ``keep[c] >= 0``, else its own markers ``X`` (a new curve has no
+    previous step). Returns the number of kept curves, or -1 on a size mismatch."""
+    kept = 0
+    for c in range(keep.shape[0]):
+        o = off[c]
+        m = off[c + 1] - o
+        k = keep[c]
+        if k >= 0:
+            p = old_off[k]
+            if old_off[k + 1] - p != m:
+                return -1
+            for q in range(m):
+                Xp[o + q, 0] = old_prev[p + q, 0]
+                Xp[o + q, 1] = old_prev[p + q, 1]
+            has_prev[c] = old_has_prev[k]
+            kept += 1
+        else:
+            for q in range(m):
+                Xp[o + q, 0] = X[o + q, 0]
+                Xp[o + q, 1] = X[o + q, 1]
+    return kept

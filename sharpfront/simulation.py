@@ -402,22 +402,19 @@ class Simulation:
         st.Xp = prev  # None: built below
         c = None
         if old is not None and keep_prev is not None and st.Xp is None:
-            keep_prev = np.asarray(keep_prev, np.int64)
-            c = np.flatnonzero(keep_prev >= 0)
-            if c.size:
-                # kept curves' previous markers from the old state, new curves' = their X
-                # (as a copy of X overwritten at the kept curves; no O(M) copy first)
-                from .remesh import _gather_curves
+            from ._events_kernels import _carry_prev_kernel
 
-                Xp = np.empty_like(st.X)
-                if _gather_curves(Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
-                    raise RuntimeError("keep_prev maps curves of different sizes")
-                made = np.flatnonzero(keep_prev < 0)
-                if made.size:
-                    own = np.full(keep_prev.size, -1, np.int64)
-                    own[made] = made
-                    _gather_curves(Xp, st.offsets, st.X, st.offsets, own)
-                st.Xp = Xp
+            # kept curves' previous markers and has_prev from the old state, new curves'
+            # previous markers = their X: one compiled pass over the curves
+            keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
+            Xp = np.empty_like(st.X)
+            kept = _carry_prev_kernel(
+                keep_prev, old.Xp, old.offsets, old.has_prev, st.X, st.offsets, Xp, st.has_prev
+            )
+            if kept < 0:
+                raise RuntimeError("keep_prev maps curves of different sizes")
+            st.Xp = Xp
+            c = np.flatnonzero(keep_prev >= 0) if kept else np.zeros(0, np.int64)
         if st.Xp is None:
             st.Xp = st.X.copy()
         if old is not None:
@@ -427,8 +424,7 @@ class Simulation:
             st.dt_prev = old.dt_prev
             if c is not None and c.size:
                 # keep history of curves that did not change (mapping new curve -> old curve)
-                oc = keep_prev[c]
-                st.has_prev[c] = old.has_prev[oc]
+                oc = keep_prev[c]  # (has_prev was carried with the markers)
                 cache = getattr(old, "_strain", None)
                 if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
                     # the step strain (the BDF2 switch) of a kept curve is that of its
