@@ -268,11 +268,52 @@ def test_carry_rows_copies_the_kept_rows(rng):
     keep = rng.permutation(n_old)[:n_new]
     keep[rng.random(n_new) < 0.3] = -1
     ca, cp, cb = ek.carry_rows(keep, area, perim, box)
-    k = keep >= 0
-    assert np.array_equal(ca[k], area[keep[k]]) and np.array_equal(cp[k], perim[keep[k]])
-    assert np.array_equal(cb[k], box[keep[k]])
-    assert np.all(np.isnan(ca[~k])) and np.all(np.isnan(cb[~k]))
+    for got, want in zip((ca, cp, cb), naive.carry_rows(keep, area, perim, box)):
+        assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(ca[keep < 0]).all() and np.array_equal(ca[keep >= 0], area[keep[keep >= 0]])
     with pytest.raises(ValueError, match="keep"):
         ek.carry_rows([n_old], area, perim, box)
     with pytest.raises(ValueError, match="shapes"):
         ek.carry_rows(keep, area, perim[:-1], box)
+
+
+def test_compact_matches_reference(rng):
+    curves = [circle(rng.uniform(0, L, 2), rng.uniform(1, 10)) for _ in range(30)]
+    w = np.zeros((30, 2), np.int64)
+    w[3], w[7] = (1, 0), (-1, 0)
+    f = FrontState._trusted(
+        np.concatenate(curves),
+        np.concatenate([[0], np.cumsum([c.shape[0] for c in curves])]).astype(np.int64),
+        L,
+        w,
+        rng.permutation(100)[:30].astype(np.int64),
+        0,
+        100,
+    )
+    for keep in [rng.random(30) < 0.7, np.ones(30, bool), np.zeros(30, bool)]:
+        got = ek._compact_kernel(f.points, f.offsets, f.winding, f.ids, keep.astype(np.uint8), 5, 2)
+        want = naive.compact(f.points, f.offsets, f.winding, f.ids, keep)
+        nk = int(keep.sum())
+        K = int(want[1][-1])
+        assert got[0].shape == (K + 5, 2) and got[2].shape == (nk + 2, 2)
+        assert np.array_equal(got[0][:K], want[0]) and np.array_equal(got[1], want[1])
+        assert np.array_equal(got[2][:nk], want[2]) and np.array_equal(got[3][:nk], want[3])
+        assert np.array_equal(got[4], want[4]) and got[5] == want[5]
+
+
+def test_carry_prev_matches_reference(rng):
+    sizes_old = rng.integers(3, 30, 20)
+    old_off = np.concatenate([[0], np.cumsum(sizes_old)]).astype(np.int64)
+    old_prev = rng.normal(size=(int(old_off[-1]), 2))
+    old_has = rng.integers(0, 2, 20).astype(np.int64)
+    keep = np.concatenate([rng.permutation(20)[:12], [-1, -1, -1]]).astype(np.int64)
+    sizes = np.where(keep >= 0, sizes_old[np.maximum(keep, 0)], rng.integers(3, 30, keep.size))
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    X = rng.normal(size=(int(off[-1]), 2))
+    Xp, has_prev = np.empty_like(X), np.zeros(keep.size, np.int64)
+    kept = ek._carry_prev_kernel(keep, old_prev, old_off, old_has, X, off, Xp, has_prev)
+    want = naive.carry_prev(keep, old_prev, old_off, old_has, X, off)
+    assert np.array_equal(Xp, want[0]) and np.array_equal(has_prev, want[1]) and kept == want[2]
+    bad = keep.copy()
+    bad[0] = np.flatnonzero(sizes_old != sizes[0])[0]  # an old curve of another size
+    assert ek._carry_prev_kernel(bad, old_prev, old_off, old_has, X, off, Xp, has_prev) == -1
