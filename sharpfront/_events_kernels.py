@@ -23,7 +23,9 @@ import numpy as np
 from sharpfront._jit import njit
 
 __all__ = [
+    "carry_previous",
     "carry_rows",
+    "compact_curves",
     "compensate",
     "junction_crosses",
     "loop_centroids",
@@ -847,3 +849,83 @@ def _carry_prev_kernel(keep, old_prev, old_off, old_has_prev, X, off, Xp, has_pr
                 Xp[o + q, 0] = X[o + q, 0]
                 Xp[o + q, 1] = X[o + q, 1]
     return kept
+
+
+def compact_curves(points, offsets, winding, ids, keep, extra_markers=0, extra_curves=0):
+    """The curves of a front where ``keep`` is True, in order (one compiled pass, copies only),
+    with room for ``extra_curves`` new curves of ``extra_markers`` markers in all at the end.
+
+    Parameters
+    ----------
+    points : ndarray, shape (M, 2)
+    offsets : ndarray, shape (n + 1,)
+    winding : ndarray, shape (n, 2)
+    ids : ndarray, shape (n,)
+    keep : array_like of bool, shape (n,)
+    extra_markers, extra_curves : int
+        Rows left unset at the end of the returned points and of winding/ids (>= 0).
+
+    Returns
+    -------
+    points : ndarray, shape (K + extra_markers, 2)
+        The kept curves' markers first (K of them).
+    offsets : ndarray, shape (n_kept + 1,)
+    winding : ndarray, shape (n_kept + extra_curves, 2)
+    ids : ndarray, shape (n_kept + extra_curves,)
+    removed_winding : ndarray, shape (2,)
+        Sum of the windings of the curves left out.
+    max_kept_id : int
+        Largest id kept (-1 when none).
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int64)
+    n = off.size - 1
+    w = np.ascontiguousarray(winding, dtype=np.int64).reshape(-1, 2)
+    cid = np.ascontiguousarray(ids, dtype=np.int64).reshape(-1)
+    kp = np.ascontiguousarray(keep, dtype=bool).reshape(-1)
+    if pts.ndim != 2 or pts.shape[1] != 2 or off[-1] != pts.shape[0]:
+        raise ValueError("points must have shape (offsets[-1], 2)")
+    if w.shape[0] != n or cid.shape[0] != n or kp.shape[0] != n:
+        raise ValueError(f"winding, ids and keep must have {n} rows (one per curve)")
+    if int(extra_markers) < 0 or int(extra_curves) < 0:
+        raise ValueError("extra_markers and extra_curves must be >= 0")
+    out = _compact_kernel(
+        pts, off, w, cid, kp.astype(np.uint8), int(extra_markers), int(extra_curves)
+    )
+    return out[0], out[1], out[2], out[3], out[4], int(out[5])
+
+
+def carry_previous(keep, old_prev, old_offsets, old_has_prev, X, offsets):
+    """Previous markers and ``has_prev`` of a replacing stepper state (one compiled pass).
+
+    Parameters
+    ----------
+    keep : array_like of int, shape (n,)
+        For each new curve the old curve it is unchanged from, or -1 (a new curve: its
+        previous markers are its markers ``X``, ``has_prev`` 0).
+    old_prev : ndarray, shape (M_old, 2)
+    old_offsets : ndarray, shape (n_old + 1,)
+    old_has_prev : ndarray, shape (n_old,)
+    X : ndarray, shape (M, 2)
+    offsets : ndarray, shape (n + 1,)
+
+    Returns
+    -------
+    Xp : ndarray, shape (M, 2)
+    has_prev : ndarray, shape (n,), int64
+    """
+    keep = np.ascontiguousarray(keep, dtype=np.int64).reshape(-1)
+    Xo = np.ascontiguousarray(old_prev, dtype=np.float64)
+    oo = np.ascontiguousarray(old_offsets, dtype=np.int64)
+    oh = np.ascontiguousarray(old_has_prev, dtype=np.int64)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int64)
+    if keep.size != off.size - 1 or X.shape != (int(off[-1]), 2):
+        raise ValueError("keep must have one entry per curve and X shape (offsets[-1], 2)")
+    if oh.size != oo.size - 1 or Xo.shape != (int(oo[-1]), 2) or keep.max(initial=-1) >= oh.size:
+        raise ValueError("keep must index the old curves; old arrays of matching shapes")
+    Xp = np.empty_like(X)
+    has_prev = np.zeros(keep.size, np.int64)
+    if _carry_prev_kernel(keep, Xo, oo, oh, X, off, Xp, has_prev) < 0:
+        raise ValueError("keep maps curves of different sizes")
+    return Xp, has_prev

@@ -317,3 +317,29 @@ def test_carry_prev_matches_reference(rng):
     bad = keep.copy()
     bad[0] = np.flatnonzero(sizes_old != sizes[0])[0]  # an old curve of another size
     assert ek._carry_prev_kernel(bad, old_prev, old_off, old_has, X, off, Xp, has_prev) == -1
+
+
+def test_copy_kernel_wrappers_validate_and_match(rng):
+    sizes = rng.integers(3, 20, 12)
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    pts = rng.normal(size=(int(off[-1]), 2))
+    w = np.zeros((12, 2), np.int64)
+    ids = np.arange(12, dtype=np.int64)
+    keep = rng.random(12) < 0.6
+    got = ek.compact_curves(pts, off, w, ids, keep)
+    want = naive.compact(pts, off, w, ids, keep)
+    for g, x in zip(got[:5], want[:5]):
+        assert np.array_equal(g, x)
+    assert got[5] == want[5]
+    with pytest.raises(ValueError, match="rows"):
+        ek.compact_curves(pts, off, w, ids, keep[:-1])
+    with pytest.raises(ValueError, match="extra"):
+        ek.compact_curves(pts, off, w, ids, keep, extra_markers=-1)
+    k = np.where(rng.random(12) < 0.7, np.arange(12), -1)
+    Xp, hp = ek.carry_previous(k, pts, off, np.ones(12, np.int64), pts + 1.0, off)
+    want = naive.carry_prev(k, pts, off, np.ones(12, np.int64), pts + 1.0, off)
+    assert np.array_equal(Xp, want[0]) and np.array_equal(hp, want[1])
+    with pytest.raises(ValueError, match="different sizes"):
+        ek.carry_previous(np.roll(np.arange(12), 1), pts, off, np.ones(12, np.int64), pts, off)
+    with pytest.raises(ValueError, match="old curves"):
+        ek.carry_previous(np.full(12, 12), pts, off, np.ones(12, np.int64), pts, off)
