@@ -402,22 +402,19 @@ class Simulation:
         st.Xp = prev  # None: built below
         c = None
         if old is not None and keep_prev is not None and st.Xp is None:
-            keep_prev = np.asarray(keep_prev, np.int64)
-            c = np.flatnonzero(keep_prev >= 0)
-            if c.size:
-                # kept curves' previous markers from the old state, new curves' = their X
-                # (as a copy of X overwritten at the kept curves; no O(M) copy first)
-                from .remesh import _gather_curves
+            from ._events_kernels import _carry_prev_kernel
 
-                Xp = np.empty_like(st.X)
-                if _gather_curves(Xp, st.offsets, old.Xp, old.offsets, keep_prev) < 0:
-                    raise RuntimeError("keep_prev maps curves of different sizes")
-                made = np.flatnonzero(keep_prev < 0)
-                if made.size:
-                    own = np.full(keep_prev.size, -1, np.int64)
-                    own[made] = made
-                    _gather_curves(Xp, st.offsets, st.X, st.offsets, own)
-                st.Xp = Xp
+            # kept curves' previous markers and has_prev from the old state, new curves'
+            # previous markers = their X: one compiled pass over the curves
+            keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
+            Xp = np.empty_like(st.X)
+            kept = _carry_prev_kernel(
+                keep_prev, old.Xp, old.offsets, old.has_prev, st.X, st.offsets, Xp, st.has_prev
+            )
+            if kept < 0:
+                raise RuntimeError("keep_prev maps curves of different sizes")
+            st.Xp = Xp
+            c = np.flatnonzero(keep_prev >= 0) if kept else np.zeros(0, np.int64)
         if st.Xp is None:
             st.Xp = st.X.copy()
         if old is not None:
@@ -427,8 +424,7 @@ class Simulation:
             st.dt_prev = old.dt_prev
             if c is not None and c.size:
                 # keep history of curves that did not change (mapping new curve -> old curve)
-                oc = keep_prev[c]
-                st.has_prev[c] = old.has_prev[oc]
+                oc = keep_prev[c]  # (has_prev was carried with the markers)
                 cache = getattr(old, "_strain", None)
                 if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
                     # the step strain (the BDF2 switch) of a kept curve is that of its
@@ -455,21 +451,32 @@ class Simulation:
         described the old markers."""
         if not getattr(old, "summary_ok", False):
             return
+        from ._events_kernels import _carry_rows_kernel
         from ._geometry_kernels import _perimeters, _signed_areas
 
         n = st.offsets.size - 1
-        oc = keep_prev[c]
         ca, cp, cb = np.empty(n), np.empty(n), np.empty((n, 4))
-        ca[c] = old.curve_area[oc]
-        cp[c] = old.curve_perimeter[oc]
-        cb[c] = old.curve_box[oc]
-        made = np.flatnonzero(keep_prev < 0)
+        keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
+        # the kept curves' rows in one compiled pass (copies; the curves in ``c``)
+        left = _carry_rows_kernel(
+            keep_prev, old.curve_area, old.curve_perimeter, old.curve_box, ca, cp, cb
+        )
+        made = np.flatnonzero(keep_prev < 0) if left else np.zeros(0, np.int64)
         if made.size:
-            sizes = st.offsets[made + 1] - st.offsets[made]
-            sub_off = np.zeros(made.size + 1, np.int64)
-            np.cumsum(sizes, out=sub_off[1:])
-            Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
-            sh = np.ascontiguousarray(st.shift[made])
+            c0, c1 = int(made[0]), int(made[-1]) + 1
+            if c1 - c0 == made.size:
+                # a run of curves (a surgery appends the curves it made): their markers are
+                # one slice of X, no gather (the same per-curve sums)
+                o0 = int(st.offsets[c0])
+                sub_off = st.offsets[c0 : c1 + 1] - o0
+                Xs = st.X[o0 : int(st.offsets[c1])]
+                sh = st.shift[c0:c1]
+            else:
+                sizes = st.offsets[made + 1] - st.offsets[made]
+                sub_off = np.zeros(made.size + 1, np.int64)
+                np.cumsum(sizes, out=sub_off[1:])
+                Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
+                sh = np.ascontiguousarray(st.shift[made])
             ca[made] = _signed_areas(Xs, sub_off, sh)
             cp[made] = _perimeters(Xs, sub_off, sh)
             first = sub_off[:-1]
@@ -847,6 +854,14 @@ class Simulation:
         )
         return cid
 
+    @staticmethod
+    def _hook_takes(cls, name) -> bool:
+        """Whether ``cls.apply`` (a Topology or a subclass) accepts the keyword ``name``."""
+        import inspect
+
+        ps = inspect.signature(cls.apply).parameters.values()
+        return any(p.name == name or p.kind is p.VAR_KEYWORD for p in ps)
+
     def _apply_topology(self, contacts: bool = True) -> None:
         from .topology import Topology
 
@@ -868,10 +883,16 @@ class Simulation:
             hint = {}
             memo = getattr(self, "_takes_areas", None)
             if memo is None or memo[0] is not type(self.topology):
-                memo = (type(self.topology), _takes_areas(type(self.topology)))
+                memo = (
+                    type(self.topology),
+                    _takes_areas(type(self.topology)),
+                    self._hook_takes(type(self.topology), "summary"),
+                )
                 self._takes_areas = memo
             if ok and memo[1]:
                 hint["areas"] = st.curve_area  # selects the vanishing candidates (O(n))
+                if memo[2]:  # boxes for the re-detection after a contact pass (O(n))
+                    hint["summary"] = (st.curve_box, st.curve_area, st.curve_perimeter)
             new_front, new_circles = self.topology.apply(
                 fr, self.t, self.event_log, spacing=self.spacing, contacts=contacts, **hint
             )

@@ -64,11 +64,12 @@ def _check_opt_pos(name, value):
 
 
 def _shoelace(p, close_to):
-    """Half the shoelace sum of polyline p (K, 2) closed by the edge p[-1] -> close_to."""
-    q = np.empty_like(p)
-    q[:-1] = p[1:]
-    q[-1] = close_to
-    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
+    """Half the shoelace sum of polyline p (K, 2) closed by the edge p[-1] -> close_to
+    (compiled, bit for bit the numpy sum: :func:`sharpfront._events_kernels.shoelace`)."""
+    from sharpfront._events_kernels import _shoelace_kernel
+
+    P = np.ascontiguousarray(p, dtype=np.float64)
+    return float(_shoelace_kernel(P, float(close_to[0]), float(close_to[1]), np.empty(P.shape[0])))
 
 
 def _curve_area(p, W):
@@ -109,6 +110,67 @@ class _Curve:
         self.p = p
         self.w = np.asarray(w, np.int64)
         self.id = int(cid)
+
+
+class _SegTable:
+    """The segment table of ``front`` (:func:`sharpfront._spatial.segment_table`), built
+    only as far as it is read: a surgery reads the rows of the few curves it reconnects
+    (:meth:`rows`, from a table of that curve alone: the same per-curve values, bit for bit,
+    since every row depends on its own curve only) and the curve of a segment
+    (:meth:`curve_of`); indexing (``table["a"]`` etc.) builds the whole table (O(M), once),
+    as the fallback, the global detection and the refusal check need."""
+
+    __slots__ = ("front", "_full", "_rows")
+
+    def __init__(self, front, full=None):
+        self.front = front
+        self._full = full
+        self._rows = {}
+
+    def full(self) -> dict:
+        """The table of all segments (built on first use)."""
+        if self._full is None:
+            from sharpfront import _spatial
+
+            self._full = _spatial.segment_table(self.front)
+        return self._full
+
+    def __getitem__(self, key):
+        return self.full()[key]
+
+    def curve_of(self, i) -> int:
+        """The curve of segment (marker) ``i``."""
+        if self._full is not None:
+            return int(self._full["curve"][i])
+        return int(np.searchsorted(self.front.offsets, i, side="right")) - 1
+
+    def rows(self, c):
+        """``(s0, s1, length, perimeter)`` of curve ``c``: arc intervals and lengths of its
+        segments, shapes (m_c,), and its length."""
+        c = int(c)
+        t = self._full
+        if t is not None:
+            o0, o1 = int(self.front.offsets[c]), int(self.front.offsets[c + 1])
+            return t["s0"][o0:o1], t["s1"][o0:o1], t["length"][o0:o1], float(t["perimeter"][c])
+        r = self._rows.get(c)
+        if r is None:
+            from sharpfront import _spatial
+
+            f = self.front
+            o0, o1 = int(f.offsets[c]), int(f.offsets[c + 1])
+            sub = FrontState._trusted(
+                f.points[o0:o1],
+                np.array([0, o1 - o0], np.int64),
+                f.L,
+                f.winding[c : c + 1],
+                f.ids[c : c + 1],
+                f.background,
+                f.next_id,
+            )
+            t = _spatial.segment_table(sub)
+            r = (t["s0"], t["s1"], t["length"], float(t["perimeter"][0]))
+            self._rows[c] = r
+        return r
 
 
 class Topology:
@@ -334,9 +396,11 @@ class Topology:
         r2 = max(r_round, r_forced) ** 2
         # the roundness test only narrows the area test: no perimeters needed to select
         cand = np.flatnonzero(
-            ((a0 < math.pi * r2 * (1.0 + 1e-6) + 1e-9) | (sizes < self.min_markers))
-            & ~np.any(front.winding != 0, axis=1)
+            (a0 < math.pi * r2 * (1.0 + 1e-6) + 1e-9) | (sizes < self.min_markers)
         )
+        if cand.size:  # closed loops only (the winding of the few candidates)
+            w = front.winding[cand]
+            cand = cand[(w[:, 0] == 0) & (w[:, 1] == 0)]
         areas, perim = np.full(n, np.nan), np.full(n, np.nan)
         if cand.size == 0:
             return cand, areas, perim
@@ -541,12 +605,13 @@ class Topology:
         )
         if esc_mode:
             # the escape refinement inside the window [d, window): per pair of loops (few)
-            sel = cg >= d
-            if esc_mode == 1:
-                closed = ~np.any(front.winding != 0, axis=1)
-                sgn = np.where(closed, np.sign(areas), 0.0)
-                sel &= (ca != cb) & (sgn[ca] * sgn[cb] < 0)
-            k = np.flatnonzero(sel)
+            k = np.flatnonzero(cg >= d)
+            if esc_mode == 1 and k.size:
+                # two closed loops of opposite orientation (looked up for these pairs only)
+                x, y = ca[k], cb[k]
+                wx, wy = front.winding[x], front.winding[y]
+                closed = (wx[:, 0] == 0) & (wx[:, 1] == 0) & (wy[:, 0] == 0) & (wy[:, 1] == 0)
+                k = k[(x != y) & closed & (np.sign(areas[x]) * np.sign(areas[y]) < 0)]
             if k.size:
                 ia, ib = front.ids[ca[k]], front.ids[cb[k]]
                 lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
@@ -566,14 +631,13 @@ class Topology:
                         np.minimum.at(lim, cb[grp], U[cb[grp]] + sl)
                     prev[key] = gk
         if self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size:
-            # the surgery needs the table of all segments (apply reuses it); kept in the
-            # hook's workspace (fresh O(M) arrays at every due check cost more than the table)
-            self._remember(front, d, _spatial.segment_table(front, self._work), None)
+            # apply reuses this detection; its segment table is built as far as the
+            # surgery reads it (the rows of the curves it reconnects), not here (O(M))
+            self._remember(front, d, None, None)
             return True
         near = cg < d  # facing pairs only come back
         if np.any(near):
-            table = _spatial.segment_table(front, self._work)
-            self._remember(front, d, table, (ci[near], cj[near], cs[near], cg[near]))
+            self._remember(front, d, None, (ci[near], cj[near], cs[near], cg[near]))
             return True
         return False
 
@@ -651,7 +715,14 @@ class Topology:
 
     # ------------------------------------------------------------------ surgery
     def apply(
-        self, front: FrontState, t: float, log: EventLog, spacing=None, contacts=True, areas=None
+        self,
+        front: FrontState,
+        t: float,
+        log: EventLog,
+        spacing=None,
+        contacts=True,
+        areas=None,
+        summary=None,
     ):
         """Perform every due surgery; log each event.
 
@@ -673,6 +744,12 @@ class Topology:
             per-curve summary). Only used to select the loops that may be due for the circle
             law (with a relative margin of 1e-6); the test itself uses exact values. Without
             it that selection costs one O(M) pass.
+        summary : tuple of ndarray, optional
+            ``(box, area, perimeter)`` of ``front``'s curves, shapes (n, 4), (n,), (n,) (the
+            stepper's per-curve summary, see :meth:`check_local`): the re-detection after a
+            contact pass (the compiled local query from the curves it made) then takes the
+            kept curves' boxes from it instead of an O(M) pass over the markers (the same
+            pairs: a box only selects candidates).
 
         Returns
         -------
@@ -699,6 +776,14 @@ class Topology:
                     f"areas must have shape ({front.n_curves},) (one per curve of front), "
                     f"got {a_in.shape}"
                 )
+        s_in = None
+        if summary is not None:
+            s_in = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in summary)
+            n0 = front.n_curves
+            if len(s_in) != 3 or [x.shape for x in s_in] != [(n0, 4), (n0,), (n0,)]:
+                raise ValueError(
+                    f"summary must be (box, area, perimeter) of shapes ({n0}, 4), ({n0},), ({n0},)"
+                )
         h = self._resolve_spacing(front, spacing)
         d, r_round, r_forced = self.distances(h)
         L = front.L
@@ -713,8 +798,11 @@ class Topology:
         # neither its table nor its pairs)
         known = self._recall(front, d) if contacts or a_in is None else None
         # the segment table of the current `front` while it is known (reused for the
-        # vanishing stage when no contact pass changed the front)
-        table_now = known[0] if known is not None else None
+        # vanishing stage when no contact pass changed the front), built lazily
+        table_now = None
+        if known is not None:
+            table_now = _SegTable(front, known[0])
+            known = (table_now, known[1])
         if not contacts or (known is not None and known[1] is None):
             known = None
         kept = np.arange(front.n_curves, dtype=np.int64)  # input curve of each curve, -1: new
@@ -732,20 +820,24 @@ class Topology:
                 # after a pass every contact left involves a curve it created (the others
                 # were reconnected or refused): query only from those
                 if fresh is not None and self.local_checks:
-                    ci, cj, cs, cd = self._contacts_from(front, fresh, d)
+                    sub = None
+                    if s_in is not None:  # the kept curves' rows (the new ones are measured)
+                        k0 = np.maximum(kept, 0)
+                        sub = (s_in[0][k0], s_in[1][k0], s_in[2][k0], kept >= 0)
+                    ci, cj, cs, cd = self._contacts_from(front, fresh, d, sub)
                     if ci.size == 0:
                         break  # no table of all segments needed (O(M))
-                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table = table_now if table_now is not None else _SegTable(front)
                     table_now = table
                 else:
-                    table = table_now if table_now is not None else _spatial.segment_table(front)
+                    table = table_now if table_now is not None else _SegTable(front)
                     table_now = table
                     ci, cj, cs, cd = _spatial.close_segment_pairs(
                         front,
                         d,
                         self.arc_factor * d,
                         antiparallel_only=True,
-                        table=table,
+                        table=table.full(),
                         curves=fresh,
                     )
             if ci.size == 0:
@@ -764,7 +856,7 @@ class Topology:
             for stage in (0, 1):
                 for k in order if stage == 0 else list(deferred):
                     i, j = int(ci[k]), int(cj[k])
-                    a, b = int(table["curve"][i]), int(table["curve"][j])
+                    a, b = table.curve_of(i), table.curve_of(j)
                     if touched[a] or touched[b]:
                         continue
                     key = (
@@ -893,13 +985,15 @@ class Topology:
         return front, circles
 
     # ------------------------------------------------------------------ helpers
-    def _contacts_from(self, front, curves, d):
+    def _contacts_from(self, front, curves, d, summary=None):
         """The contacts (facing segment pairs closer than ``d``) with a segment on one of
         ``curves`` (sorted indices): ``(i, j, shift, dist)`` as from
         :func:`sharpfront._spatial.close_segment_pairs` on the whole table restricted to
         ``curves``, from the compiled local query of the per-curve checks
         (:func:`sharpfront._spatial.local_check` with radius ``d``, which returns the same
-        pairs and distances, canonical order) instead of a hash of all segments."""
+        pairs and distances, canonical order) instead of a hash of all segments.
+        ``summary``: ``(box, area, perimeter, valid)`` of ``front``'s curves, handed to the
+        query (its O(M) box pass then skips the valid curves; the same pairs)."""
         from sharpfront import _spatial
 
         n = front.n_curves
@@ -909,8 +1003,11 @@ class Topology:
             return e, e, np.zeros((0, 2), np.int64), np.zeros(0)
         U = np.zeros(n)
         lim = np.full(n, np.inf)  # limits are not kept here (the Simulation's checks follow)
+        kw = {}
+        if summary is not None:
+            kw = {"summary": summary[:3], "valid": summary[3]}
         (ci, cj, cs, cg, _, _), _, _ = _spatial.local_check(
-            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d
+            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d, **kw
         )
         near = cg < d
         return ci[near], cj[near], cs[near], cg[near]
@@ -938,41 +1035,45 @@ class Topology:
     def _drop(front, keepmask, next_id, extra=()) -> FrontState:
         """The front without the curves where ``keepmask`` (n,) is False, followed by the
         curves ``extra`` (list of :class:`_Curve`); vectorised over the kept curves."""
-        from sharpfront.remesh import _gather_curves
+        from sharpfront._events_kernels import _compact_kernel
 
-        sizes = front.curve_sizes()
-        all_sizes = np.concatenate([sizes[keepmask], [c.p.shape[0] for c in extra]])
-        offsets = np.concatenate([[0], np.cumsum(all_sizes)]).astype(np.int64)
-        pts = np.empty((int(offsets[-1]), 2))
-        which = np.flatnonzero(keepmask).astype(np.int64)
-        src = np.ascontiguousarray(front.points, dtype=np.float64)
-        _gather_curves(pts, offsets, src, front.offsets, which)
-        k = int(offsets[which.size])
-        for c in extra:
-            pts[k : k + c.p.shape[0]] = c.p
-            k += c.p.shape[0]
-        winding = np.concatenate(
-            [front.winding[keepmask].reshape(-1, 2), *(c.w.reshape(1, 2) for c in extra)]
-        ).astype(np.int64)
-        ids = np.concatenate([front.ids[keepmask], [c.id for c in extra]]).astype(np.int64)
+        # the kept curves' markers, offsets, windings and ids in one compiled pass (copies),
+        # with room for the new curves at the end
+        extra_m = sum(c.p.shape[0] for c in extra)
+        pts, off_k, winding, ids, removed, id_max = _compact_kernel(
+            np.ascontiguousarray(front.points, dtype=np.float64),
+            np.ascontiguousarray(front.offsets, dtype=np.int64),
+            np.ascontiguousarray(front.winding, dtype=np.int64),
+            np.ascontiguousarray(front.ids, dtype=np.int64),
+            np.ascontiguousarray(keepmask, dtype=np.uint8),
+            extra_m,
+            len(extra),
+        )
+        nk = off_k.size - 1
         if not extra:
             # a subset of a valid front is valid: no O(M) re-validation (ids stay unique)
-            return FrontState._trusted(
-                pts, offsets, front.L, winding, ids, front.background, next_id
-            )
+            return FrontState._trusted(pts, off_k, front.L, winding, ids, front.background, next_id)
+        k0 = int(off_k[-1])
+        k = k0
+        sizes = []
+        for q, c in enumerate(extra):
+            m = c.p.shape[0]
+            pts[k : k + m] = c.p
+            k += m
+            sizes.append(k)
+            winding[nk + q] = c.w.reshape(2)
+            ids[nk + q] = c.id
+        offsets = np.concatenate([off_k, np.asarray(sizes, np.int64)])
         # the kept curves are valid; the new pieces are checked here (O(their markers)):
         # >= 3 markers each, finite, ids above every old one (unique), windings summing to
         # those of the curves they replace (total winding stays zero)
-        k0 = int(offsets[which.size])
         ok = (
             all(c.p.shape[0] >= 3 for c in extra)
             and bool(np.all(np.isfinite(pts[k0:])))
-            and (which.size == 0 or min(c.id for c in extra) > int(ids[: which.size].max()))
+            and (nk == 0 or min(c.id for c in extra) > int(id_max))
             and len({c.id for c in extra}) == len(extra)
             and next_id > max(c.id for c in extra)
-            and np.array_equal(
-                front.winding[~keepmask].sum(axis=0), winding[which.size :].sum(axis=0)
-            )
+            and np.array_equal(removed, winding[nk:].sum(axis=0))
         )
         if ok:
             return FrontState._trusted(
@@ -982,20 +1083,11 @@ class Topology:
 
     @staticmethod
     def _centroids(front, idx):
-        out = np.empty((len(idx), 2))
-        L = front.L
-        for q, c in enumerate(idx):
-            p = front.curve(c)
-            r = np.concatenate((p[1:], p[:1]))  # np.roll(p, -1, axis=0)
-            cr = p[:, 0] * r[:, 1] - p[:, 1] * r[:, 0]
-            A = 0.5 * cr.sum()
-            if A != 0.0:
-                cx = np.sum((p[:, 0] + r[:, 0]) * cr) / (6.0 * A)
-                cy = np.sum((p[:, 1] + r[:, 1]) * cr) / (6.0 * A)
-            else:
-                cx, cy = p.mean(axis=0)
-            out[q] = (cx - L * math.floor(cx / L), cy - L * math.floor(cy / L))
-        return out
+        """Area centroids of the closed loops ``idx``, wrapped into the box, shape (k, 2)
+        (compiled: :func:`sharpfront._events_kernels.loop_centroids`)."""
+        from sharpfront._events_kernels import loop_centroids
+
+        return loop_centroids(front.points, front.offsets, idx, front.L)
 
     def _reconnect(self, front, table, i, j, shift, d, h, refused=None):
         """The reconnection move at the segment pair (i, j + L*shift): ``(pieces, kind, where,
@@ -1016,8 +1108,8 @@ class Topology:
         """
         from sharpfront import _surgery_boolean as sb
 
-        a = int(table["curve"][i])
-        b = int(table["curve"][j])
+        a = table.curve_of(i)
+        b = table.curve_of(j)
         key = ("morph", min(a, b), max(a, b))
         if key in refused:
             return None
@@ -1055,8 +1147,8 @@ class Topology:
         once."""
         L = front.L
         off = front.offsets
-        a = int(table["curve"][i])
-        b = int(table["curve"][j])
+        a = table.curve_of(i)
+        b = table.curve_of(j)
         S = np.asarray(shift, np.int64)
         ma = int(off[a + 1] - off[a])
         mb = int(off[b + 1] - off[b])
@@ -1108,9 +1200,7 @@ class Topology:
                 return "strand order"
         base_a = np.zeros(2)
         # arc positions of lifted segments
-        s0a = table["s0"][fa : fa + ma]
-        s1a = table["s1"][fa : fa + ma]
-        Pa = float(table["perimeter"][a])
+        s0a, s1a, len_a, Pa = table.rows(a)
 
         def arcs(s0, s1, P, m, lidx):
             k = np.floor_divide(lidx, m)
@@ -1131,14 +1221,15 @@ class Topology:
             ia = np.arange(la - KA, la + KA + 1)
             lbb = lb if same else j - fb
             ib = np.arange(lbb - KB, lbb + KB + 1)
-            A0 = coords(pa, ma, wa, ia, base_a)
-            A1 = coords(pa, ma, wa, ia + 1, base_a)
+            # segment ends: the markers of the window and one more (the same values as
+            # coordinates of ia and ia + 1 taken apart)
+            CA = coords(pa, ma, wa, np.arange(ia[0], ia[-1] + 2), base_a)
+            A0, A1 = CA[:-1], CA[1:]
             if same:
-                B0 = coords(pa, ma, wa, ib, baseB)
-                B1 = coords(pa, ma, wa, ib + 1, baseB)
+                CB = coords(pa, ma, wa, np.arange(ib[0], ib[-1] + 2), baseB)
             else:
-                B0 = coords(pb, mb, wb, ib, baseB)
-                B1 = coords(pb, mb, wb, ib + 1, baseB)
+                CB = coords(pb, mb, wb, np.arange(ib[0], ib[-1] + 2), baseB)
+            B0, B1 = CB[:-1], CB[1:]
             nA, nB = ia.size, ib.size
             from sharpfront._surgery_kernels import window_min_distances
 
@@ -1209,9 +1300,7 @@ class Topology:
         Q_end = coords(pp, mm, ww, [lbb + fB + 1], baseB)[0]
         # the two new junction edges join strand ends that lay within ~d of the other strand:
         # a much longer edge means the zone was mis-grown (e.g. across a fold); refuse it
-        seg_max = float(
-            max(table["length"][fa : fa + ma].max(), table["length"][fb : fb + mb].max())
-        )
+        seg_max = float(max(len_a.max(), (len_a if same else table.rows(b)[2]).max()))
         j_max = 2.0 * (d + seg_max)
         if max(np.hypot(*(Q_end - P_start)), np.hypot(*(P_end - Q_start))) > j_max:
             return refuse("junction edge too long")
@@ -1260,7 +1349,9 @@ class Topology:
             return refuse("no piece left")
         # exact change of the precipitate area (mod L^2: the sum of curve areas may jump by a
         # multiple of L^2 when the wrapping state changes; the background fix-up handles that)
-        old = _curve_area(pa, L * wa) + (0.0 if same else _curve_area(pb, L * wb))
+        area_a = _curve_area(pa, L * wa)
+        area_b = area_a if same else _curve_area(pb, L * wb)
+        old = area_a + (0.0 if same else area_b)
         new = sum(_curve_area(p, L * w) for (p, w, _) in kept)
         L2 = L * L
         defect_f = new - old
@@ -1290,7 +1381,7 @@ class Topology:
         for p, w, _ in kept:
             sh = L * np.floor(p[0] / L)
             out.append(_Curve(p - sh, w, -1))
-        kind, info = _classify(front, a, b, same, out, S, L)
+        kind, info = _classify(front, a, b, same, out, S, L, (area_a, area_b))
         return out, kind, where, info
 
 
@@ -1384,49 +1475,15 @@ def _raise_if_too_close(front, table, i, j, S, d, why):
         )
 
 
-def _proper_cross(a, b, c, e):
-    """Whether segments a-b and c-e cross at one interior point (strict orientation signs;
-    shared end points and collinear overlaps do not count)."""
-
-    def orient(p, q, r):
-        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-
-    o1, o2 = orient(a, b, c), orient(a, b, e)
-    o3, o4 = orient(c, e, a), orient(c, e, b)
-    return o1 * o2 < 0.0 and o3 * o4 < 0.0
-
-
 def _junction_crosses(p, lw, junction, window=8):
     """Whether a junction edge of a new piece crosses the other junction edge or one of the
     ``window`` segments on either side of it. ``p`` (m, 2) lifted markers, ``lw`` (2,) the
     lift of the closing edge (L * winding), ``junction``: marker indices, consecutive pairs
-    (k, k + 1 mod m) being the junction edges."""
-    m = p.shape[0]
-    if m < 4:
-        return False
+    (k, k + 1 mod m) being the junction edges (compiled:
+    :func:`sharpfront._events_kernels.junction_crosses`)."""
+    from sharpfront._events_kernels import junction_crosses
 
-    def seg(k):
-        k0 = k % m
-        a = p[k0] + lw * ((k - k0) // m)
-        k1 = (k + 1) % m
-        b = p[k1] + lw * ((k + 1 - k1) // m)
-        return a, b
-
-    edges = [int(junction[q]) for q in range(0, len(junction), 2)]
-    for e in edges:
-        a, b = seg(e)
-        for q in range(-window, window + 1):
-            if abs(q) <= 1 or 2 * window + 3 > m and (q % m) in (0, 1, m - 1):
-                continue
-            c, f = seg(e + q)
-            if _proper_cross(a, b, c, f):
-                return True
-        for e2 in edges:
-            if e2 != e and (e2 - e) % m not in (1, m - 1):
-                c, f = seg(e2)
-                if _proper_cross(a, b, c, f):
-                    return True
-    return False
+    return junction_crosses(p, lw, junction, window)
 
 
 def _trim_pair(x, y, limit):
@@ -1442,144 +1499,31 @@ def _trim_pair(x, y, limit):
     return x, y
 
 
-def _compensate_candidates(pieces, radius, L):
-    r"""Markers that restore a surgery's area defect: ``[(piece, marker, weight), ...]``.
-
-    Markers within arc distance ``radius`` of each junction (the junction markers themselves
-    excluded when possible), weighted by a tent :math:`\max(1 - s / r, 0.05)` in the arc
-    distance ``s`` from the nearest junction; every marker of a piece of at most 6 markers.
-    """
-    cand = []  # (piece index, marker index, weight)
-    for q, (p, w, junction) in enumerate(pieces):
-        m = p.shape[0]
-        if m <= 6:
-            for k in range(m):
-                cand.append((q, k, 1.0))
-            continue
-        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
-        # arc distance of every marker from each junction marker
-        cum = np.concatenate([[0.0], np.cumsum(seg)])[:m]
-        P = float(seg.sum())
-        best = np.full(m, np.inf)
-        for jk in junction:
-            dd = np.abs(cum - cum[jk])
-            dd = np.minimum(dd, P - dd)
-            best = np.minimum(best, dd)
-        sel = np.flatnonzero(best <= radius)
-        jset = set(junction)
-        for k in sel:
-            if k in jset:
-                continue
-            cand.append((q, int(k), max(1.0 - best[k] / (radius * 1.0001), 0.05)))
-        if not sel.size:
-            for k in range(m):
-                cand.append((q, k, 1.0))
-    return cand
-
-
-def _smooth_normal_move(pieces, cand, target, L, max_move=math.inf):
-    r"""Move all candidate markers at once by :math:`\alpha\,w_k\,\hat n_k` (unit normal of
-    the chord :math:`p_{k+1} - p_{k-1}`, pointing out of the precipitate), with :math:`\alpha`
-    the root of the exact quadratic :math:`A(\alpha) - A(0) = B\alpha + C\alpha^2 =`
-    ``target``. Returns the realised area change (from the rounded new positions), or None when
-    no suitable root exists (nothing is moved then).
-
-    A simultaneous, smooth displacement field keeps the strands smooth however many markers
-    share the defect; moving them one at a time along their current chord normals (each
-    exact) zigzags once the per-marker move is comparable to the spacing, which happens when
-    the spacing is much smaller than the contact distance (long zones, large defects).
-    """
-    D = [np.zeros_like(p) for p, _, _ in pieces]
-    for q, k, wt in cand:
-        p, w, _ = pieces[q]
-        m = p.shape[0]
-        prev = p[k - 1] if k > 0 else p[m - 1] - L * w
-        nxt = p[k + 1] if k + 1 < m else p[0] + L * w
-        c = nxt - prev
-        cn = math.hypot(float(c[0]), float(c[1]))
-        if cn > 0.0:
-            D[q][k, 0] = wt * c[1] / cn
-            D[q][k, 1] = -wt * c[0] / cn
-    B = 0.0
-    C = 0.0
-    for (p, w, _), Dq in zip(pieces, D):
-        pn = np.vstack([p[1:], p[:1] + L * w])  # p_{k+1} (lifted)
-        Dn = np.roll(Dq, -1, axis=0)  # D_{k+1}
-        lw = L * w
-        B += 0.5 * float(
-            np.sum(
-                p[:, 0] * Dn[:, 1] - p[:, 1] * Dn[:, 0] + Dq[:, 0] * pn[:, 1] - Dq[:, 1] * pn[:, 0]
-            )
-        )
-        B += 0.5 * float(Dq[0, 0] * lw[1] - Dq[0, 1] * lw[0])
-        C += 0.5 * float(np.sum(Dq[:, 0] * Dn[:, 1] - Dq[:, 1] * Dn[:, 0]))
-    if not (B > 0.0 and math.isfinite(B) and math.isfinite(C)):
-        return None
-    disc = B * B + 4.0 * C * target
-    if disc < 0.0:
-        return None
-    alpha = 2.0 * target / (B + math.sqrt(disc))
-    if abs(alpha) * max(float(np.abs(Dq).max()) if Dq.size else 0.0 for Dq in D) > max_move:
-        return None  # too large a move for the local spacing: the caller widens the region
-    realised = 0.0
-    for (p, w, _), Dq in zip(pieces, D):
-        old = p.copy()
-        p += alpha * Dq
-        dl = p - old  # the rounded displacement actually made
-        pn = np.vstack([old[1:], old[:1] + L * w])
-        dn = np.roll(dl, -1, axis=0)
-        lw = L * w
-        realised += 0.5 * float(
-            np.sum(
-                dl[:, 0] * pn[:, 1]
-                - dl[:, 1] * pn[:, 0]
-                + old[:, 0] * dn[:, 1]
-                - old[:, 1] * dn[:, 0]
-                + dl[:, 0] * dn[:, 1]
-                - dl[:, 1] * dn[:, 0]
-            )
-        )
-        realised += 0.5 * float(dl[0, 0] * lw[1] - dl[0, 1] * lw[0])
-    return realised
-
-
 def _compensate(pieces, target, radius, L):
     r"""Change the total signed area of ``pieces`` by ``target``, exactly.
 
-    First one smooth simultaneous normal displacement of the markers near the junctions
-    (:func:`_smooth_normal_move`, weights of :func:`_compensate_candidates`); the round-off
+    First one smooth simultaneous normal displacement of the markers within arc distance
+    ``radius`` of the junctions (tent weights :math:`\max(1 - s / r, 0.05)` in the arc
+    distance :math:`s` from the nearest junction, junction markers excluded; every marker of
+    a piece of at most 6 markers): :math:`p_k \mathrel{+}= \alpha w_k \hat n_k` along the
+    unit normal of the chord :math:`p_{k+1} - p_{k-1}`, :math:`\alpha` the root of the exact
+    quadratic :math:`B\alpha + C\alpha^2 =` ``target``; the region is doubled (the whole of
+    every piece at most) while that move exceeds a third of the shortest segment (a larger
+    one folds the curve at concave corners, where the normals converge). The round-off
     residual (or, should no root exist, the whole target) then goes through exact
     single-marker moves: moving marker ``k`` along the normal of its chord
     :math:`c = p_{k+1} - p_{k-1}` by :math:`\delta` changes the area by exactly
     :math:`\tfrac12 \delta \times c`, so every move realises its share.
+
+    Compiled (:func:`sharpfront._events_kernels.compensate`, sixth session), bit for bit the
+    numpy code it replaced (``tests/naive_topology.py::compensate``). ``pieces``:
+    ``[(p (m, 2) float64, changed in place, w (2,), junction), ...]``.
     """
+    from sharpfront._events_kernels import _compensate_trusted
+
     if target == 0.0:
         return
-    # the smooth move may not exceed a third of the shortest nearby segment (a larger one folds
-    # the curve at concave corners, where the normals converge): widen the region until it
-    # fits (the whole of every piece at most)
-    seg_min = math.inf
-    total = 0.0
-    for p, w, _ in pieces:
-        seg = np.hypot(*np.diff(np.vstack([p, p[:1] + L * w]), axis=0).T)
-        seg_min = min(seg_min, float(seg.min()))
-        total = max(total, float(seg.sum()))
-    cand = []
-    realised = None
-    for _ in range(8):
-        cand = _compensate_candidates(pieces, radius, L)
-        if not cand:
-            return
-        last = radius >= total
-        realised = _smooth_normal_move(pieces, cand, target, L, math.inf if last else seg_min / 3.0)
-        if realised is not None or last:
-            break
-        radius *= 2.0
-    if realised is not None:
-        target = target - realised
-        if target == 0.0:
-            return
-    _sequential_moves(pieces, cand, target, L)
+    _compensate_trusted(pieces, target, radius, L)
 
 
 def _sequential_moves(pieces, cand, target, L):
@@ -1615,17 +1559,21 @@ def _local_terms(prev, x, nxt):
     return 0.5 * (prev[0] * x[1] - prev[1] * x[0] + x[0] * nxt[1] - x[1] * nxt[0])
 
 
-def _classify(front, a, b, same, out, S, L):
-    """Event kind and info for a reconnection of curves a, b into ``out``."""
+def _classify(front, a, b, same, out, S, L, parent_areas=None):
+    """Event kind and info for a reconnection of curves a, b into ``out``; ``parent_areas``:
+    the signed areas of a and b when the caller has them (``_curve_area`` of their markers)."""
     wa = front.winding[a]
     wb = front.winding[b]
-    areas_out = [_curve_area(c.p, L * c.w) for c in out]
+    if parent_areas is None:
+        parent_areas = (
+            _curve_area(front.curve(a), L * wa),
+            _curve_area(front.curve(b), L * wb),
+        )
     wrap_out = [bool(np.any(c.w != 0)) for c in out]
     across = bool(np.any(S != 0))
     info = "across boundary" if across else ""
     if not same:
-        pa = _curve_area(front.curve(a), L * wa)
-        pb = _curve_area(front.curve(b), L * wb)
+        pa, pb = parent_areas
         if np.any(wa != 0) or np.any(wb != 0):
             kind = "unwrap" if not any(wrap_out) else "merge"
             return kind, (info + " rims").strip()
@@ -1638,8 +1586,8 @@ def _classify(front, a, b, same, out, S, L):
         return "wrap", info
     if np.any(wa != 0):
         return ("split" if any(not w for w in wrap_out) else "other"), (info + " rim").strip()
-    signs = [np.sign(x) for x in areas_out]
-    parent = _curve_area(front.curve(a), L * wa)
+    signs = [np.sign(_curve_area(c.p, L * c.w)) for c in out]
+    parent = parent_areas[0]
     if len(out) == 2 and parent > 0 and signs.count(-1) == 1:
         return "merge_hole", info
     return "split", info
