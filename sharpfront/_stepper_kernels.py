@@ -479,6 +479,496 @@ def _solve_curve(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr):
     return 0.5 * s0, 0.5 * s1, 0.5 * s2
 
 
+# ---------------------------------------------------------------------------------------------
+# Lane-parallel solve: NL closed curves of the same marker count at once. Each loop over the
+# markers runs an inner loop over the lanes (curves), whose trip count is a runtime value, so
+# that LLVM's loop vectoriser packs the lanes into SIMD registers (a compile-time count is
+# unrolled instead, and the unrolled code is not vectorised). Every array the lane loops touch
+# is laid out (row, field, lane), lanes contiguous. The arithmetic per lane is that of
+# ``_solve_curve`` (same operations, same order; branches become selects), with one exception:
+# the library arctan of the turning angle becomes ``_atan_sel`` (Cephes' rational
+# approximation, within an ulp or so of the library's). A batch with a turning angle beyond
+# ``cs <= -0.9`` (the branch where ``_turn_angle`` uses arctan2) is redone by ``_solve_curve``.
+# ---------------------------------------------------------------------------------------------
+NL = 8  # lanes per batch
+LANE_M_MIN = 4  # curves with fewer markers, and wrapping curves, take ``_solve_curve``
+LANE_M_MAX = 512  # ... and so do curves with more (their scratch would leave the cache)
+
+#: fields of the packed markers ``pk`` (m + 2, NPK, NL): X, Xp, X*; row r is marker r - 1
+#: (row 0 the last marker, row m + 1 the first again: closed curves, no shift)
+PK_X = 0
+PK_XP = 2
+PK_XS = 4
+NPK = 6
+#: fields of the lane elimination scratch ``z`` (m, NZ, NL): the four right-hand sides
+#: (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12), unit tangent
+#: (13-14), the arctan2 branch (15), gam (16, carried along the rows)
+Z_G = 8
+Z_C = 11
+Z_H = 12
+Z_TB = 13
+Z_BAD = 14 + 1
+Z_GAM = 16
+NZ = 17
+#: per-lane parameters ``lp`` (NLP, NL): dt / a, b / a, omega
+LP_DTP = 0
+LP_BA = 1
+LP_OM = 2
+NLP = 3
+
+# Cephes atan (double): atan(x) = x + x z P(z) / Q(z), z = x^2, on |x| <= 0.66, with the
+# reductions x -> (x - 1)/(x + 1) (+ pi/4) above 0.66 and x -> -1/x (+ pi/2) above tan(3 pi/8)
+_AT_P0 = -8.750608600031904122785e-1
+_AT_P1 = -1.615753718733365076637e1
+_AT_P2 = -7.500855792314704667340e1
+_AT_P3 = -1.228866684490136173410e2
+_AT_P4 = -6.485021904942025371773e1
+_AT_Q0 = 2.485846490142306297962e1
+_AT_Q1 = 1.650270098316988542046e2
+_AT_Q2 = 4.328810604912902668951e2
+_AT_Q3 = 4.853903996359136964868e2
+_AT_Q4 = 1.945506571482613964425e2
+_AT_T3P8 = 2.41421356237309504880
+_AT_MOREBITS = 6.123233995736765886130e-17
+
+
+@njit(inline="always")
+def _u(i):
+    """An index as uint64: numba then emits no negative-index wraparound select, which hides
+    the lane loops' (constant) dependence distances from LLVM's vectoriser."""
+    return np.uint64(i)
+
+
+@njit(inline="always")
+def _atan_sel(x):
+    """arctan(x) without branches (selects only; vectorisable): Cephes' atan, within about an
+    ulp of the library function."""
+    ax = abs(x)
+    big = ax > _AT_T3P8
+    mid = ax > 0.66
+    num = -1.0 if big else (ax - 1.0 if mid else ax)
+    den = ax if big else (ax + 1.0 if mid else 1.0)
+    xr = num / den
+    y0 = 0.5 * np.pi if big else (0.25 * np.pi if mid else 0.0)
+    mb = _AT_MOREBITS if big else (0.5 * _AT_MOREBITS if mid else 0.0)
+    z = xr * xr
+    p = (((_AT_P0 * z + _AT_P1) * z + _AT_P2) * z + _AT_P3) * z + _AT_P4
+    q = ((((z + _AT_Q0) * z + _AT_Q1) * z + _AT_Q2) * z + _AT_Q3) * z + _AT_Q4
+    r = y0 + ((xr * (z * p / q) + xr) + mb)
+    return r if x >= 0.0 else -r
+
+
+@njit(inline="always")
+def _turn_angle_sel(sn, cs):
+    """``_turn_angle`` for ``cs > -0.9`` without branches: the same odd Taylor series where
+    ``|tan(phi/2)| < 0.15``, else ``2 _atan_sel(tan(phi/2))``."""
+    x = sn / (1.0 + cs)
+    x2 = x * x
+    tay = (
+        2.0
+        * x
+        * (
+            1.0
+            - x2
+            * (
+                1.0 / 3.0
+                - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0 - x2 * (1.0 / 11.0))))
+            )
+        )
+    )
+    return tay if abs(x) < 0.15 else 2.0 * _atan_sel(x)
+
+
+@njit(inline="always")
+def _lane_row(pk, z, lp, k, nl, first, last, turn):
+    """Assemble row ``k`` of every lane's BGN system and eliminate it (the forward loop body of
+    ``_solve_curve``; ``first``/``last``: k == 0 / k == m - 1, compile-time constants)."""
+    r = k + 1
+    kp = k - 1 if k > 0 else 0
+    for l in range(nl):
+        pxs = pk[_u(((r - 1) * NPK + PK_XS) * NL + l)]
+        pys = pk[_u(((r - 1) * NPK + PK_XS + 1) * NL + l)]
+        xsi = pk[_u(((r) * NPK + PK_XS) * NL + l)]
+        ysi = pk[_u(((r) * NPK + PK_XS + 1) * NL + l)]
+        qxs = pk[_u(((r + 1) * NPK + PK_XS) * NL + l)]
+        qys = pk[_u(((r + 1) * NPK + PK_XS + 1) * NL + l)]
+        px = pk[_u(((r - 1) * NPK + PK_X) * NL + l)]
+        py = pk[_u(((r - 1) * NPK + PK_X + 1) * NL + l)]
+        xi = pk[_u(((r) * NPK + PK_X) * NL + l)]
+        yi = pk[_u(((r) * NPK + PK_X + 1) * NL + l)]
+        qx = pk[_u(((r + 1) * NPK + PK_X) * NL + l)]
+        qy = pk[_u(((r + 1) * NPK + PK_X + 1) * NL + l)]
+        xpi = pk[_u(((r) * NPK + PK_XP) * NL + l)]
+        ypi = pk[_u(((r) * NPK + PK_XP + 1) * NL + l)]
+        dtp = lp[_u((LP_DTP) * NL + l)]
+        ba = lp[_u((LP_BA) * NL + l)]
+        if first:
+            hm = _norm(xsi - pxs, ysi - pys)
+            ihm = 1.0 / hm
+            tax = (xsi - pxs) * ihm
+            tay = (ysi - pys) * ihm
+        else:
+            hm = z[_u(((kp) * NZ + Z_H) * NL + l)]
+            ihm = -z[_u(((kp) * NZ + Z_C) * NL + l)]
+            tax = z[_u(((kp) * NZ + Z_TB) * NL + l)]
+            tay = z[_u(((kp) * NZ + Z_TB + 1) * NL + l)]
+        h = _norm(qxs - xsi, qys - ysi)
+        ih = 1.0 / h
+        nx = 0.5 * (qys - pys)
+        ny = -0.5 * (qxs - pxs)
+        ell = 0.5 * (hm + h)
+        de = dtp * ell
+        tbx = (qxs - xsi) * ih
+        tby = (qys - ysi) * ih
+        bad = 0.0
+        if turn:
+            sn = tax * tby - tay * tbx
+            cs = tax * tbx + tay * tby
+            bad = 1.0 if cs <= -0.9 else 0.0
+            phi = _turn_angle_sel(sn, cs)
+            npf = (nx * nx + ny * ny) * phi
+            rr = 1.0 / (npf * de)
+            gg = -(nx * (tbx - tax) + ny * (tby - tay)) * ell * de * rr
+            lo = not (gg > 0.5)
+            hi = gg > 2.0
+            curved = abs(phi) > 1e-6
+            g_ = (0.5 if lo else (2.0 if hi else gg)) if curved else 1.0
+            wn = (0.5 if lo else 2.0) if curved else 1.0
+            w = gg * npf * rr if (curved and not lo and not hi) else wn / de
+        else:
+            g_ = 1.0
+            w = 1.0 / de
+        lap = ihm + ih
+        a = lap + w * nx * nx
+        b = w * nx * ny
+        d = lap + w * ny * ny
+        Dx = (qx - xi) * ih - (xi - px) * ihm
+        Dy = (qy - yi) * ih - (yi - py) * ihm
+        gw = ba * (nx * (xi - xpi) + ny * (yi - ypi)) * w
+        r0x = Dx + nx * gw
+        r0y = Dy + ny * gw
+        r1x = g_ * nx
+        r1y = g_ * ny
+        r2x = 0.0
+        r2y = 0.0
+        r3x = 0.0
+        r3y = 0.0
+        if first:
+            gam = -(a + d) * 0.5
+            r2x = gam
+            r3y = gam
+            a -= gam
+            d -= gam
+        if not first:
+            gam = z[_u(((kp) * NZ + Z_GAM) * NL + l)]
+        if last:
+            c_end = -ih
+            r2x += c_end
+            r3y += c_end
+            a -= c_end * c_end / gam
+            d -= c_end * c_end / gam
+        if not first:
+            cp = z[_u(((kp) * NZ + Z_C) * NL + l)]
+            c2 = cp * cp
+            g0 = z[_u(((kp) * NZ + Z_G) * NL + l)]
+            g1 = z[_u(((kp) * NZ + Z_G + 1) * NL + l)]
+            g2 = z[_u(((kp) * NZ + Z_G + 2) * NL + l)]
+            a -= c2 * g0
+            b -= c2 * g1
+            d -= c2 * g2
+            cg0 = cp * g0
+            cg1 = cp * g1
+            cg2 = cp * g2
+            yx = z[_u(((kp) * NZ + 0) * NL + l)]
+            yy = z[_u(((kp) * NZ + 1) * NL + l)]
+            r0x -= cg0 * yx + cg1 * yy
+            r0y -= cg1 * yx + cg2 * yy
+            yx = z[_u(((kp) * NZ + 2) * NL + l)]
+            yy = z[_u(((kp) * NZ + 3) * NL + l)]
+            r1x -= cg0 * yx + cg1 * yy
+            r1y -= cg1 * yx + cg2 * yy
+            yx = z[_u(((kp) * NZ + 4) * NL + l)]
+            yy = z[_u(((kp) * NZ + 5) * NL + l)]
+            r2x -= cg0 * yx + cg1 * yy
+            r2y -= cg1 * yx + cg2 * yy
+            yx = z[_u(((kp) * NZ + 6) * NL + l)]
+            yy = z[_u(((kp) * NZ + 7) * NL + l)]
+            r3x -= cg0 * yx + cg1 * yy
+            r3y -= cg1 * yx + cg2 * yy
+        idet = 1.0 / (a * d - b * b)
+        z[_u(((k) * NZ + 0) * NL + l)] = r0x
+        z[_u(((k) * NZ + 1) * NL + l)] = r0y
+        z[_u(((k) * NZ + 2) * NL + l)] = r1x
+        z[_u(((k) * NZ + 3) * NL + l)] = r1y
+        z[_u(((k) * NZ + 4) * NL + l)] = r2x
+        z[_u(((k) * NZ + 5) * NL + l)] = r2y
+        z[_u(((k) * NZ + 6) * NL + l)] = r3x
+        z[_u(((k) * NZ + 7) * NL + l)] = r3y
+        z[_u(((k) * NZ + Z_G) * NL + l)] = d * idet
+        z[_u(((k) * NZ + Z_G + 1) * NL + l)] = -b * idet
+        z[_u(((k) * NZ + Z_G + 2) * NL + l)] = a * idet
+        z[_u(((k) * NZ + Z_C) * NL + l)] = -ih
+        z[_u(((k) * NZ + Z_H) * NL + l)] = h
+        z[_u(((k) * NZ + Z_TB) * NL + l)] = tbx
+        z[_u(((k) * NZ + Z_TB + 1) * NL + l)] = tby
+        z[_u(((k) * NZ + Z_BAD) * NL + l)] = bad
+        z[_u(((k) * NZ + Z_GAM) * NL + l)] = gam
+
+
+@njit
+def _lane_forward(pk, z, lp, m, nl, turn):
+    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of ``m`` markers."""
+    if turn:
+        _lane_row(pk, z, lp, 0, nl, True, False, True)
+        for k in range(1, m - 1):
+            _lane_row(pk, z, lp, k, nl, False, False, True)
+        _lane_row(pk, z, lp, m - 1, nl, False, True, True)
+    else:
+        _lane_row(pk, z, lp, 0, nl, True, False, False)
+        for k in range(1, m - 1):
+            _lane_row(pk, z, lp, k, nl, False, False, False)
+        _lane_row(pk, z, lp, m - 1, nl, False, True, False)
+
+
+@njit
+def _lane_extrap(pk, lp, m, nl):
+    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for every packed marker, then the ghosts."""
+    for r in range(1, m + 1):
+        for l in range(nl):
+            om = lp[_u((LP_OM) * NL + l)]
+            nx = (
+                pk[_u(((r + 1) * NPK + PK_X + 1) * NL + l)]
+                - pk[_u(((r - 1) * NPK + PK_X + 1) * NL + l)]
+            )
+            ny = pk[_u(((r - 1) * NPK + PK_X) * NL + l)] - pk[_u(((r + 1) * NPK + PK_X) * NL + l)]
+            nn = nx * nx + ny * ny
+            xi = pk[_u(((r) * NPK + PK_X) * NL + l)]
+            yi = pk[_u(((r) * NPK + PK_X + 1) * NL + l)]
+            pr = (
+                om
+                * (
+                    nx * (xi - pk[_u(((r) * NPK + PK_XP) * NL + l)])
+                    + ny * (yi - pk[_u(((r) * NPK + PK_XP + 1) * NL + l)])
+                )
+                / nn
+            )
+            pk[_u(((r) * NPK + PK_XS) * NL + l)] = xi + pr * nx if om != 0.0 else xi
+            pk[_u(((r) * NPK + PK_XS + 1) * NL + l)] = yi + pr * ny if om != 0.0 else yi
+    for l in range(nl):
+        pk[_u(((0) * NPK + PK_XS) * NL + l)] = pk[_u(((m) * NPK + PK_XS) * NL + l)]
+        pk[_u(((0) * NPK + PK_XS + 1) * NL + l)] = pk[_u(((m) * NPK + PK_XS + 1) * NL + l)]
+        pk[_u(((m + 1) * NPK + PK_XS) * NL + l)] = pk[_u(((1) * NPK + PK_XS) * NL + l)]
+        pk[_u(((m + 1) * NPK + PK_XS + 1) * NL + l)] = pk[_u(((1) * NPK + PK_XS + 1) * NL + l)]
+
+
+@njit
+def _lane_back(z, m, nl):
+    """Back substitution of ``_solve_curve`` for every lane (in the scratch)."""
+    e = m - 1
+    for l in range(nl):
+        g0 = z[_u(((e) * NZ + Z_G) * NL + l)]
+        g1 = z[_u(((e) * NZ + Z_G + 1) * NL + l)]
+        g2 = z[_u(((e) * NZ + Z_G + 2) * NL + l)]
+        for q in range(4):
+            rx = z[_u(((e) * NZ + 2 * q) * NL + l)]
+            ry = z[_u(((e) * NZ + 2 * q + 1) * NL + l)]
+            z[_u(((e) * NZ + 2 * q) * NL + l)] = g0 * rx + g1 * ry
+            z[_u(((e) * NZ + 2 * q + 1) * NL + l)] = g1 * rx + g2 * ry
+    for k in range(m - 2, -1, -1):
+        for l in range(nl):
+            g0 = z[_u(((k) * NZ + Z_G) * NL + l)]
+            g1 = z[_u(((k) * NZ + Z_G + 1) * NL + l)]
+            g2 = z[_u(((k) * NZ + Z_G + 2) * NL + l)]
+            c = z[_u(((k) * NZ + Z_C) * NL + l)]
+            for q in range(4):
+                rx = z[_u(((k) * NZ + 2 * q) * NL + l)] - c * z[_u(((k + 1) * NZ + 2 * q) * NL + l)]
+                ry = (
+                    z[_u(((k) * NZ + 2 * q + 1) * NL + l)]
+                    - c * z[_u(((k + 1) * NZ + 2 * q + 1) * NL + l)]
+                )
+                z[_u(((k) * NZ + 2 * q) * NL + l)] = g0 * rx + g1 * ry
+                z[_u(((k) * NZ + 2 * q + 1) * NL + l)] = g1 * rx + g2 * ry
+
+
+#: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
+#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v
+NACC = 15
+
+
+@njit
+def _lane_correct(pk, z, acc, m, nl):
+    """Woodbury correction of every lane (``_solve_curve``'s last loop): the corrected base and
+    ``f``-coefficient displacements into ``z[:, 0:4]`` and the area sums into ``acc``."""
+    e = m - 1
+    for l in range(nl):
+        s = z[_u(((e) * NZ + Z_C) * NL + l)] / z[_u(((0) * NZ + Z_GAM) * NL + l)]
+        h00 = 1.0 + z[_u(((0) * NZ + 4) * NL + l)] + s * z[_u(((e) * NZ + 4) * NL + l)]
+        h10 = z[_u(((0) * NZ + 5) * NL + l)] + s * z[_u(((e) * NZ + 5) * NL + l)]
+        h01 = z[_u(((0) * NZ + 6) * NL + l)] + s * z[_u(((e) * NZ + 6) * NL + l)]
+        h11 = 1.0 + z[_u(((0) * NZ + 7) * NL + l)] + s * z[_u(((e) * NZ + 7) * NL + l)]
+        idet = 1.0 / (h00 * h11 - h01 * h10)
+        v0x = z[_u(((0) * NZ + 0) * NL + l)] + s * z[_u(((e) * NZ + 0) * NL + l)]
+        v0y = z[_u(((0) * NZ + 1) * NL + l)] + s * z[_u(((e) * NZ + 1) * NL + l)]
+        acc[_u((0) * NL + l)] = (h11 * v0x - h01 * v0y) * idet
+        acc[_u((1) * NL + l)] = (-h10 * v0x + h00 * v0y) * idet
+        v1x = z[_u(((0) * NZ + 2) * NL + l)] + s * z[_u(((e) * NZ + 2) * NL + l)]
+        v1y = z[_u(((0) * NZ + 3) * NL + l)] + s * z[_u(((e) * NZ + 3) * NL + l)]
+        acc[_u((2) * NL + l)] = (h11 * v1x - h01 * v1y) * idet
+        acc[_u((3) * NL + l)] = (-h10 * v1x + h00 * v1y) * idet
+    for k in range(m):
+        for l in range(nl):
+            w0x = acc[_u((0) * NL + l)]
+            w0y = acc[_u((1) * NL + l)]
+            w1x = acc[_u((2) * NL + l)]
+            w1y = acc[_u((3) * NL + l)]
+            r2x = z[_u(((k) * NZ + 4) * NL + l)]
+            r2y = z[_u(((k) * NZ + 5) * NL + l)]
+            r3x = z[_u(((k) * NZ + 6) * NL + l)]
+            r3y = z[_u(((k) * NZ + 7) * NL + l)]
+            d0x = z[_u(((k) * NZ + 0) * NL + l)] - (r2x * w0x + r3x * w0y)
+            d0y = z[_u(((k) * NZ + 1) * NL + l)] - (r2y * w0x + r3y * w0y)
+            vx = z[_u(((k) * NZ + 2) * NL + l)] - (r2x * w1x + r3x * w1y)
+            vy = z[_u(((k) * NZ + 3) * NL + l)] - (r2y * w1x + r3y * w1y)
+            z[_u(((k) * NZ + 0) * NL + l)] = d0x
+            z[_u(((k) * NZ + 1) * NL + l)] = d0y
+            z[_u(((k) * NZ + 2) * NL + l)] = vx
+            z[_u(((k) * NZ + 3) * NL + l)] = vy
+            ux = pk[_u(((k + 1) * NPK + PK_X) * NL + l)] + d0x
+            uy = pk[_u(((k + 1) * NPK + PK_X + 1) * NL + l)] + d0y
+            if k > 0:
+                pux = acc[_u((11) * NL + l)]
+                puy = acc[_u((12) * NL + l)]
+                pvx = acc[_u((13) * NL + l)]
+                pvy = acc[_u((14) * NL + l)]
+                acc[_u((4) * NL + l)] += pux * uy - puy * ux
+                acc[_u((5) * NL + l)] += pux * vy - puy * vx + pvx * uy - pvy * ux
+                acc[_u((6) * NL + l)] += pvx * vy - pvy * vx
+            else:
+                acc[_u((4) * NL + l)] = 0.0
+                acc[_u((5) * NL + l)] = 0.0
+                acc[_u((6) * NL + l)] = 0.0
+                acc[_u((7) * NL + l)] = ux
+                acc[_u((8) * NL + l)] = uy
+                acc[_u((9) * NL + l)] = vx
+                acc[_u((10) * NL + l)] = vy
+            acc[_u((11) * NL + l)] = ux
+            acc[_u((12) * NL + l)] = uy
+            acc[_u((13) * NL + l)] = vx
+            acc[_u((14) * NL + l)] = vy
+    for l in range(nl):
+        pux = acc[_u((11) * NL + l)]
+        puy = acc[_u((12) * NL + l)]
+        pvx = acc[_u((13) * NL + l)]
+        pvy = acc[_u((14) * NL + l)]
+        ux0 = acc[_u((7) * NL + l)]
+        uy0 = acc[_u((8) * NL + l)]
+        vx0 = acc[_u((9) * NL + l)]
+        vy0 = acc[_u((10) * NL + l)]
+        acc[_u((4) * NL + l)] += pux * uy0 - puy * ux0
+        acc[_u((5) * NL + l)] += pux * vy0 - puy * vx0 + pvx * uy0 - pvy * ux0
+        acc[_u((6) * NL + l)] += pvx * vy0 - pvy * vx0
+
+
+@njit
+def _solve_lanes(
+    X, Xp, offsets, lanes, nl, m, lom, laa, lbb, dt, turn, alpha, Xs, V, scr, pk, z, lp, acc, cw
+):
+    """Solve the BGN systems of the ``nl`` closed curves ``lanes[:nl]`` (all of ``m`` markers)
+    at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``, ``lbb`` (nl,)); writes
+    ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]`` as ``_solve_curve``
+    does (the same quantities, up to rounding). ``pk`` (>= m + 2, NPK, nl), ``z`` (>= m, NZ,
+    nl), ``lp`` (NLP, nl), ``acc`` (NACC, nl): scratch."""
+    for l in range(nl):
+        lp[_u((LP_DTP) * NL + l)] = dt / laa[l]
+        lp[_u((LP_BA) * NL + l)] = lbb[l] / laa[l]
+        lp[_u((LP_OM) * NL + l)] = lom[l]
+    # pack: row r = marker r - 1 (cyclic), Xp = X where the lane takes backward Euler
+    for l in range(nl):
+        o0 = offsets[lanes[l]]
+        be = lbb[l] == 0.0 and lom[l] == 0.0
+        for r in range(m + 2):
+            i = o0 + (r - 1 if r > 0 else m - 1) if r <= m else o0
+            x = X[i, 0]
+            y = X[i, 1]
+            pk[_u(((r) * NPK + PK_X) * NL + l)] = x
+            pk[_u(((r) * NPK + PK_X + 1) * NL + l)] = y
+            pk[_u(((r) * NPK + PK_XP) * NL + l)] = x if be else Xp[i, 0]
+            pk[_u(((r) * NPK + PK_XP + 1) * NL + l)] = y if be else Xp[i, 1]
+    _lane_extrap(pk, lp, m, nl)
+    _lane_forward(pk, z, lp, m, nl, turn)
+    nbad = 0.0
+    for k in range(m):
+        for l in range(nl):
+            nbad += z[_u(((k) * NZ + Z_BAD) * NL + l)]
+    if nbad > 0.0:
+        for l in range(nl):
+            c = lanes[l]
+            o0 = offsets[c]
+            cw[c, CW_A0], cw[c, CW_A1], cw[c, CW_A2] = _solve_curve(
+                X, Xp, o0, m, 0.0, 0.0, lom[l], laa[l], lbb[l], dt, turn, alpha, Xs, V, scr
+            )
+        return
+    _lane_back(z, m, nl)
+    _lane_correct(pk, z, acc, m, nl)
+    for l in range(nl):
+        c = lanes[l]
+        o0 = offsets[c]
+        for k in range(m):
+            i = o0 + k
+            Xs[i, 0] = pk[_u(((k + 1) * NPK + PK_XS) * NL + l)]
+            Xs[i, 1] = pk[_u(((k + 1) * NPK + PK_XS + 1) * NL + l)]
+            V[i, 0] = z[_u(((k) * NZ + 0) * NL + l)]
+            V[i, 1] = z[_u(((k) * NZ + 1) * NL + l)]
+            V[i, 2] = z[_u(((k) * NZ + 2) * NL + l)]
+            V[i, 3] = z[_u(((k) * NZ + 3) * NL + l)]
+        cw[c, CW_A0] = 0.5 * acc[_u((4) * NL + l)]
+        cw[c, CW_A1] = 0.5 * acc[_u((5) * NL + l)]
+        cw[c, CW_A2] = 0.5 * acc[_u((6) * NL + l)]
+
+
+@njit
+def _lane_plan(offsets, shift, lanes, bounds, bm):
+    """Batches for ``_solve_lanes``: the closed curves of ``LANE_M_MIN`` to ``LANE_M_MAX``
+    markers, grouped by marker count (counting sort; ascending curve index within a count) into
+    ``lanes`` (n,); batch ``b`` is ``lanes[bounds[b]:bounds[b + 1]]`` (at most NL curves),
+    all of ``bm[b]`` markers. Returns ``(nb, mmax)``: the number of batches and the largest
+    marker count in them (0 if none)."""
+    n = offsets.size - 1
+    cnt = np.zeros(LANE_M_MAX + 2, np.int64)
+    for c in range(n):
+        m = offsets[c + 1] - offsets[c]
+        if shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX:
+            cnt[m + 1] += 1
+    for mm in range(LANE_M_MAX + 1):
+        cnt[mm + 1] += cnt[mm]
+    # cnt[m] is now the first slot of marker count m
+    nb = 0
+    mmax = 0
+    for mm in range(LANE_M_MIN, LANE_M_MAX + 1):
+        s = cnt[mm]
+        e = cnt[mm + 1]
+        while s < e:
+            bounds[nb] = s
+            bm[nb] = mm
+            nb += 1
+            s += NL
+            mmax = mm
+    bounds[nb] = cnt[LANE_M_MAX + 1]
+    for c in range(n):
+        m = offsets[c + 1] - offsets[c]
+        if shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX:
+            lanes[cnt[m]] = c
+            cnt[m] += 1
+    return nb, mmax
+
+
+@njit
+def _lane_able(offsets, shift, c):
+    """Whether curve ``c`` is solved in a lane batch (``_lane_plan``)."""
+    m = offsets[c + 1] - offsets[c]
+    return shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX
+
+
 @njit
 def _uncommit(X, Xp, W, M):
     """Undo the optimistic commit of a rejected step: X <- Xp, Xp <- W."""
@@ -578,6 +1068,18 @@ def _run_chunk(
     tvv = np.empty(k_circ)
 
     U = W
+    # lane batches of the solve (``_lane_plan``) and their scratch
+    lanes = np.empty(n, np.int64)
+    bounds = np.empty(n + 1, np.int64)
+    bm = np.empty(n, np.int64)
+    nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
+    pk = np.empty((lmax + 2) * NPK * NL)
+    zl = np.empty(lmax * NZ * NL)
+    lp = np.empty(NLP * NL)
+    acc = np.empty(NACC * NL)
+    lom = np.empty(NL)
+    laa = np.empty(NL)
+    lbb = np.empty(NL)
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
     # per-curve step strain and segment ratio of (X, Xp) (the BDF2 switch): from ``strain``
@@ -625,14 +1127,38 @@ def _run_chunk(
             a_c = (1.0 + 2.0 * omega) / (1.0 + omega)
             b_c = omega * omega / (1.0 + omega)
         # ------------------------------------------------------------ per-curve solves
+        # BDF2 on a curve only while the last step changed its geometry little (segment
+        # strain and displacement / radius of curvature below x_safe) and its markers are
+        # nearly equidistributed (max/min segment <= q_safe)
+        for b in range(nb):
+            s_ = bounds[b]
+            nl = bounds[b + 1] - s_
+            for q in range(nl):
+                c = lanes[s_ + q]
+                if (
+                    use2
+                    and has_prev[c] != 0
+                    and omega * cw[c, CW_DISP] <= x_safe
+                    and cw[c, CW_RATIO] <= q_safe
+                ):
+                    lom[q] = omega
+                    laa[q] = a_c
+                    lbb[q] = b_c
+                else:
+                    lom[q] = 0.0
+                    laa[q] = 1.0
+                    lbb[q] = 0.0
+            _solve_lanes(
+                X, Xp, offsets, lanes[s_ : s_ + nl], nl, bm[b], lom, laa, lbb, dt, turn, alpha,
+                Xs, V, scr, pk, zl, lp, acc, cw,
+            )  # fmt: skip
         for c in range(n):
+            if nb > 0 and _lane_able(offsets, shift, c):
+                continue
             o0 = offsets[c]
             m = offsets[c + 1] - o0
             wx = shift[c, 0]
             wy = shift[c, 1]
-            # BDF2 only while the last step changed the geometry little (segment strain and
-            # displacement / radius of curvature below x_safe) and the markers are nearly
-            # equidistributed (max/min segment <= q_safe)
             second = (
                 use2
                 and has_prev[c] != 0

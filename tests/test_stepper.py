@@ -388,3 +388,126 @@ def test_rejected_step_leaves_state_bit_for_bit(rng):
     st.advance(0.05, 1, **kw)
     ref.advance(0.05, 1, **kw)
     np.testing.assert_array_equal(st.X, ref.X)
+
+
+def _lane_scene(rng, n_same=11):
+    """Closed loops for the lane-parallel solve: ``n_same`` loops of 32 markers (one full batch
+    and a partial one), three of 5 (turning angles where tan(phi/2) > 0.66: Cephes' reduced
+    range), two of 9 and one of 3 (never in a batch), plus a wrapping stripe (never in a
+    batch)."""
+    L = 60.0
+    curves, windings = [], []
+    for j in range(n_same):
+        cx, cy = 6.0 + 9.0 * (j % 6), 6.0 + 9.0 * (j // 6)
+        c = naive.loop((cx, cy), 2.5 + 0.15 * j, 32, modes=[(2, 0.1, 0.3 * j), (3, 0.05, 0.0)])
+        curves.append(c + rng.normal(0, 0.01, c.shape))
+        windings.append([0, 0])
+    for j, (m, r) in enumerate([(5, 1.0), (5, 1.3), (5, 0.8), (9, 1.2), (9, 2.0), (3, 1.0)]):
+        curves.append(naive.loop((5.0 + 8.0 * j, 40.0), r, m, cw=j == 1, phase0=0.2 * j))
+        windings.append([0, 0])
+    rims, w = naive.stripe_rims(L, 48.0, 54.0, 40, amp_lo=0.5, q=1)
+    return L, curves + list(rims), windings + list(w)
+
+
+def test_lane_batches_match_dense_reference(rng):
+    """A front whose loops go through the lane-parallel solve (full and partial batches of
+    equal marker count, BE then variable-step BDF2) matches the dense numpy reference."""
+    L, curves, windings = _lane_scene(rng)
+    fr, st = _state(curves, windings, L)
+    target = float(np.sum(fr.signed_areas()))
+    steps, flag, f, _, _ = st.advance(0.2, 1, target=target, lin=0.0, alpha=1e-6, **KW)
+    assert steps == 1 and flag == Flag.DONE
+    new, f0, _ = naive.bgn_step(curves, windings, L, 0.2, target, 0.0, alpha=1e-6)
+    assert f == pytest.approx(f0, rel=1e-9, abs=1e-12)
+    for X, X0 in zip(_curves_of(st), new):
+        np.testing.assert_allclose(X, X0, rtol=0, atol=1e-9)
+    X1 = _curves_of(st)
+    Xm1 = [st.Xp[st.offsets[c] : st.offsets[c + 1]].copy() for c in range(len(curves))]
+    lin = L * L / 0.8
+    steps, flag, f, _, _ = st.advance(
+        0.3, 1, target=target + 2.0, lin=lin, alpha=1e-6, x_safe=np.inf, q_safe=np.inf, **KW
+    )
+    assert steps == 1
+    new, f0, _ = naive.bgn_step(
+        X1, windings, L, 0.3, target + 2.0, lin, prev=Xm1, omega=1.5, alpha=1e-6
+    )
+    assert f == pytest.approx(f0, rel=1e-9, abs=1e-12)
+    for X, X0 in zip(_curves_of(st), new):
+        np.testing.assert_allclose(X, X0, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("turn", [True, False])
+def test_lane_solve_equals_per_curve_solve(turn, rng):
+    """``_solve_lanes`` gives the per-curve solve's X*, displacements and area coefficients up
+    to rounding, for lanes mixing backward Euler and BDF2; a batch with a turning angle in
+    the arctan2 branch (cos <= -0.9) is redone by the per-curve solve (bit for bit)."""
+    from sharpfront import _stepper_kernels as K
+
+    L, curves, windings = _lane_scene(rng, n_same=8)
+    curves = curves[:8]
+    prev = [c + rng.normal(0, 0.02, c.shape) for c in curves]
+    # a zigzag loop of 32 markers: turning angles beyond 154 degrees
+    zz = naive.loop((30.0, 30.0), 3.0, 32)
+    zz[5] = zz[4] + 0.9 * (zz[4] - zz[5])
+    t = np.diff(np.vstack([zz, zz[:1]]), axis=0)
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    assert np.min(np.sum(t * np.roll(t, 1, axis=0), axis=1)) <= -0.9
+    X = np.vstack(curves + [zz])
+    Xp = np.vstack(prev + [zz])
+    offsets = np.arange(0, 9 * 32 + 1, 32)
+    lom = np.array([0.0, 1.2, 0.0, 0.8, 1.5, 0.0, 2.0, 1.0])
+    laa = np.where(lom > 0, (1 + 2 * lom) / (1 + lom), 1.0)
+    lbb = np.where(lom > 0, lom * lom / (1 + lom), 0.0)
+    dt = 0.15
+    M = X.shape[0]
+    pk = np.empty(34 * K.NPK * K.NL)
+    zl = np.empty(32 * K.NZ * K.NL)
+    lp, acc = np.empty(K.NLP * K.NL), np.empty(K.NACC * K.NL)
+    for batch in (np.arange(8), np.array([8, 1, 2])):
+        nb = batch.size
+        Xs1, V1, cw1 = np.zeros((M, 2)), np.zeros((M, 4)), np.zeros((9, K.NCW))
+        Xs2, V2, cw2 = np.zeros((M, 2)), np.zeros((M, 4)), np.zeros((9, K.NCW))
+        scr = np.empty((32, K.NSCR))
+        K._solve_lanes(
+            X, Xp, offsets, batch, nb, 32, lom[:nb], laa[:nb], lbb[:nb], dt, turn, 1e-6,
+            Xs1, V1, scr, pk, zl, lp, acc, cw1,
+        )  # fmt: skip
+        for q, c in enumerate(batch):
+            cw2[c, :3] = K._solve_curve(
+                X, Xp, offsets[c], 32, 0.0, 0.0, lom[q], laa[q], lbb[q], dt, turn, 1e-6, Xs2,
+                V2, scr,
+            )  # fmt: skip
+        rows = np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in batch])
+        redone = turn and 8 in batch
+        if redone:
+            np.testing.assert_array_equal(V1[rows], V2[rows])
+            np.testing.assert_array_equal(Xs1[rows], Xs2[rows])
+            np.testing.assert_array_equal(cw1[batch, :3], cw2[batch, :3])
+        else:
+            np.testing.assert_allclose(Xs1[rows], Xs2[rows], rtol=0, atol=1e-13)
+            scale = np.abs(V2[rows]).max()
+            np.testing.assert_allclose(V1[rows], V2[rows], rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(cw1[batch, :3], cw2[batch, :3], rtol=1e-11, atol=1e-12)
+
+
+def test_vector_arctan_against_numpy():
+    """``_atan_sel`` (branch-free Cephes atan, used by the lane solve's turning angle) is within
+    2 ulp of numpy's arctan over the whole range, and odd."""
+    from numba import njit
+
+    from sharpfront import _stepper_kernels as K
+
+    @njit(cache=False)
+    def atan_all(x, out):
+        for i in range(x.size):
+            out[i] = K._atan_sel(x[i])
+
+    x = np.concatenate(
+        [np.linspace(-6.0, 6.0, 200001), np.geomspace(1e-12, 1e12, 20001), [0.0, 0.66, 2.4142]]
+    )
+    x = np.concatenate([x, -x])
+    out = np.empty_like(x)
+    atan_all(x, out)
+    ref = np.arctan(x)
+    assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
+    np.testing.assert_array_equal(out[: x.size // 2], -out[x.size // 2 :])
