@@ -480,41 +480,52 @@ def _solve_curve(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr):
 
 
 # ---------------------------------------------------------------------------------------------
-# Lane-parallel solve: NL closed curves of the same marker count at once. Each loop over the
-# markers runs an inner loop over the lanes (curves), whose trip count is a runtime value, so
+# Lane-parallel solve: up to NL closed curves at once, one per SIMD lane. Each loop over the
+# rows (markers) runs an inner loop over the lanes whose trip count is a runtime value, so
 # that LLVM's loop vectoriser packs the lanes into SIMD registers (a compile-time count is
-# unrolled instead, and the unrolled code is not vectorised). Every array the lane loops touch
-# is laid out (row, field, lane), lanes contiguous. The arithmetic per lane is that of
-# ``_solve_curve`` (same operations, same order; branches become selects), with one exception:
-# the library arctan of the turning angle becomes ``_atan_sel`` (Cephes' rational
-# approximation, within an ulp or so of the library's). A batch with a turning angle beyond
-# ``cs <= -0.9`` (the branch where ``_turn_angle`` uses arctan2) is redone by ``_solve_curve``.
+# unrolled, and the unrolled code is not vectorised). The lane arrays are flat with the index
+# ((row * NFIELDS + field) * NL + lane), as uint64 (``_u``): every access of a loop is then a
+# constant distance from the others, and the vectoriser needs no run-time alias checks
+# (numba's negative-index select and 3-d strides hid that). A batch holds curves of similar
+# marker count (``_lane_plan``); a curve of m_l < m markers (m the batch's largest) is padded
+# with rows that are the identity and decoupled (their coupling and right-hand sides are
+# zero, so their solution is exactly zero and the real rows are those of the curve alone).
+# The arithmetic per lane is that of ``_solve_curve`` (same operations, same order; branches
+# become selects), with one exception: the library arctan of the turning angle becomes
+# ``_atan_sel`` (Cephes' rational approximation, within 2 ulp of the library's). A batch with
+# a turning angle in the ``cs <= -0.9`` branch (arctan2 in ``_turn_angle``) is redone by
+# ``_solve_curve``.
 # ---------------------------------------------------------------------------------------------
 NL = 8  # lanes per batch
 LANE_M_MIN = 4  # curves with fewer markers, and wrapping curves, take ``_solve_curve``
 LANE_M_MAX = 512  # ... and so do curves with more (their scratch would leave the cache)
+LANE_PAD = 1.25  # a batch's largest marker count is at most this times its smallest, plus 2
 
-#: fields of the packed markers ``pk`` (m + 2, NPK, NL): X, Xp, X*; row r is marker r - 1
-#: (row 0 the last marker, row m + 1 the first again: closed curves, no shift)
+#: fields of the packed markers ``pk`` (m + 3 rows, NPK, NL): X, Xp, X*; row r holds marker
+#: (r - 1) mod m_l of its lane (closed curves, no shift)
 PK_X = 0
 PK_XP = 2
 PK_XS = 4
 NPK = 6
-#: fields of the lane elimination scratch ``z`` (m, NZ, NL): the four right-hand sides
+#: fields of the lane elimination scratch ``z`` (m rows, NZ, NL): the four right-hand sides
 #: (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12), unit tangent
 #: (13-14), the arctan2 branch (15), gam (16, carried along the rows)
 Z_G = 8
 Z_C = 11
 Z_H = 12
 Z_TB = 13
-Z_BAD = 14 + 1
+Z_BAD = 15
 Z_GAM = 16
 NZ = 17
-#: per-lane parameters ``lp`` (NLP, NL): dt / a, b / a, omega
+#: per-lane parameters ``lp`` (NLP, NL): dt / a, b / a, omega, m_l - 1 (as a float)
 LP_DTP = 0
 LP_BA = 1
 LP_OM = 2
-NLP = 3
+LP_LAST = 3
+NLP = 4
+#: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
+#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v
+NACC = 15
 
 # Cephes atan (double): atan(x) = x + x z P(z) / Q(z), z = x^2, on |x| <= 0.66, with the
 # reductions x -> (x - 1)/(x + 1) (+ pi/4) above 0.66 and x -> -1/x (+ pi/2) above tan(3 pi/8)
@@ -534,15 +545,32 @@ _AT_MOREBITS = 6.123233995736765886130e-17
 
 @njit(inline="always")
 def _u(i):
-    """An index as uint64: numba then emits no negative-index wraparound select, which hides
-    the lane loops' (constant) dependence distances from LLVM's vectoriser."""
+    """A lane-array index as uint64 (numba then emits no negative-index select)."""
     return np.uint64(i)
 
 
 @njit(inline="always")
+def _ip(r, f, l):
+    """Index of row ``r``, field ``f``, lane ``l`` of ``pk``."""
+    return _u((r * NPK + f) * NL + l)
+
+
+@njit(inline="always")
+def _iz(k, f, l):
+    """Index of row ``k``, field ``f``, lane ``l`` of ``z``."""
+    return _u((k * NZ + f) * NL + l)
+
+
+@njit(inline="always")
+def _il(f, l):
+    """Index of field ``f``, lane ``l`` of ``lp`` and ``acc``."""
+    return _u(f * NL + l)
+
+
+@njit(inline="always")
 def _atan_sel(x):
-    """arctan(x) without branches (selects only; vectorisable): Cephes' atan, within about an
-    ulp of the library function."""
+    """arctan(x) without branches (selects only; vectorisable): Cephes' atan, within 2 ulp of
+    the library function."""
     ax = abs(x)
     big = ax > _AT_T3P8
     mid = ax > 0.66
@@ -580,38 +608,41 @@ def _turn_angle_sel(sn, cs):
 
 
 @njit(inline="always")
-def _lane_row(pk, z, lp, k, nl, first, last, turn):
+def _lane_row(pk, z, lp, k, nl, first, turn):
     """Assemble row ``k`` of every lane's BGN system and eliminate it (the forward loop body of
-    ``_solve_curve``; ``first``/``last``: k == 0 / k == m - 1, compile-time constants)."""
+    ``_solve_curve``; ``first``: k == 0, a compile-time constant). A lane's last row
+    (``k == m_l - 1``) gets the Woodbury corner, its rows beyond are identity rows."""
     r = k + 1
     kp = k - 1 if k > 0 else 0
+    kf = float(k)
     for l in range(nl):
-        pxs = pk[_u(((r - 1) * NPK + PK_XS) * NL + l)]
-        pys = pk[_u(((r - 1) * NPK + PK_XS + 1) * NL + l)]
-        xsi = pk[_u(((r) * NPK + PK_XS) * NL + l)]
-        ysi = pk[_u(((r) * NPK + PK_XS + 1) * NL + l)]
-        qxs = pk[_u(((r + 1) * NPK + PK_XS) * NL + l)]
-        qys = pk[_u(((r + 1) * NPK + PK_XS + 1) * NL + l)]
-        px = pk[_u(((r - 1) * NPK + PK_X) * NL + l)]
-        py = pk[_u(((r - 1) * NPK + PK_X + 1) * NL + l)]
-        xi = pk[_u(((r) * NPK + PK_X) * NL + l)]
-        yi = pk[_u(((r) * NPK + PK_X + 1) * NL + l)]
-        qx = pk[_u(((r + 1) * NPK + PK_X) * NL + l)]
-        qy = pk[_u(((r + 1) * NPK + PK_X + 1) * NL + l)]
-        xpi = pk[_u(((r) * NPK + PK_XP) * NL + l)]
-        ypi = pk[_u(((r) * NPK + PK_XP + 1) * NL + l)]
-        dtp = lp[_u((LP_DTP) * NL + l)]
-        ba = lp[_u((LP_BA) * NL + l)]
+        pxs = pk[_ip(r - 1, PK_XS, l)]
+        pys = pk[_ip(r - 1, PK_XS + 1, l)]
+        xsi = pk[_ip(r, PK_XS, l)]
+        ysi = pk[_ip(r, PK_XS + 1, l)]
+        qxs = pk[_ip(r + 1, PK_XS, l)]
+        qys = pk[_ip(r + 1, PK_XS + 1, l)]
+        px = pk[_ip(r - 1, PK_X, l)]
+        py = pk[_ip(r - 1, PK_X + 1, l)]
+        xi = pk[_ip(r, PK_X, l)]
+        yi = pk[_ip(r, PK_X + 1, l)]
+        qx = pk[_ip(r + 1, PK_X, l)]
+        qy = pk[_ip(r + 1, PK_X + 1, l)]
+        xpi = pk[_ip(r, PK_XP, l)]
+        ypi = pk[_ip(r, PK_XP + 1, l)]
+        dtp = lp[_il(LP_DTP, l)]
+        ba = lp[_il(LP_BA, l)]
+        klast = lp[_il(LP_LAST, l)]
         if first:
             hm = _norm(xsi - pxs, ysi - pys)
             ihm = 1.0 / hm
             tax = (xsi - pxs) * ihm
             tay = (ysi - pys) * ihm
         else:
-            hm = z[_u(((kp) * NZ + Z_H) * NL + l)]
-            ihm = -z[_u(((kp) * NZ + Z_C) * NL + l)]
-            tax = z[_u(((kp) * NZ + Z_TB) * NL + l)]
-            tay = z[_u(((kp) * NZ + Z_TB + 1) * NL + l)]
+            hm = z[_iz(kp, Z_H, l)]
+            ihm = -z[_iz(kp, Z_C, l)]
+            tax = z[_iz(kp, Z_TB, l)]
+            tay = z[_iz(kp, Z_TB + 1, l)]
         h = _norm(qxs - xsi, qys - ysi)
         ih = 1.0 / h
         nx = 0.5 * (qys - pys)
@@ -659,106 +690,94 @@ def _lane_row(pk, z, lp, k, nl, first, last, turn):
             r3y = gam
             a -= gam
             d -= gam
+        else:
+            gam = z[_iz(kp, Z_GAM, l)]
+        # the lane's last row: the Woodbury corner (c_end = -1/h of the closing segment)
+        ce = -ih if kf == klast else 0.0
+        r2x += ce
+        r3y += ce
+        a -= ce * ce / gam
+        d -= ce * ce / gam
+        pad = kf > klast
         if not first:
-            gam = z[_u(((kp) * NZ + Z_GAM) * NL + l)]
-        if last:
-            c_end = -ih
-            r2x += c_end
-            r3y += c_end
-            a -= c_end * c_end / gam
-            d -= c_end * c_end / gam
-        if not first:
-            cp = z[_u(((kp) * NZ + Z_C) * NL + l)]
+            cp = 0.0 if pad else z[_iz(kp, Z_C, l)]
             c2 = cp * cp
-            g0 = z[_u(((kp) * NZ + Z_G) * NL + l)]
-            g1 = z[_u(((kp) * NZ + Z_G + 1) * NL + l)]
-            g2 = z[_u(((kp) * NZ + Z_G + 2) * NL + l)]
+            g0 = z[_iz(kp, Z_G, l)]
+            g1 = z[_iz(kp, Z_G + 1, l)]
+            g2 = z[_iz(kp, Z_G + 2, l)]
             a -= c2 * g0
             b -= c2 * g1
             d -= c2 * g2
             cg0 = cp * g0
             cg1 = cp * g1
             cg2 = cp * g2
-            yx = z[_u(((kp) * NZ + 0) * NL + l)]
-            yy = z[_u(((kp) * NZ + 1) * NL + l)]
+            yx = z[_iz(kp, 0, l)]
+            yy = z[_iz(kp, 1, l)]
             r0x -= cg0 * yx + cg1 * yy
             r0y -= cg1 * yx + cg2 * yy
-            yx = z[_u(((kp) * NZ + 2) * NL + l)]
-            yy = z[_u(((kp) * NZ + 3) * NL + l)]
+            yx = z[_iz(kp, 2, l)]
+            yy = z[_iz(kp, 3, l)]
             r1x -= cg0 * yx + cg1 * yy
             r1y -= cg1 * yx + cg2 * yy
-            yx = z[_u(((kp) * NZ + 4) * NL + l)]
-            yy = z[_u(((kp) * NZ + 5) * NL + l)]
+            yx = z[_iz(kp, 4, l)]
+            yy = z[_iz(kp, 5, l)]
             r2x -= cg0 * yx + cg1 * yy
             r2y -= cg1 * yx + cg2 * yy
-            yx = z[_u(((kp) * NZ + 6) * NL + l)]
-            yy = z[_u(((kp) * NZ + 7) * NL + l)]
+            yx = z[_iz(kp, 6, l)]
+            yy = z[_iz(kp, 7, l)]
             r3x -= cg0 * yx + cg1 * yy
             r3y -= cg1 * yx + cg2 * yy
+        if pad:
+            a = 1.0
+            b = 0.0
+            d = 1.0
         idet = 1.0 / (a * d - b * b)
-        z[_u(((k) * NZ + 0) * NL + l)] = r0x
-        z[_u(((k) * NZ + 1) * NL + l)] = r0y
-        z[_u(((k) * NZ + 2) * NL + l)] = r1x
-        z[_u(((k) * NZ + 3) * NL + l)] = r1y
-        z[_u(((k) * NZ + 4) * NL + l)] = r2x
-        z[_u(((k) * NZ + 5) * NL + l)] = r2y
-        z[_u(((k) * NZ + 6) * NL + l)] = r3x
-        z[_u(((k) * NZ + 7) * NL + l)] = r3y
-        z[_u(((k) * NZ + Z_G) * NL + l)] = d * idet
-        z[_u(((k) * NZ + Z_G + 1) * NL + l)] = -b * idet
-        z[_u(((k) * NZ + Z_G + 2) * NL + l)] = a * idet
-        z[_u(((k) * NZ + Z_C) * NL + l)] = -ih
-        z[_u(((k) * NZ + Z_H) * NL + l)] = h
-        z[_u(((k) * NZ + Z_TB) * NL + l)] = tbx
-        z[_u(((k) * NZ + Z_TB + 1) * NL + l)] = tby
-        z[_u(((k) * NZ + Z_BAD) * NL + l)] = bad
-        z[_u(((k) * NZ + Z_GAM) * NL + l)] = gam
+        z[_iz(k, 0, l)] = 0.0 if pad else r0x
+        z[_iz(k, 1, l)] = 0.0 if pad else r0y
+        z[_iz(k, 2, l)] = 0.0 if pad else r1x
+        z[_iz(k, 3, l)] = 0.0 if pad else r1y
+        z[_iz(k, 4, l)] = 0.0 if pad else r2x
+        z[_iz(k, 5, l)] = 0.0 if pad else r2y
+        z[_iz(k, 6, l)] = 0.0 if pad else r3x
+        z[_iz(k, 7, l)] = 0.0 if pad else r3y
+        z[_iz(k, Z_G, l)] = d * idet
+        z[_iz(k, Z_G + 1, l)] = -b * idet
+        z[_iz(k, Z_G + 2, l)] = a * idet
+        z[_iz(k, Z_C, l)] = -ih
+        z[_iz(k, Z_H, l)] = h
+        z[_iz(k, Z_TB, l)] = tbx
+        z[_iz(k, Z_TB + 1, l)] = tby
+        z[_iz(k, Z_BAD, l)] = bad
+        z[_iz(k, Z_GAM, l)] = gam
 
 
 @njit
 def _lane_forward(pk, z, lp, m, nl, turn):
-    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of ``m`` markers."""
+    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of up to ``m`` markers."""
     if turn:
-        _lane_row(pk, z, lp, 0, nl, True, False, True)
-        for k in range(1, m - 1):
-            _lane_row(pk, z, lp, k, nl, False, False, True)
-        _lane_row(pk, z, lp, m - 1, nl, False, True, True)
+        _lane_row(pk, z, lp, 0, nl, True, True)
+        for k in range(1, m):
+            _lane_row(pk, z, lp, k, nl, False, True)
     else:
-        _lane_row(pk, z, lp, 0, nl, True, False, False)
-        for k in range(1, m - 1):
-            _lane_row(pk, z, lp, k, nl, False, False, False)
-        _lane_row(pk, z, lp, m - 1, nl, False, True, False)
+        _lane_row(pk, z, lp, 0, nl, True, False)
+        for k in range(1, m):
+            _lane_row(pk, z, lp, k, nl, False, False)
 
 
 @njit
 def _lane_extrap(pk, lp, m, nl):
-    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for every packed marker, then the ghosts."""
-    for r in range(1, m + 1):
+    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for the packed rows 1 to m + 1."""
+    for r in range(1, m + 2):
         for l in range(nl):
-            om = lp[_u((LP_OM) * NL + l)]
-            nx = (
-                pk[_u(((r + 1) * NPK + PK_X + 1) * NL + l)]
-                - pk[_u(((r - 1) * NPK + PK_X + 1) * NL + l)]
-            )
-            ny = pk[_u(((r - 1) * NPK + PK_X) * NL + l)] - pk[_u(((r + 1) * NPK + PK_X) * NL + l)]
+            om = lp[_il(LP_OM, l)]
+            nx = pk[_ip(r + 1, PK_X + 1, l)] - pk[_ip(r - 1, PK_X + 1, l)]
+            ny = pk[_ip(r - 1, PK_X, l)] - pk[_ip(r + 1, PK_X, l)]
             nn = nx * nx + ny * ny
-            xi = pk[_u(((r) * NPK + PK_X) * NL + l)]
-            yi = pk[_u(((r) * NPK + PK_X + 1) * NL + l)]
-            pr = (
-                om
-                * (
-                    nx * (xi - pk[_u(((r) * NPK + PK_XP) * NL + l)])
-                    + ny * (yi - pk[_u(((r) * NPK + PK_XP + 1) * NL + l)])
-                )
-                / nn
-            )
-            pk[_u(((r) * NPK + PK_XS) * NL + l)] = xi + pr * nx if om != 0.0 else xi
-            pk[_u(((r) * NPK + PK_XS + 1) * NL + l)] = yi + pr * ny if om != 0.0 else yi
-    for l in range(nl):
-        pk[_u(((0) * NPK + PK_XS) * NL + l)] = pk[_u(((m) * NPK + PK_XS) * NL + l)]
-        pk[_u(((0) * NPK + PK_XS + 1) * NL + l)] = pk[_u(((m) * NPK + PK_XS + 1) * NL + l)]
-        pk[_u(((m + 1) * NPK + PK_XS) * NL + l)] = pk[_u(((1) * NPK + PK_XS) * NL + l)]
-        pk[_u(((m + 1) * NPK + PK_XS + 1) * NL + l)] = pk[_u(((1) * NPK + PK_XS + 1) * NL + l)]
+            xi = pk[_ip(r, PK_X, l)]
+            yi = pk[_ip(r, PK_X + 1, l)]
+            pr = om * (nx * (xi - pk[_ip(r, PK_XP, l)]) + ny * (yi - pk[_ip(r, PK_XP + 1, l)])) / nn
+            pk[_ip(r, PK_XS, l)] = xi + pr * nx if om != 0.0 else xi
+            pk[_ip(r, PK_XS + 1, l)] = yi + pr * ny if om != 0.0 else yi
 
 
 @njit
@@ -766,207 +785,221 @@ def _lane_back(z, m, nl):
     """Back substitution of ``_solve_curve`` for every lane (in the scratch)."""
     e = m - 1
     for l in range(nl):
-        g0 = z[_u(((e) * NZ + Z_G) * NL + l)]
-        g1 = z[_u(((e) * NZ + Z_G + 1) * NL + l)]
-        g2 = z[_u(((e) * NZ + Z_G + 2) * NL + l)]
+        g0 = z[_iz(e, Z_G, l)]
+        g1 = z[_iz(e, Z_G + 1, l)]
+        g2 = z[_iz(e, Z_G + 2, l)]
         for q in range(4):
-            rx = z[_u(((e) * NZ + 2 * q) * NL + l)]
-            ry = z[_u(((e) * NZ + 2 * q + 1) * NL + l)]
-            z[_u(((e) * NZ + 2 * q) * NL + l)] = g0 * rx + g1 * ry
-            z[_u(((e) * NZ + 2 * q + 1) * NL + l)] = g1 * rx + g2 * ry
+            rx = z[_iz(e, 2 * q, l)]
+            ry = z[_iz(e, 2 * q + 1, l)]
+            z[_iz(e, 2 * q, l)] = g0 * rx + g1 * ry
+            z[_iz(e, 2 * q + 1, l)] = g1 * rx + g2 * ry
     for k in range(m - 2, -1, -1):
         for l in range(nl):
-            g0 = z[_u(((k) * NZ + Z_G) * NL + l)]
-            g1 = z[_u(((k) * NZ + Z_G + 1) * NL + l)]
-            g2 = z[_u(((k) * NZ + Z_G + 2) * NL + l)]
-            c = z[_u(((k) * NZ + Z_C) * NL + l)]
+            g0 = z[_iz(k, Z_G, l)]
+            g1 = z[_iz(k, Z_G + 1, l)]
+            g2 = z[_iz(k, Z_G + 2, l)]
+            c = z[_iz(k, Z_C, l)]
             for q in range(4):
-                rx = z[_u(((k) * NZ + 2 * q) * NL + l)] - c * z[_u(((k + 1) * NZ + 2 * q) * NL + l)]
-                ry = (
-                    z[_u(((k) * NZ + 2 * q + 1) * NL + l)]
-                    - c * z[_u(((k + 1) * NZ + 2 * q + 1) * NL + l)]
-                )
-                z[_u(((k) * NZ + 2 * q) * NL + l)] = g0 * rx + g1 * ry
-                z[_u(((k) * NZ + 2 * q + 1) * NL + l)] = g1 * rx + g2 * ry
-
-
-#: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
-#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v
-NACC = 15
+                rx = z[_iz(k, 2 * q, l)] - c * z[_iz(k + 1, 2 * q, l)]
+                ry = z[_iz(k, 2 * q + 1, l)] - c * z[_iz(k + 1, 2 * q + 1, l)]
+                z[_iz(k, 2 * q, l)] = g0 * rx + g1 * ry
+                z[_iz(k, 2 * q + 1, l)] = g1 * rx + g2 * ry
 
 
 @njit
-def _lane_correct(pk, z, acc, m, nl):
-    """Woodbury correction of every lane (``_solve_curve``'s last loop): the corrected base and
-    ``f``-coefficient displacements into ``z[:, 0:4]`` and the area sums into ``acc``."""
-    e = m - 1
+def _lane_correct(pk, z, lp, acc, lm, m, nl):
+    """Woodbury correction of every lane (``_solve_curve``'s last loop; lane ``l`` has
+    ``lm[l]`` markers): the corrected base and ``f``-coefficient displacements into the first
+    four fields of ``z`` and the area sums into ``acc``."""
     for l in range(nl):
-        s = z[_u(((e) * NZ + Z_C) * NL + l)] / z[_u(((0) * NZ + Z_GAM) * NL + l)]
-        h00 = 1.0 + z[_u(((0) * NZ + 4) * NL + l)] + s * z[_u(((e) * NZ + 4) * NL + l)]
-        h10 = z[_u(((0) * NZ + 5) * NL + l)] + s * z[_u(((e) * NZ + 5) * NL + l)]
-        h01 = z[_u(((0) * NZ + 6) * NL + l)] + s * z[_u(((e) * NZ + 6) * NL + l)]
-        h11 = 1.0 + z[_u(((0) * NZ + 7) * NL + l)] + s * z[_u(((e) * NZ + 7) * NL + l)]
+        e = lm[l] - 1
+        s = z[_iz(e, Z_C, l)] / z[_iz(0, Z_GAM, l)]
+        h00 = 1.0 + z[_iz(0, 4, l)] + s * z[_iz(e, 4, l)]
+        h10 = z[_iz(0, 5, l)] + s * z[_iz(e, 5, l)]
+        h01 = z[_iz(0, 6, l)] + s * z[_iz(e, 6, l)]
+        h11 = 1.0 + z[_iz(0, 7, l)] + s * z[_iz(e, 7, l)]
         idet = 1.0 / (h00 * h11 - h01 * h10)
-        v0x = z[_u(((0) * NZ + 0) * NL + l)] + s * z[_u(((e) * NZ + 0) * NL + l)]
-        v0y = z[_u(((0) * NZ + 1) * NL + l)] + s * z[_u(((e) * NZ + 1) * NL + l)]
-        acc[_u((0) * NL + l)] = (h11 * v0x - h01 * v0y) * idet
-        acc[_u((1) * NL + l)] = (-h10 * v0x + h00 * v0y) * idet
-        v1x = z[_u(((0) * NZ + 2) * NL + l)] + s * z[_u(((e) * NZ + 2) * NL + l)]
-        v1y = z[_u(((0) * NZ + 3) * NL + l)] + s * z[_u(((e) * NZ + 3) * NL + l)]
-        acc[_u((2) * NL + l)] = (h11 * v1x - h01 * v1y) * idet
-        acc[_u((3) * NL + l)] = (-h10 * v1x + h00 * v1y) * idet
+        v0x = z[_iz(0, 0, l)] + s * z[_iz(e, 0, l)]
+        v0y = z[_iz(0, 1, l)] + s * z[_iz(e, 1, l)]
+        acc[_il(0, l)] = (h11 * v0x - h01 * v0y) * idet
+        acc[_il(1, l)] = (-h10 * v0x + h00 * v0y) * idet
+        v1x = z[_iz(0, 2, l)] + s * z[_iz(e, 2, l)]
+        v1y = z[_iz(0, 3, l)] + s * z[_iz(e, 3, l)]
+        acc[_il(2, l)] = (h11 * v1x - h01 * v1y) * idet
+        acc[_il(3, l)] = (-h10 * v1x + h00 * v1y) * idet
     for k in range(m):
+        kf = float(k)
         for l in range(nl):
-            w0x = acc[_u((0) * NL + l)]
-            w0y = acc[_u((1) * NL + l)]
-            w1x = acc[_u((2) * NL + l)]
-            w1y = acc[_u((3) * NL + l)]
-            r2x = z[_u(((k) * NZ + 4) * NL + l)]
-            r2y = z[_u(((k) * NZ + 5) * NL + l)]
-            r3x = z[_u(((k) * NZ + 6) * NL + l)]
-            r3y = z[_u(((k) * NZ + 7) * NL + l)]
-            d0x = z[_u(((k) * NZ + 0) * NL + l)] - (r2x * w0x + r3x * w0y)
-            d0y = z[_u(((k) * NZ + 1) * NL + l)] - (r2y * w0x + r3y * w0y)
-            vx = z[_u(((k) * NZ + 2) * NL + l)] - (r2x * w1x + r3x * w1y)
-            vy = z[_u(((k) * NZ + 3) * NL + l)] - (r2y * w1x + r3y * w1y)
-            z[_u(((k) * NZ + 0) * NL + l)] = d0x
-            z[_u(((k) * NZ + 1) * NL + l)] = d0y
-            z[_u(((k) * NZ + 2) * NL + l)] = vx
-            z[_u(((k) * NZ + 3) * NL + l)] = vy
-            ux = pk[_u(((k + 1) * NPK + PK_X) * NL + l)] + d0x
-            uy = pk[_u(((k + 1) * NPK + PK_X + 1) * NL + l)] + d0y
+            w0x = acc[_il(0, l)]
+            w0y = acc[_il(1, l)]
+            w1x = acc[_il(2, l)]
+            w1y = acc[_il(3, l)]
+            r2x = z[_iz(k, 4, l)]
+            r2y = z[_iz(k, 5, l)]
+            r3x = z[_iz(k, 6, l)]
+            r3y = z[_iz(k, 7, l)]
+            d0x = z[_iz(k, 0, l)] - (r2x * w0x + r3x * w0y)
+            d0y = z[_iz(k, 1, l)] - (r2y * w0x + r3y * w0y)
+            vx = z[_iz(k, 2, l)] - (r2x * w1x + r3x * w1y)
+            vy = z[_iz(k, 3, l)] - (r2y * w1x + r3y * w1y)
+            z[_iz(k, 0, l)] = d0x
+            z[_iz(k, 1, l)] = d0y
+            z[_iz(k, 2, l)] = vx
+            z[_iz(k, 3, l)] = vy
+            ux = pk[_ip(k + 1, PK_X, l)] + d0x
+            uy = pk[_ip(k + 1, PK_X + 1, l)] + d0y
+            real = kf <= lp[_il(LP_LAST, l)]
             if k > 0:
-                pux = acc[_u((11) * NL + l)]
-                puy = acc[_u((12) * NL + l)]
-                pvx = acc[_u((13) * NL + l)]
-                pvy = acc[_u((14) * NL + l)]
-                acc[_u((4) * NL + l)] += pux * uy - puy * ux
-                acc[_u((5) * NL + l)] += pux * vy - puy * vx + pvx * uy - pvy * ux
-                acc[_u((6) * NL + l)] += pvx * vy - pvy * vx
+                pux = acc[_il(11, l)]
+                puy = acc[_il(12, l)]
+                pvx = acc[_il(13, l)]
+                pvy = acc[_il(14, l)]
+                t0 = pux * uy - puy * ux
+                t1 = pux * vy - puy * vx + pvx * uy - pvy * ux
+                t2 = pvx * vy - pvy * vx
+                acc[_il(4, l)] += t0 if real else 0.0
+                acc[_il(5, l)] += t1 if real else 0.0
+                acc[_il(6, l)] += t2 if real else 0.0
             else:
-                acc[_u((4) * NL + l)] = 0.0
-                acc[_u((5) * NL + l)] = 0.0
-                acc[_u((6) * NL + l)] = 0.0
-                acc[_u((7) * NL + l)] = ux
-                acc[_u((8) * NL + l)] = uy
-                acc[_u((9) * NL + l)] = vx
-                acc[_u((10) * NL + l)] = vy
-            acc[_u((11) * NL + l)] = ux
-            acc[_u((12) * NL + l)] = uy
-            acc[_u((13) * NL + l)] = vx
-            acc[_u((14) * NL + l)] = vy
+                acc[_il(4, l)] = 0.0
+                acc[_il(5, l)] = 0.0
+                acc[_il(6, l)] = 0.0
+                acc[_il(7, l)] = ux
+                acc[_il(8, l)] = uy
+                acc[_il(9, l)] = vx
+                acc[_il(10, l)] = vy
+            acc[_il(11, l)] = ux if real else acc[_il(11, l)]
+            acc[_il(12, l)] = uy if real else acc[_il(12, l)]
+            acc[_il(13, l)] = vx if real else acc[_il(13, l)]
+            acc[_il(14, l)] = vy if real else acc[_il(14, l)]
     for l in range(nl):
-        pux = acc[_u((11) * NL + l)]
-        puy = acc[_u((12) * NL + l)]
-        pvx = acc[_u((13) * NL + l)]
-        pvy = acc[_u((14) * NL + l)]
-        ux0 = acc[_u((7) * NL + l)]
-        uy0 = acc[_u((8) * NL + l)]
-        vx0 = acc[_u((9) * NL + l)]
-        vy0 = acc[_u((10) * NL + l)]
-        acc[_u((4) * NL + l)] += pux * uy0 - puy * ux0
-        acc[_u((5) * NL + l)] += pux * vy0 - puy * vx0 + pvx * uy0 - pvy * ux0
-        acc[_u((6) * NL + l)] += pvx * vy0 - pvy * vx0
+        pux = acc[_il(11, l)]
+        puy = acc[_il(12, l)]
+        pvx = acc[_il(13, l)]
+        pvy = acc[_il(14, l)]
+        ux0 = acc[_il(7, l)]
+        uy0 = acc[_il(8, l)]
+        vx0 = acc[_il(9, l)]
+        vy0 = acc[_il(10, l)]
+        acc[_il(4, l)] += pux * uy0 - puy * ux0
+        acc[_il(5, l)] += pux * vy0 - puy * vx0 + pvx * uy0 - pvy * ux0
+        acc[_il(6, l)] += pvx * vy0 - pvy * vx0
 
 
 @njit
 def _solve_lanes(
     X, Xp, offsets, lanes, nl, m, lom, laa, lbb, dt, turn, alpha, Xs, V, scr, pk, z, lp, acc, cw
 ):
-    """Solve the BGN systems of the ``nl`` closed curves ``lanes[:nl]`` (all of ``m`` markers)
-    at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``, ``lbb`` (nl,)); writes
-    ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]`` as ``_solve_curve``
-    does (the same quantities, up to rounding). ``pk`` (>= m + 2, NPK, nl), ``z`` (>= m, NZ,
-    nl), ``lp`` (NLP, nl), ``acc`` (NACC, nl): scratch."""
+    """Solve the BGN systems of the ``nl`` (<= NL) closed curves ``lanes[:nl]`` (of at most
+    ``m`` markers each) at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``,
+    ``lbb`` (>= nl,)); writes ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]``,
+    the quantities ``_solve_curve`` computes (equal up to rounding). Flat scratch: ``pk``
+    (>= (m + 3) NPK NL,), ``z`` (>= m NZ NL,), ``lp`` (NLP NL,), ``acc`` (NACC NL,)."""
+    lm = np.empty(nl, np.int64)
     for l in range(nl):
-        lp[_u((LP_DTP) * NL + l)] = dt / laa[l]
-        lp[_u((LP_BA) * NL + l)] = lbb[l] / laa[l]
-        lp[_u((LP_OM) * NL + l)] = lom[l]
-    # pack: row r = marker r - 1 (cyclic), Xp = X where the lane takes backward Euler
+        lm[l] = offsets[lanes[l] + 1] - offsets[lanes[l]]
+        lp[_il(LP_DTP, l)] = dt / laa[l]
+        lp[_il(LP_BA, l)] = lbb[l] / laa[l]
+        lp[_il(LP_OM, l)] = lom[l]
+        lp[_il(LP_LAST, l)] = lm[l] - 1.0
+    # pack: row r = marker (r - 1) mod m_l; Xp = X where the lane takes backward Euler
     for l in range(nl):
         o0 = offsets[lanes[l]]
+        ml = lm[l]
         be = lbb[l] == 0.0 and lom[l] == 0.0
-        for r in range(m + 2):
-            i = o0 + (r - 1 if r > 0 else m - 1) if r <= m else o0
+        j = ml - 1
+        for r in range(m + 3):
+            i = o0 + j
             x = X[i, 0]
             y = X[i, 1]
-            pk[_u(((r) * NPK + PK_X) * NL + l)] = x
-            pk[_u(((r) * NPK + PK_X + 1) * NL + l)] = y
-            pk[_u(((r) * NPK + PK_XP) * NL + l)] = x if be else Xp[i, 0]
-            pk[_u(((r) * NPK + PK_XP + 1) * NL + l)] = y if be else Xp[i, 1]
+            pk[_ip(r, PK_X, l)] = x
+            pk[_ip(r, PK_X + 1, l)] = y
+            pk[_ip(r, PK_XP, l)] = x if be else Xp[i, 0]
+            pk[_ip(r, PK_XP + 1, l)] = y if be else Xp[i, 1]
+            j = j + 1 if j < ml - 1 else 0
     _lane_extrap(pk, lp, m, nl)
+    for l in range(nl):  # row 0 is the lane's last marker again
+        pk[_ip(0, PK_XS, l)] = pk[_ip(lm[l], PK_XS, l)]
+        pk[_ip(0, PK_XS + 1, l)] = pk[_ip(lm[l], PK_XS + 1, l)]
     _lane_forward(pk, z, lp, m, nl, turn)
     nbad = 0.0
     for k in range(m):
         for l in range(nl):
-            nbad += z[_u(((k) * NZ + Z_BAD) * NL + l)]
+            nbad += z[_iz(k, Z_BAD, l)]
     if nbad > 0.0:
         for l in range(nl):
             c = lanes[l]
-            o0 = offsets[c]
             cw[c, CW_A0], cw[c, CW_A1], cw[c, CW_A2] = _solve_curve(
-                X, Xp, o0, m, 0.0, 0.0, lom[l], laa[l], lbb[l], dt, turn, alpha, Xs, V, scr
-            )
+                X, Xp, offsets[c], lm[l], 0.0, 0.0, lom[l], laa[l], lbb[l], dt, turn, alpha, Xs,
+                V, scr,
+            )  # fmt: skip
         return
     _lane_back(z, m, nl)
-    _lane_correct(pk, z, acc, m, nl)
+    _lane_correct(pk, z, lp, acc, lm, m, nl)
     for l in range(nl):
         c = lanes[l]
         o0 = offsets[c]
-        for k in range(m):
+        for k in range(lm[l]):
             i = o0 + k
-            Xs[i, 0] = pk[_u(((k + 1) * NPK + PK_XS) * NL + l)]
-            Xs[i, 1] = pk[_u(((k + 1) * NPK + PK_XS + 1) * NL + l)]
-            V[i, 0] = z[_u(((k) * NZ + 0) * NL + l)]
-            V[i, 1] = z[_u(((k) * NZ + 1) * NL + l)]
-            V[i, 2] = z[_u(((k) * NZ + 2) * NL + l)]
-            V[i, 3] = z[_u(((k) * NZ + 3) * NL + l)]
-        cw[c, CW_A0] = 0.5 * acc[_u((4) * NL + l)]
-        cw[c, CW_A1] = 0.5 * acc[_u((5) * NL + l)]
-        cw[c, CW_A2] = 0.5 * acc[_u((6) * NL + l)]
+            Xs[i, 0] = pk[_ip(k + 1, PK_XS, l)]
+            Xs[i, 1] = pk[_ip(k + 1, PK_XS + 1, l)]
+            V[i, 0] = z[_iz(k, 0, l)]
+            V[i, 1] = z[_iz(k, 1, l)]
+            V[i, 2] = z[_iz(k, 2, l)]
+            V[i, 3] = z[_iz(k, 3, l)]
+        cw[c, CW_A0] = 0.5 * acc[_il(4, l)]
+        cw[c, CW_A1] = 0.5 * acc[_il(5, l)]
+        cw[c, CW_A2] = 0.5 * acc[_il(6, l)]
+
+
+@njit(inline="always")
+def _lane_able(offsets, shift, c):
+    """Whether curve ``c`` is solved in a lane batch (``_lane_plan``)."""
+    m = offsets[c + 1] - offsets[c]
+    return shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX
 
 
 @njit
 def _lane_plan(offsets, shift, lanes, bounds, bm):
     """Batches for ``_solve_lanes``: the closed curves of ``LANE_M_MIN`` to ``LANE_M_MAX``
-    markers, grouped by marker count (counting sort; ascending curve index within a count) into
-    ``lanes`` (n,); batch ``b`` is ``lanes[bounds[b]:bounds[b + 1]]`` (at most NL curves),
-    all of ``bm[b]`` markers. Returns ``(nb, mmax)``: the number of batches and the largest
-    marker count in them (0 if none)."""
+    markers in ascending marker count (counting sort; ascending curve index within a count)
+    in ``lanes`` (n,); batch ``b`` is ``lanes[bounds[b]:bounds[b + 1]]``, at most NL curves
+    whose largest marker count ``bm[b]`` is at most ``LANE_PAD`` times the smallest plus 2.
+    Returns ``(nb, mmax)``: the number of batches and the largest ``bm`` (0 if none)."""
     n = offsets.size - 1
     cnt = np.zeros(LANE_M_MAX + 2, np.int64)
     for c in range(n):
-        m = offsets[c + 1] - offsets[c]
-        if shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX:
-            cnt[m + 1] += 1
+        if _lane_able(offsets, shift, c):
+            cnt[offsets[c + 1] - offsets[c] + 1] += 1
     for mm in range(LANE_M_MAX + 1):
         cnt[mm + 1] += cnt[mm]
-    # cnt[m] is now the first slot of marker count m
-    nb = 0
-    mmax = 0
-    for mm in range(LANE_M_MIN, LANE_M_MAX + 1):
-        s = cnt[mm]
-        e = cnt[mm + 1]
-        while s < e:
-            bounds[nb] = s
-            bm[nb] = mm
-            nb += 1
-            s += NL
-            mmax = mm
-    bounds[nb] = cnt[LANE_M_MAX + 1]
-    for c in range(n):
-        m = offsets[c + 1] - offsets[c]
-        if shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX:
+    nlane = cnt[LANE_M_MAX + 1]
+    for c in range(n):  # cnt[m]: the next slot of marker count m
+        if _lane_able(offsets, shift, c):
+            m = offsets[c + 1] - offsets[c]
             lanes[cnt[m]] = c
             cnt[m] += 1
+    nb = 0
+    mmax = 0
+    s = 0
+    while s < nlane:
+        c0 = lanes[s]
+        m0 = offsets[c0 + 1] - offsets[c0]
+        e = s + 1
+        mb = m0
+        while e < nlane and e - s < NL:
+            me = offsets[lanes[e] + 1] - offsets[lanes[e]]
+            if me > LANE_PAD * m0 + 2.0:
+                break
+            mb = me
+            e += 1
+        bounds[nb] = s
+        bm[nb] = mb
+        mmax = max(mmax, mb)
+        nb += 1
+        s = e
+    bounds[nb] = nlane
     return nb, mmax
-
-
-@njit
-def _lane_able(offsets, shift, c):
-    """Whether curve ``c`` is solved in a lane batch (``_lane_plan``)."""
-    m = offsets[c + 1] - offsets[c]
-    return shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX
 
 
 @njit
@@ -1073,7 +1106,7 @@ def _run_chunk(
     bounds = np.empty(n + 1, np.int64)
     bm = np.empty(n, np.int64)
     nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
-    pk = np.empty((lmax + 2) * NPK * NL)
+    pk = np.empty((lmax + 3) * NPK * NL)
     zl = np.empty(lmax * NZ * NL)
     lp = np.empty(NLP * NL)
     acc = np.empty(NACC * NL)

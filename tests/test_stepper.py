@@ -439,12 +439,17 @@ def test_lane_batches_match_dense_reference(rng):
 @pytest.mark.parametrize("turn", [True, False])
 def test_lane_solve_equals_per_curve_solve(turn, rng):
     """``_solve_lanes`` gives the per-curve solve's X*, displacements and area coefficients up
-    to rounding, for lanes mixing backward Euler and BDF2; a batch with a turning angle in
-    the arctan2 branch (cos <= -0.9) is redone by the per-curve solve (bit for bit)."""
+    to rounding, for lanes of different marker counts (padded rows) mixing backward Euler and
+    BDF2; a batch with a turning angle in the arctan2 branch (cos <= -0.9) is redone by the
+    per-curve solve (bit for bit)."""
     from sharpfront import _stepper_kernels as K
 
-    L, curves, windings = _lane_scene(rng, n_same=8)
-    curves = curves[:8]
+    ms = [30, 32, 35, 32, 31, 38, 32, 33]
+    curves = [
+        naive.loop((6.0 + 9.0 * j, 6.0), 2.5 + 0.2 * j, m, modes=[(2, 0.1, 0.3 * j)])
+        for j, m in enumerate(ms)
+    ]
+    curves = [c + rng.normal(0, 0.01, c.shape) for c in curves]
     prev = [c + rng.normal(0, 0.02, c.shape) for c in curves]
     # a zigzag loop of 32 markers: turning angles beyond 154 degrees
     zz = naive.loop((30.0, 30.0), 3.0, 32)
@@ -454,32 +459,33 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
     assert np.min(np.sum(t * np.roll(t, 1, axis=0), axis=1)) <= -0.9
     X = np.vstack(curves + [zz])
     Xp = np.vstack(prev + [zz])
-    offsets = np.arange(0, 9 * 32 + 1, 32)
+    offsets = np.concatenate([[0], np.cumsum(ms + [32])])
     lom = np.array([0.0, 1.2, 0.0, 0.8, 1.5, 0.0, 2.0, 1.0])
     laa = np.where(lom > 0, (1 + 2 * lom) / (1 + lom), 1.0)
     lbb = np.where(lom > 0, lom * lom / (1 + lom), 0.0)
     dt = 0.15
     M = X.shape[0]
-    pk = np.empty(34 * K.NPK * K.NL)
-    zl = np.empty(32 * K.NZ * K.NL)
+    mb = 38
+    pk = np.empty((mb + 3) * K.NPK * K.NL)
+    zl = np.empty(mb * K.NZ * K.NL)
     lp, acc = np.empty(K.NLP * K.NL), np.empty(K.NACC * K.NL)
-    for batch in (np.arange(8), np.array([8, 1, 2])):
+    for batch in (np.arange(8), np.array([8, 1, 2]), np.array([0, 4])):
         nb = batch.size
         Xs1, V1, cw1 = np.zeros((M, 2)), np.zeros((M, 4)), np.zeros((9, K.NCW))
         Xs2, V2, cw2 = np.zeros((M, 2)), np.zeros((M, 4)), np.zeros((9, K.NCW))
-        scr = np.empty((32, K.NSCR))
+        scr = np.empty((mb, K.NSCR))
+        m_batch = int(np.max(np.diff(offsets)[batch]))
         K._solve_lanes(
-            X, Xp, offsets, batch, nb, 32, lom[:nb], laa[:nb], lbb[:nb], dt, turn, 1e-6,
+            X, Xp, offsets, batch, nb, m_batch, lom[:nb], laa[:nb], lbb[:nb], dt, turn, 1e-6,
             Xs1, V1, scr, pk, zl, lp, acc, cw1,
         )  # fmt: skip
         for q, c in enumerate(batch):
             cw2[c, :3] = K._solve_curve(
-                X, Xp, offsets[c], 32, 0.0, 0.0, lom[q], laa[q], lbb[q], dt, turn, 1e-6, Xs2,
-                V2, scr,
+                X, Xp, offsets[c], offsets[c + 1] - offsets[c], 0.0, 0.0, lom[q], laa[q],
+                lbb[q], dt, turn, 1e-6, Xs2, V2, scr,
             )  # fmt: skip
         rows = np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in batch])
-        redone = turn and 8 in batch
-        if redone:
+        if turn and 8 in batch:
             np.testing.assert_array_equal(V1[rows], V2[rows])
             np.testing.assert_array_equal(Xs1[rows], Xs2[rows])
             np.testing.assert_array_equal(cw1[batch, :3], cw2[batch, :3])
@@ -488,6 +494,32 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
             scale = np.abs(V2[rows]).max()
             np.testing.assert_allclose(V1[rows], V2[rows], rtol=0, atol=1e-12 * scale)
             np.testing.assert_allclose(cw1[batch, :3], cw2[batch, :3], rtol=1e-11, atol=1e-12)
+
+
+def test_lane_plan_batches():
+    """``_lane_plan`` puts every closed curve of 4 to 512 markers in exactly one batch, in
+    ascending marker count, at most NL per batch, the largest at most 1.25 x the smallest + 2;
+    wrapping, tiny and huge curves stay out."""
+    from sharpfront import _stepper_kernels as K
+
+    rng = np.random.default_rng(5)
+    m = rng.integers(3, 700, 300)
+    m[:40] = 32
+    offsets = np.concatenate([[0], np.cumsum(m)])
+    shift = np.zeros((m.size, 2))
+    shift[rng.choice(m.size, 10, replace=False), 0] = 50.0
+    lanes = np.empty(m.size, np.int64)
+    bounds = np.empty(m.size + 1, np.int64)
+    bm = np.empty(m.size, np.int64)
+    nb, mmax = K._lane_plan(offsets, shift, lanes, bounds, bm)
+    able = (m >= 4) & (m <= 512) & (shift[:, 0] == 0)
+    got = lanes[: bounds[nb]]
+    assert sorted(got.tolist()) == np.flatnonzero(able).tolist()
+    assert np.all(np.diff(m[got]) >= 0)
+    for b in range(nb):
+        mb = m[lanes[bounds[b] : bounds[b + 1]]]
+        assert 1 <= mb.size <= K.NL and bm[b] == mb.max() and mb.max() <= 1.25 * mb.min() + 2
+    assert mmax == bm[:nb].max()
 
 
 def test_vector_arctan_against_numpy():
