@@ -221,7 +221,10 @@ CW_FLAG = 5
 CW_AREA = 6
 CW_PER = 7
 CW_BOX = 8
-NCW = 12
+CW_LEN = 12  # (12-14: length of X, of Xp, raw signed area of X, for the circles' coupling)
+CW_LENP = 13
+CW_LAREA = 14
+NCW = 15
 
 
 @njit
@@ -524,8 +527,10 @@ LP_OM = 2
 LP_LAST = 3
 NLP = 4
 #: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
-#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v
-NACC = 15
+#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v; the length
+#: of X, of Xp and the raw signed area of X (``_curve_len_area``'s sums)
+ACC_LEN = 15
+NACC = 18
 
 # Cephes atan (double): atan(x) = x + x z P(z) / Q(z), z = x^2, on |x| <= 0.66, with the
 # reductions x -> (x - 1)/(x + 1) (+ pi/4) above 0.66 and x -> -1/x (+ pi/2) above tan(3 pi/8)
@@ -781,6 +786,34 @@ def _lane_extrap(pk, lp, m, nl):
 
 
 @njit
+def _lane_len_area(pk, lp, acc, m, nl):
+    """Each lane's sums of ``_curve_len_area`` (the same terms in the same order) into
+    ``acc[ACC_LEN:ACC_LEN+3]``."""
+    for l in range(nl):
+        acc[_il(ACC_LEN, l)] = 0.0
+        acc[_il(ACC_LEN + 1, l)] = 0.0
+        acc[_il(ACC_LEN + 2, l)] = 0.0
+    for r in range(1, m + 1):
+        rf = float(r)
+        for l in range(nl):
+            x0 = pk[_ip(r, PK_X, l)]
+            y0 = pk[_ip(r, PK_X + 1, l)]
+            x1 = pk[_ip(r + 1, PK_X, l)]
+            y1 = pk[_ip(r + 1, PK_X + 1, l)]
+            ex = x1 - x0
+            ey = y1 - y0
+            ln = np.sqrt(ex * ex + ey * ey)  # (** 2 would compile to a loop)
+            ar = 0.5 * (x0 * y1 - x1 * y0)
+            ex = pk[_ip(r + 1, PK_XP, l)] - pk[_ip(r, PK_XP, l)]
+            ey = pk[_ip(r + 1, PK_XP + 1, l)] - pk[_ip(r, PK_XP + 1, l)]
+            lnp = np.sqrt(ex * ex + ey * ey)
+            real = rf <= lp[_il(LP_LAST, l)] + 1.0
+            acc[_il(ACC_LEN, l)] += ln if real else 0.0
+            acc[_il(ACC_LEN + 1, l)] += lnp if real else 0.0
+            acc[_il(ACC_LEN + 2, l)] += ar if real else 0.0
+
+
+@njit
 def _lane_back(z, m, nl):
     """Back substitution of ``_solve_curve`` for every lane (in the scratch)."""
     e = m - 1
@@ -888,12 +921,34 @@ def _lane_correct(pk, z, lp, acc, lm, m, nl):
 
 @njit
 def _solve_lanes(
-    X, Xp, offsets, lanes, nl, m, lom, laa, lbb, dt, turn, alpha, Xs, V, scr, pk, z, lp, acc, cw
+    X,
+    Xp,
+    offsets,
+    has_prev,
+    lanes,
+    nl,
+    m,
+    lom,
+    laa,
+    lbb,
+    dt,
+    turn,
+    alpha,
+    Xs,
+    V,
+    scr,
+    pk,
+    z,
+    lp,
+    acc,
+    cw,
+    lens,
 ):
     """Solve the BGN systems of the ``nl`` (<= NL) closed curves ``lanes[:nl]`` (of at most
     ``m`` markers each) at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``,
     ``lbb`` (>= nl,)); writes ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]``,
-    the quantities ``_solve_curve`` computes (equal up to rounding). Flat scratch: ``pk``
+    the quantities ``_solve_curve`` computes (equal up to rounding), and
+    with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s (bit for bit). Flat scratch: ``pk``
     (>= (m + 3) NPK NL,), ``z`` (>= m NZ NL,), ``lp`` (NLP NL,), ``acc`` (NACC NL,)."""
     lm = np.empty(nl, np.int64)
     for l in range(nl):
@@ -902,11 +957,11 @@ def _solve_lanes(
         lp[_il(LP_BA, l)] = lbb[l] / laa[l]
         lp[_il(LP_OM, l)] = lom[l]
         lp[_il(LP_LAST, l)] = lm[l] - 1.0
-    # pack: row r = marker (r - 1) mod m_l; Xp = X where the lane takes backward Euler
+    # pack: row r = marker (r - 1) mod m_l; Xp = X where the curve has no previous step
     for l in range(nl):
         o0 = offsets[lanes[l]]
         ml = lm[l]
-        be = lbb[l] == 0.0 and lom[l] == 0.0
+        be = has_prev[lanes[l]] == 0
         j = ml - 1
         for r in range(m + 3):
             i = o0 + j
@@ -918,6 +973,13 @@ def _solve_lanes(
             pk[_ip(r, PK_XP + 1, l)] = y if be else Xp[i, 1]
             j = j + 1 if j < ml - 1 else 0
     _lane_extrap(pk, lp, m, nl)
+    if lens:
+        _lane_len_area(pk, lp, acc, m, nl)
+        for l in range(nl):
+            c = lanes[l]
+            cw[c, CW_LEN] = acc[_il(ACC_LEN, l)]
+            cw[c, CW_LENP] = acc[_il(ACC_LEN + 1, l)]
+            cw[c, CW_LAREA] = acc[_il(ACC_LEN + 2, l)]
     for l in range(nl):  # row 0 is the lane's last marker again
         pk[_ip(0, PK_XS, l)] = pk[_ip(lm[l], PK_XS, l)]
         pk[_ip(0, PK_XS + 1, l)] = pk[_ip(lm[l], PK_XS + 1, l)]
@@ -1097,6 +1159,7 @@ def _run_chunk(
     check_far = np.isfinite(step_max)
     local = check_far and clim.shape[0] == n and n > 0
     scheme = int(cfg[C_CSCHEME])
+    lens = scheme == 1 and k_circ > 0  # the lane solve sums the curves' lengths and areas
     Snew = np.empty(k_circ)
     tvv = np.empty(k_circ)
 
@@ -1182,8 +1245,8 @@ def _run_chunk(
                     laa[q] = 1.0
                     lbb[q] = 0.0
             _solve_lanes(
-                X, Xp, offsets, lanes[s_ : s_ + nl], nl, bm[b], lom, laa, lbb, dt, turn, alpha,
-                Xs, V, scr, pk, zl, lp, acc, cw,
+                X, Xp, offsets, has_prev, lanes[s_ : s_ + nl], nl, bm[b], lom, laa, lbb, dt,
+                turn, alpha, Xs, V, scr, pk, zl, lp, acc, cw, lens,
             )  # fmt: skip
         for c in range(n):
             if nb > 0 and _lane_able(offsets, shift, c):
@@ -1262,7 +1325,28 @@ def _run_chunk(
             for j in range(k_circ):
                 Snew[j] = S[j]
                 tvv[j] = cvan[j]
-            P0, Pm, Kp, Ap0 = _polygon_len_turn_area(X, Xp, offsets, shift, has_prev)
+            # the curves' length now and a step earlier, turning and area (the lane-solved
+            # curves' from their batch, as ``_polygon_len_turn_area`` sums them)
+            P0 = 0.0
+            Pm = 0.0
+            Kp = 0.0
+            Ap0 = 0.0
+            for c in range(n):
+                wx = shift[c, 0]
+                wy = shift[c, 1]
+                if nb > 0 and _lane_able(offsets, shift, c):
+                    pc = cw[c, CW_LEN]
+                    pmc = cw[c, CW_LENP]
+                    ac = cw[c, CW_LAREA]
+                else:
+                    pc, pmc, ac = _curve_len_area(
+                        X, Xp, offsets[c], offsets[c + 1], wx, wy, has_prev[c]
+                    )
+                P0 += pc
+                Pm += pmc
+                Ap0 += ac
+                if wx == 0.0 and wy == 0.0:
+                    Kp += 2.0 * np.pi if ac > 0.0 else -2.0 * np.pi
             P1 = (P0 - Pm) / dt_prev if dt_prev > 0.0 else 0.0
             _circles_coupled(Snew, csign, tvv, dt, step * dt, target, lin, P0, P1, Kp, Ap0)
             q0 = q0p
@@ -1832,39 +1916,50 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
 
 
 @njit
+def _curve_len_area(X, Xp, o0, o1, wx, wy, hp):
+    """Length of one curve's ``X[o0:o1]`` and of ``Xp[o0:o1]`` (of X again unless ``hp``), and its
+    raw signed area (without the winding term)."""
+    p = 0.0
+    pm = 0.0
+    a = 0.0
+    for i in range(o0, o1):
+        if i == o1 - 1:
+            j = o0
+            ex = wx
+            ey = wy
+        else:
+            j = i + 1
+            ex = 0.0
+            ey = 0.0
+        x0 = X[i, 0]
+        y0 = X[i, 1]
+        x1 = X[j, 0] + ex
+        y1 = X[j, 1] + ey
+        ln = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
+        p += ln
+        a += 0.5 * (x0 * y1 - x1 * y0)
+        if hp != 0:
+            pm += np.sqrt((Xp[j, 0] + ex - Xp[i, 0]) ** 2 + (Xp[j, 1] + ey - Xp[i, 1]) ** 2)
+        else:
+            pm += ln
+    return p, pm, a
+
+
+@njit
 def _polygon_len_turn_area(X, Xp, offsets, shift, has_prev):
     """Total length now and one step earlier (``Xp`` where ``has_prev``, else now), total turning
-    2 pi (#CCW - #CW closed loops) and total raw signed area of the curves."""
+    2 pi (#CCW - #CW closed loops) and total raw signed area of the curves (per-curve sums of
+    ``_curve_len_area``, added in curve order)."""
     P = 0.0
     Pm = 0.0
     Kp = 0.0
     A = 0.0
     for c in range(offsets.size - 1):
-        o0 = offsets[c]
-        o1 = offsets[c + 1]
         wx = shift[c, 0]
         wy = shift[c, 1]
-        a = 0.0
-        for i in range(o0, o1):
-            if i == o1 - 1:
-                j = o0
-                ex = wx
-                ey = wy
-            else:
-                j = i + 1
-                ex = 0.0
-                ey = 0.0
-            x0 = X[i, 0]
-            y0 = X[i, 1]
-            x1 = X[j, 0] + ex
-            y1 = X[j, 1] + ey
-            ln = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
-            P += ln
-            a += 0.5 * (x0 * y1 - x1 * y0)
-            if has_prev[c] != 0:
-                Pm += np.sqrt((Xp[j, 0] + ex - Xp[i, 0]) ** 2 + (Xp[j, 1] + ey - Xp[i, 1]) ** 2)
-            else:
-                Pm += ln
+        p, pm, a = _curve_len_area(X, Xp, offsets[c], offsets[c + 1], wx, wy, has_prev[c])
+        P += p
+        Pm += pm
         A += a
         if wx == 0.0 and wy == 0.0:
             Kp += 2.0 * np.pi if a > 0.0 else -2.0 * np.pi

@@ -440,7 +440,7 @@ def test_lane_batches_match_dense_reference(rng):
 def test_lane_solve_equals_per_curve_solve(turn, rng):
     """``_solve_lanes`` gives the per-curve solve's X*, displacements and area coefficients up
     to rounding, for lanes of different marker counts (padded rows) mixing backward Euler and
-    BDF2; a batch with a turning angle in the arctan2 branch (cos <= -0.9) is redone by the
+    BDF2, and each curve's lengths and area (numpy); a batch with a turning angle in the arctan2 branch (cos <= -0.9) is redone by the
     per-curve solve (bit for bit)."""
     from sharpfront import _stepper_kernels as K
 
@@ -460,6 +460,7 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
     X = np.vstack(curves + [zz])
     Xp = np.vstack(prev + [zz])
     offsets = np.concatenate([[0], np.cumsum(ms + [32])])
+    has_prev = np.array([0, 1, 1, 1, 1, 0, 1, 1, 1], np.int64)  # (backward Euler with and without)
     lom = np.array([0.0, 1.2, 0.0, 0.8, 1.5, 0.0, 2.0, 1.0])
     laa = np.where(lom > 0, (1 + 2 * lom) / (1 + lom), 1.0)
     lbb = np.where(lom > 0, lom * lom / (1 + lom), 0.0)
@@ -476,9 +477,19 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
         scr = np.empty((mb, K.NSCR))
         m_batch = int(np.max(np.diff(offsets)[batch]))
         K._solve_lanes(
-            X, Xp, offsets, batch, nb, m_batch, lom[:nb], laa[:nb], lbb[:nb], dt, turn, 1e-6,
-            Xs1, V1, scr, pk, zl, lp, acc, cw1,
+            X, Xp, offsets, has_prev, batch, nb, m_batch, lom[:nb], laa[:nb], lbb[:nb], dt, turn,
+            1e-6, Xs1, V1, scr, pk, zl, lp, acc, cw1, True,
         )  # fmt: skip
+        # the curves' lengths (X, and Xp where there is a previous step) and areas (numpy)
+        for c in batch:
+            P = X[offsets[c] : offsets[c + 1]]
+            Pp = Xp[offsets[c] : offsets[c + 1]] if has_prev[c] else P
+            ln = np.sum(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1))
+            lnp = np.sum(np.linalg.norm(np.roll(Pp, -1, axis=0) - Pp, axis=1))
+            ar = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
+            np.testing.assert_allclose(cw1[c, K.CW_LEN : K.CW_LAREA + 1], [ln, lnp, ar], rtol=1e-13)
+            got = K._curve_len_area(X, Xp, offsets[c], offsets[c + 1], 0.0, 0.0, has_prev[c])
+            np.testing.assert_array_equal(cw1[c, K.CW_LEN : K.CW_LAREA + 1], got)
         for q, c in enumerate(batch):
             cw2[c, :3] = K._solve_curve(
                 X, Xp, offsets[c], offsets[c + 1] - offsets[c], 0.0, 0.0, lom[q], laa[q],
