@@ -17,10 +17,14 @@ and the thread CPU time of ``advance`` alone is divided by the marker-steps it c
 ``--base TREE`` times the same fronts with the library of another checkout (e.g. a
 ``git worktree`` of an older commit) in alternating subprocesses (``PYTHONPATH=TREE``), so
 the two are compared on the same machine state; the ratio base/now is reported.
+``--cache-root DIR`` gives each tree its own numba cache ``DIR/<tree name>`` (emptied first), so
+that neither loads machine code compiled from another checkout's sources (docs/performance.md
+§6, stale caches).
 
 Usage::
 
     python validation/bench_step_kernel.py [--base /tmp/wt] [--rounds 3] [--reps 15]
+        [--cache-root /tmp/nbc]
 
 Writes ``validation/out/bench_step_kernel/result.json`` and ``.../ns_per_marker_step.png``.
 """
@@ -167,6 +171,9 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="alternating subprocess rounds")
     ap.add_argument("--reps", type=int, default=15, help="timed advances per front and round")
     ap.add_argument("--recapture", action="store_true")
+    ap.add_argument(
+        "--cache-root", default=None, help="per-tree fresh NUMBA_CACHE_DIR under this folder"
+    )
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     path = OUT / "fronts.npz"
@@ -181,9 +188,19 @@ def main(argv=None) -> int:
     if args.base:
         trees = {"base": str(Path(args.base).resolve()), **trees}
     runs: dict[str, list[dict]] = {k: [] for k in trees}
+    caches = {}
+    if args.cache_root:
+        import shutil
+
+        for name in trees:
+            caches[name] = Path(args.cache_root).resolve() / name
+            shutil.rmtree(caches[name], ignore_errors=True)
+            caches[name].mkdir(parents=True)
     for _ in range(args.rounds):
         for name, tree in trees.items():
             env = dict(os.environ, PYTHONPATH=tree)
+            if name in caches:
+                env["NUMBA_CACHE_DIR"] = str(caches[name])
             p = subprocess.run(
                 [sys.executable, __file__, "--worker", "--reps", str(args.reps)],
                 env=env,
@@ -218,6 +235,7 @@ def main(argv=None) -> int:
     meta = {
         "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "trees": trees,
+        "numba_cache_dirs": {k: str(v) for k, v in caches.items()},
         "rounds": args.rounds,
         "reps": args.reps,
         "load": os.getloadavg(),
