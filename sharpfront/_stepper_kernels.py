@@ -510,9 +510,9 @@ PK_X = 0
 PK_XP = 2
 PK_XS = 4
 NPK = 6
-#: fields of the lane elimination scratch ``z`` (m rows, NZ, NL): the four right-hand sides
-#: (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12), unit tangent
-#: (13-14), the arctan2 branch (15), gam (16, carried along the rows)
+#: fields of the lane elimination scratch ``z`` (m + 1 rows: -1 to m - 1, NZ, NL): the four
+#: right-hand sides (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12),
+#: unit tangent (13-14), the arctan2 branch (15), gam (16, carried along the rows)
 Z_G = 8
 Z_C = 11
 Z_H = 12
@@ -562,8 +562,9 @@ def _ip(r, f, l):
 
 @njit(inline="always")
 def _iz(k, f, l):
-    """Index of row ``k``, field ``f``, lane ``l`` of ``z``."""
-    return _u((k * NZ + f) * NL + l)
+    """Index of row ``k`` (>= -1: row -1 is the zero row before row 0), field ``f``, lane
+    ``l`` of ``z``."""
+    return _u(((k + 1) * NZ + f) * NL + l)
 
 
 @njit(inline="always")
@@ -613,13 +614,16 @@ def _turn_angle_sel(sn, cs):
 
 
 @njit(inline="always")
-def _lane_row(pk, z, lp, k, nl, first, turn):
+def _lane_row(pk, z, lp, k, nl):
     """Assemble row ``k`` of every lane's BGN system and eliminate it (the forward loop body of
-    ``_solve_curve``; ``first``: k == 0, a compile-time constant). A lane's last row
-    (``k == m_l - 1``) gets the Woodbury corner, its rows beyond are identity rows."""
+    ``_solve_curve``). A lane's last row (``k == m_l - 1``) gets the Woodbury corner, its rows
+    beyond are identity rows. Row 0 is a select, not a branch: one copy of the body is compiled
+    (one per case took ~4x the compile time). Turning-angle curvature only (``turn``; without
+    it the curves take ``_solve_curve``)."""
     r = k + 1
-    kp = k - 1 if k > 0 else 0
+    kp = k - 1  # (row -1 of z: see ``_lane_forward``)
     kf = float(k)
+    first = k == 0
     for l in range(nl):
         pxs = pk[_ip(r - 1, PK_XS, l)]
         pys = pk[_ip(r - 1, PK_XS + 1, l)]
@@ -638,16 +642,11 @@ def _lane_row(pk, z, lp, k, nl, first, turn):
         dtp = lp[_il(LP_DTP, l)]
         ba = lp[_il(LP_BA, l)]
         klast = lp[_il(LP_LAST, l)]
-        if first:
-            hm = _norm(xsi - pxs, ysi - pys)
-            ihm = 1.0 / hm
-            tax = (xsi - pxs) * ihm
-            tay = (ysi - pys) * ihm
-        else:
-            hm = z[_iz(kp, Z_H, l)]
-            ihm = -z[_iz(kp, Z_C, l)]
-            tax = z[_iz(kp, Z_TB, l)]
-            tay = z[_iz(kp, Z_TB + 1, l)]
+        # the previous segment (row 0: the closing one, in row -1)
+        hm = z[_iz(kp, Z_H, l)]
+        ihm = -z[_iz(kp, Z_C, l)]
+        tax = z[_iz(kp, Z_TB, l)]
+        tay = z[_iz(kp, Z_TB + 1, l)]
         h = _norm(qxs - xsi, qys - ysi)
         ih = 1.0 / h
         nx = 0.5 * (qys - pys)
@@ -656,24 +655,19 @@ def _lane_row(pk, z, lp, k, nl, first, turn):
         de = dtp * ell
         tbx = (qxs - xsi) * ih
         tby = (qys - ysi) * ih
-        bad = 0.0
-        if turn:
-            sn = tax * tby - tay * tbx
-            cs = tax * tbx + tay * tby
-            bad = 1.0 if cs <= -0.9 else 0.0
-            phi = _turn_angle_sel(sn, cs)
-            npf = (nx * nx + ny * ny) * phi
-            rr = 1.0 / (npf * de)
-            gg = -(nx * (tbx - tax) + ny * (tby - tay)) * ell * de * rr
-            lo = not (gg > 0.5)
-            hi = gg > 2.0
-            curved = abs(phi) > 1e-6
-            g_ = (0.5 if lo else (2.0 if hi else gg)) if curved else 1.0
-            wn = (0.5 if lo else 2.0) if curved else 1.0
-            w = gg * npf * rr if (curved and not lo and not hi) else wn / de
-        else:
-            g_ = 1.0
-            w = 1.0 / de
+        sn = tax * tby - tay * tbx
+        cs = tax * tbx + tay * tby
+        bad = 1.0 if cs <= -0.9 else 0.0
+        phi = _turn_angle_sel(sn, cs)
+        npf = (nx * nx + ny * ny) * phi
+        rr = 1.0 / (npf * de)
+        gg = -(nx * (tbx - tax) + ny * (tby - tay)) * ell * de * rr
+        lo = not (gg > 0.5)
+        hi = gg > 2.0
+        curved = abs(phi) > 1e-6
+        g_ = (0.5 if lo else (2.0 if hi else gg)) if curved else 1.0
+        wn = (0.5 if lo else 2.0) if curved else 1.0
+        w = gg * npf * rr if (curved and not lo and not hi) else wn / de
         lap = ihm + ih
         a = lap + w * nx * nx
         b = w * nx * ny
@@ -685,18 +679,13 @@ def _lane_row(pk, z, lp, k, nl, first, turn):
         r0y = Dy + ny * gw
         r1x = g_ * nx
         r1y = g_ * ny
-        r2x = 0.0
         r2y = 0.0
         r3x = 0.0
-        r3y = 0.0
-        if first:
-            gam = -(a + d) * 0.5
-            r2x = gam
-            r3y = gam
-            a -= gam
-            d -= gam
-        else:
-            gam = z[_iz(kp, Z_GAM, l)]
+        gam = -(a + d) * 0.5 if first else z[_iz(kp, Z_GAM, l)]
+        r2x = gam if first else 0.0
+        r3y = gam if first else 0.0
+        a = a - gam if first else a
+        d = d - gam if first else d
         # the lane's last row: the Woodbury corner (c_end = -1/h of the closing segment)
         ce = -ih if kf == klast else 0.0
         r2x += ce
@@ -704,34 +693,34 @@ def _lane_row(pk, z, lp, k, nl, first, turn):
         a -= ce * ce / gam
         d -= ce * ce / gam
         pad = kf > klast
-        if not first:
-            cp = 0.0 if pad else z[_iz(kp, Z_C, l)]
-            c2 = cp * cp
-            g0 = z[_iz(kp, Z_G, l)]
-            g1 = z[_iz(kp, Z_G + 1, l)]
-            g2 = z[_iz(kp, Z_G + 2, l)]
-            a -= c2 * g0
-            b -= c2 * g1
-            d -= c2 * g2
-            cg0 = cp * g0
-            cg1 = cp * g1
-            cg2 = cp * g2
-            yx = z[_iz(kp, 0, l)]
-            yy = z[_iz(kp, 1, l)]
-            r0x -= cg0 * yx + cg1 * yy
-            r0y -= cg1 * yx + cg2 * yy
-            yx = z[_iz(kp, 2, l)]
-            yy = z[_iz(kp, 3, l)]
-            r1x -= cg0 * yx + cg1 * yy
-            r1y -= cg1 * yx + cg2 * yy
-            yx = z[_iz(kp, 4, l)]
-            yy = z[_iz(kp, 5, l)]
-            r2x -= cg0 * yx + cg1 * yy
-            r2y -= cg1 * yx + cg2 * yy
-            yx = z[_iz(kp, 6, l)]
-            yy = z[_iz(kp, 7, l)]
-            r3x -= cg0 * yx + cg1 * yy
-            r3y -= cg1 * yx + cg2 * yy
+        # the elimination of the coupling to row k - 1 (none in row 0 and in the padding)
+        cp = 0.0 if (pad or first) else z[_iz(kp, Z_C, l)]
+        c2 = cp * cp
+        g0 = z[_iz(kp, Z_G, l)]
+        g1 = z[_iz(kp, Z_G + 1, l)]
+        g2 = z[_iz(kp, Z_G + 2, l)]
+        a -= c2 * g0
+        b -= c2 * g1
+        d -= c2 * g2
+        cg0 = cp * g0
+        cg1 = cp * g1
+        cg2 = cp * g2
+        yx = z[_iz(kp, 0, l)]
+        yy = z[_iz(kp, 1, l)]
+        r0x -= cg0 * yx + cg1 * yy
+        r0y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 2, l)]
+        yy = z[_iz(kp, 3, l)]
+        r1x -= cg0 * yx + cg1 * yy
+        r1y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 4, l)]
+        yy = z[_iz(kp, 5, l)]
+        r2x -= cg0 * yx + cg1 * yy
+        r2y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 6, l)]
+        yy = z[_iz(kp, 7, l)]
+        r3x -= cg0 * yx + cg1 * yy
+        r3y -= cg1 * yx + cg2 * yy
         if pad:
             a = 1.0
             b = 0.0
@@ -757,16 +746,22 @@ def _lane_row(pk, z, lp, k, nl, first, turn):
 
 
 @njit
-def _lane_forward(pk, z, lp, m, nl, turn):
+def _lane_forward(pk, z, lp, m, nl):
     """The forward elimination of ``_solve_curve`` for ``nl`` lanes of up to ``m`` markers."""
-    if turn:
-        _lane_row(pk, z, lp, 0, nl, True, True)
-        for k in range(1, m):
-            _lane_row(pk, z, lp, k, nl, False, True)
-    else:
-        _lane_row(pk, z, lp, 0, nl, True, False)
-        for k in range(1, m):
-            _lane_row(pk, z, lp, k, nl, False, False)
+    # row -1: zero but for the closing segment's length, -1/length and unit vector
+    for q in range(NZ * NL):
+        z[q] = 0.0
+    for l in range(nl):
+        ex = pk[_ip(1, PK_XS, l)] - pk[_ip(0, PK_XS, l)]
+        ey = pk[_ip(1, PK_XS + 1, l)] - pk[_ip(0, PK_XS + 1, l)]
+        h0 = _norm(ex, ey)
+        ih0 = 1.0 / h0
+        z[_iz(-1, Z_H, l)] = h0
+        z[_iz(-1, Z_C, l)] = -ih0
+        z[_iz(-1, Z_TB, l)] = ex * ih0
+        z[_iz(-1, Z_TB + 1, l)] = ey * ih0
+    for k in range(m):
+        _lane_row(pk, z, lp, k, nl)
 
 
 @njit
@@ -948,8 +943,9 @@ def _solve_lanes(
     ``m`` markers each) at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``,
     ``lbb`` (>= nl,)); writes ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]``,
     the quantities ``_solve_curve`` computes (equal up to rounding), and
-    with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s (bit for bit). Flat scratch: ``pk``
-    (>= (m + 3) NPK NL,), ``z`` (>= m NZ NL,), ``lp`` (NLP NL,), ``acc`` (NACC NL,)."""
+    with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s (bit for bit). Flat
+    scratch: ``pk`` (>= (m + 3) NPK NL,), ``z`` (>= (m + 1) NZ NL,), ``lp`` (NLP NL,), ``acc``
+    (NACC NL,)."""
     lm = np.empty(nl, np.int64)
     for l in range(nl):
         lm[l] = offsets[lanes[l] + 1] - offsets[lanes[l]]
@@ -983,11 +979,13 @@ def _solve_lanes(
     for l in range(nl):  # row 0 is the lane's last marker again
         pk[_ip(0, PK_XS, l)] = pk[_ip(lm[l], PK_XS, l)]
         pk[_ip(0, PK_XS + 1, l)] = pk[_ip(lm[l], PK_XS + 1, l)]
-    _lane_forward(pk, z, lp, m, nl, turn)
-    nbad = 0.0
-    for k in range(m):
-        for l in range(nl):
-            nbad += z[_iz(k, Z_BAD, l)]
+    nbad = 1.0
+    if turn:  # (else, and in the arctan2 branch: per curve)
+        _lane_forward(pk, z, lp, m, nl)
+        nbad = 0.0
+        for k in range(m):
+            for l in range(nl):
+                nbad += z[_iz(k, Z_BAD, l)]
     if nbad > 0.0:
         for l in range(nl):
             c = lanes[l]
@@ -1168,9 +1166,12 @@ def _run_chunk(
     lanes = np.empty(n, np.int64)
     bounds = np.empty(n + 1, np.int64)
     bm = np.empty(n, np.int64)
-    nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
+    nb = 0
+    lmax = 0
+    if turn:  # (the lane solve has the turning-angle curvature only)
+        nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
     pk = np.empty((lmax + 3) * NPK * NL)
-    zl = np.empty(lmax * NZ * NL)
+    zl = np.empty((lmax + 1) * NZ * NL)
     lp = np.empty(NLP * NL)
     acc = np.empty(NACC * NL)
     lom = np.empty(NL)

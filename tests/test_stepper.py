@@ -440,8 +440,9 @@ def test_lane_batches_match_dense_reference(rng):
 def test_lane_solve_equals_per_curve_solve(turn, rng):
     """``_solve_lanes`` gives the per-curve solve's X*, displacements and area coefficients up
     to rounding, for lanes of different marker counts (padded rows) mixing backward Euler and
-    BDF2, and each curve's lengths and area (numpy); a batch with a turning angle in the arctan2 branch (cos <= -0.9) is redone by the
-    per-curve solve (bit for bit)."""
+    BDF2, and each curve's lengths and area (numpy); a batch with a turning angle in the arctan2
+    branch (cos <= -0.9), and every batch without the turning-angle curvature, is solved per
+    curve (bit for bit)."""
     from sharpfront import _stepper_kernels as K
 
     ms = [30, 32, 35, 32, 31, 38, 32, 33]
@@ -468,7 +469,7 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
     M = X.shape[0]
     mb = 38
     pk = np.empty((mb + 3) * K.NPK * K.NL)
-    zl = np.empty(mb * K.NZ * K.NL)
+    zl = np.empty((mb + 1) * K.NZ * K.NL)
     lp, acc = np.empty(K.NLP * K.NL), np.empty(K.NACC * K.NL)
     for batch in (np.arange(8), np.array([8, 1, 2]), np.array([0, 4])):
         nb = batch.size
@@ -496,7 +497,7 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
                 lbb[q], dt, turn, 1e-6, Xs2, V2, scr,
             )  # fmt: skip
         rows = np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in batch])
-        if turn and 8 in batch:
+        if not turn or 8 in batch:  # (without turning angles: per curve, too)
             np.testing.assert_array_equal(V1[rows], V2[rows])
             np.testing.assert_array_equal(Xs1[rows], Xs2[rows])
             np.testing.assert_array_equal(cw1[batch, :3], cw2[batch, :3])
