@@ -221,7 +221,10 @@ CW_FLAG = 5
 CW_AREA = 6
 CW_PER = 7
 CW_BOX = 8
-NCW = 12
+CW_LEN = 12  # (12-14: length of X, of Xp, raw signed area of X, for the circles' coupling)
+CW_LENP = 13
+CW_LAREA = 14
+NCW = 15
 
 
 @njit
@@ -479,6 +482,586 @@ def _solve_curve(X, Xp, o0, m, wx, wy, om, aa, bb, dt, turn, alpha, Xs, V, scr):
     return 0.5 * s0, 0.5 * s1, 0.5 * s2
 
 
+# ---------------------------------------------------------------------------------------------
+# Lane-parallel solve: up to NL closed curves at once, one per SIMD lane. Each loop over the
+# rows (markers) runs an inner loop over the lanes whose trip count is a runtime value, so
+# that LLVM's loop vectoriser packs the lanes into SIMD registers (a compile-time count is
+# unrolled, and the unrolled code is not vectorised). The lane arrays are flat with the index
+# ((row * NFIELDS + field) * NL + lane), as uint64 (``_u``): every access of a loop is then a
+# constant distance from the others, and the vectoriser needs no run-time alias checks
+# (numba's negative-index select and 3-d strides hid that). A batch holds curves of similar
+# marker count (``_lane_plan``); a curve of m_l < m markers (m the batch's largest) is padded
+# with rows that are the identity and decoupled (their coupling and right-hand sides are
+# zero, so their solution is exactly zero and the real rows are those of the curve alone).
+# The arithmetic per lane is that of ``_solve_curve`` (same operations, same order; branches
+# become selects), with one exception: the library arctan of the turning angle becomes
+# ``_atan_sel`` (Cephes' rational approximation, within 2 ulp of the library's). A batch with
+# a turning angle in the ``cs <= -0.9`` branch (arctan2 in ``_turn_angle``) is redone by
+# ``_solve_curve``.
+# ---------------------------------------------------------------------------------------------
+NL = 8  # lanes per batch
+LANE_M_MIN = 4  # curves with fewer markers, and wrapping curves, take ``_solve_curve``
+LANE_M_MAX = 512  # ... and so do curves with more (their scratch would leave the cache)
+LANE_PAD = 1.25  # a batch's largest marker count is at most this times its smallest, plus 2
+
+#: fields of the packed markers ``pk`` (m + 3 rows, NPK, NL): X, Xp, X*; row r holds marker
+#: (r - 1) mod m_l of its lane (closed curves, no shift)
+PK_X = 0
+PK_XP = 2
+PK_XS = 4
+NPK = 6
+#: fields of the lane elimination scratch ``z`` (m + 1 rows: -1 to m - 1, NZ, NL): the four
+#: right-hand sides (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12),
+#: unit tangent (13-14), the arctan2 branch (15), gam (16, carried along the rows)
+Z_G = 8
+Z_C = 11
+Z_H = 12
+Z_TB = 13
+Z_BAD = 15
+Z_GAM = 16
+NZ = 17
+#: per-lane parameters ``lp`` (NLP, NL): dt / a, b / a, omega, m_l - 1 (as a float)
+LP_DTP = 0
+LP_BA = 1
+LP_OM = 2
+LP_LAST = 3
+NLP = 4
+#: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
+#: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v; the length
+#: of X, of Xp and the raw signed area of X (``_curve_len_area``'s sums)
+ACC_LEN = 15
+NACC = 18
+
+# Cephes atan (double): atan(x) = x + x z P(z) / Q(z), z = x^2, on |x| <= 0.66, with the
+# reductions x -> (x - 1)/(x + 1) (+ pi/4) above 0.66 and x -> -1/x (+ pi/2) above tan(3 pi/8)
+_AT_P0 = -8.750608600031904122785e-1
+_AT_P1 = -1.615753718733365076637e1
+_AT_P2 = -7.500855792314704667340e1
+_AT_P3 = -1.228866684490136173410e2
+_AT_P4 = -6.485021904942025371773e1
+_AT_Q0 = 2.485846490142306297962e1
+_AT_Q1 = 1.650270098316988542046e2
+_AT_Q2 = 4.328810604912902668951e2
+_AT_Q3 = 4.853903996359136964868e2
+_AT_Q4 = 1.945506571482613964425e2
+_AT_T3P8 = 2.41421356237309504880
+_AT_MOREBITS = 6.123233995736765886130e-17
+
+
+@njit(inline="always")
+def _u(i):
+    """A lane-array index as uint64 (numba then emits no negative-index select)."""
+    return np.uint64(i)
+
+
+@njit(inline="always")
+def _ip(r, f, l):
+    """Index of row ``r``, field ``f``, lane ``l`` of ``pk``."""
+    return _u((r * NPK + f) * NL + l)
+
+
+@njit(inline="always")
+def _iz(k, f, l):
+    """Index of row ``k`` (>= -1: row -1 is the zero row before row 0), field ``f``, lane
+    ``l`` of ``z``."""
+    return _u(((k + 1) * NZ + f) * NL + l)
+
+
+@njit(inline="always")
+def _il(f, l):
+    """Index of field ``f``, lane ``l`` of ``lp`` and ``acc``."""
+    return _u(f * NL + l)
+
+
+@njit(inline="always")
+def _atan_sel(x):
+    """arctan(x) without branches (selects only; vectorisable): Cephes' atan, within 2 ulp of
+    the library function."""
+    ax = abs(x)
+    big = ax > _AT_T3P8
+    mid = ax > 0.66
+    num = -1.0 if big else (ax - 1.0 if mid else ax)
+    den = ax if big else (ax + 1.0 if mid else 1.0)
+    xr = num / den
+    y0 = 0.5 * np.pi if big else (0.25 * np.pi if mid else 0.0)
+    mb = _AT_MOREBITS if big else (0.5 * _AT_MOREBITS if mid else 0.0)
+    z = xr * xr
+    p = (((_AT_P0 * z + _AT_P1) * z + _AT_P2) * z + _AT_P3) * z + _AT_P4
+    q = ((((z + _AT_Q0) * z + _AT_Q1) * z + _AT_Q2) * z + _AT_Q3) * z + _AT_Q4
+    r = y0 + ((xr * (z * p / q) + xr) + mb)
+    return r if x >= 0.0 else -r
+
+
+@njit(inline="always")
+def _turn_angle_sel(sn, cs):
+    """``_turn_angle`` for ``cs > -0.9`` without branches: the same odd Taylor series where
+    ``|tan(phi/2)| < 0.15``, else ``2 _atan_sel(tan(phi/2))``."""
+    x = sn / (1.0 + cs)
+    x2 = x * x
+    tay = (
+        2.0
+        * x
+        * (
+            1.0
+            - x2
+            * (
+                1.0 / 3.0
+                - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0 - x2 * (1.0 / 11.0))))
+            )
+        )
+    )
+    return tay if abs(x) < 0.15 else 2.0 * _atan_sel(x)
+
+
+@njit(inline="always")
+def _lane_row(pk, z, lp, k, nl):
+    """Assemble row ``k`` of every lane's BGN system and eliminate it (the forward loop body of
+    ``_solve_curve``). A lane's last row (``k == m_l - 1``) gets the Woodbury corner, its rows
+    beyond are identity rows. Row 0 is a select, not a branch: one copy of the body is compiled
+    (one per case took ~4x the compile time). Turning-angle curvature only (``turn``; without
+    it the curves take ``_solve_curve``)."""
+    r = k + 1
+    kp = k - 1  # (row -1 of z: see ``_lane_forward``)
+    kf = float(k)
+    first = k == 0
+    for l in range(nl):
+        pxs = pk[_ip(r - 1, PK_XS, l)]
+        pys = pk[_ip(r - 1, PK_XS + 1, l)]
+        xsi = pk[_ip(r, PK_XS, l)]
+        ysi = pk[_ip(r, PK_XS + 1, l)]
+        qxs = pk[_ip(r + 1, PK_XS, l)]
+        qys = pk[_ip(r + 1, PK_XS + 1, l)]
+        px = pk[_ip(r - 1, PK_X, l)]
+        py = pk[_ip(r - 1, PK_X + 1, l)]
+        xi = pk[_ip(r, PK_X, l)]
+        yi = pk[_ip(r, PK_X + 1, l)]
+        qx = pk[_ip(r + 1, PK_X, l)]
+        qy = pk[_ip(r + 1, PK_X + 1, l)]
+        xpi = pk[_ip(r, PK_XP, l)]
+        ypi = pk[_ip(r, PK_XP + 1, l)]
+        dtp = lp[_il(LP_DTP, l)]
+        ba = lp[_il(LP_BA, l)]
+        klast = lp[_il(LP_LAST, l)]
+        # the previous segment (row 0: the closing one, in row -1)
+        hm = z[_iz(kp, Z_H, l)]
+        ihm = -z[_iz(kp, Z_C, l)]
+        tax = z[_iz(kp, Z_TB, l)]
+        tay = z[_iz(kp, Z_TB + 1, l)]
+        h = _norm(qxs - xsi, qys - ysi)
+        ih = 1.0 / h
+        nx = 0.5 * (qys - pys)
+        ny = -0.5 * (qxs - pxs)
+        ell = 0.5 * (hm + h)
+        de = dtp * ell
+        tbx = (qxs - xsi) * ih
+        tby = (qys - ysi) * ih
+        sn = tax * tby - tay * tbx
+        cs = tax * tbx + tay * tby
+        bad = 1.0 if cs <= -0.9 else 0.0
+        phi = _turn_angle_sel(sn, cs)
+        npf = (nx * nx + ny * ny) * phi
+        rr = 1.0 / (npf * de)
+        gg = -(nx * (tbx - tax) + ny * (tby - tay)) * ell * de * rr
+        lo = not (gg > 0.5)
+        hi = gg > 2.0
+        curved = abs(phi) > 1e-6
+        g_ = (0.5 if lo else (2.0 if hi else gg)) if curved else 1.0
+        wn = (0.5 if lo else 2.0) if curved else 1.0
+        w = gg * npf * rr if (curved and not lo and not hi) else wn / de
+        lap = ihm + ih
+        a = lap + w * nx * nx
+        b = w * nx * ny
+        d = lap + w * ny * ny
+        Dx = (qx - xi) * ih - (xi - px) * ihm
+        Dy = (qy - yi) * ih - (yi - py) * ihm
+        gw = ba * (nx * (xi - xpi) + ny * (yi - ypi)) * w
+        r0x = Dx + nx * gw
+        r0y = Dy + ny * gw
+        r1x = g_ * nx
+        r1y = g_ * ny
+        r2y = 0.0
+        r3x = 0.0
+        gam = -(a + d) * 0.5 if first else z[_iz(kp, Z_GAM, l)]
+        r2x = gam if first else 0.0
+        r3y = gam if first else 0.0
+        a = a - gam if first else a
+        d = d - gam if first else d
+        # the lane's last row: the Woodbury corner (c_end = -1/h of the closing segment)
+        ce = -ih if kf == klast else 0.0
+        r2x += ce
+        r3y += ce
+        a -= ce * ce / gam
+        d -= ce * ce / gam
+        pad = kf > klast
+        # the elimination of the coupling to row k - 1 (none in row 0 and in the padding)
+        cp = 0.0 if (pad or first) else z[_iz(kp, Z_C, l)]
+        c2 = cp * cp
+        g0 = z[_iz(kp, Z_G, l)]
+        g1 = z[_iz(kp, Z_G + 1, l)]
+        g2 = z[_iz(kp, Z_G + 2, l)]
+        a -= c2 * g0
+        b -= c2 * g1
+        d -= c2 * g2
+        cg0 = cp * g0
+        cg1 = cp * g1
+        cg2 = cp * g2
+        yx = z[_iz(kp, 0, l)]
+        yy = z[_iz(kp, 1, l)]
+        r0x -= cg0 * yx + cg1 * yy
+        r0y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 2, l)]
+        yy = z[_iz(kp, 3, l)]
+        r1x -= cg0 * yx + cg1 * yy
+        r1y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 4, l)]
+        yy = z[_iz(kp, 5, l)]
+        r2x -= cg0 * yx + cg1 * yy
+        r2y -= cg1 * yx + cg2 * yy
+        yx = z[_iz(kp, 6, l)]
+        yy = z[_iz(kp, 7, l)]
+        r3x -= cg0 * yx + cg1 * yy
+        r3y -= cg1 * yx + cg2 * yy
+        if pad:
+            a = 1.0
+            b = 0.0
+            d = 1.0
+        idet = 1.0 / (a * d - b * b)
+        z[_iz(k, 0, l)] = 0.0 if pad else r0x
+        z[_iz(k, 1, l)] = 0.0 if pad else r0y
+        z[_iz(k, 2, l)] = 0.0 if pad else r1x
+        z[_iz(k, 3, l)] = 0.0 if pad else r1y
+        z[_iz(k, 4, l)] = 0.0 if pad else r2x
+        z[_iz(k, 5, l)] = 0.0 if pad else r2y
+        z[_iz(k, 6, l)] = 0.0 if pad else r3x
+        z[_iz(k, 7, l)] = 0.0 if pad else r3y
+        z[_iz(k, Z_G, l)] = d * idet
+        z[_iz(k, Z_G + 1, l)] = -b * idet
+        z[_iz(k, Z_G + 2, l)] = a * idet
+        z[_iz(k, Z_C, l)] = -ih
+        z[_iz(k, Z_H, l)] = h
+        z[_iz(k, Z_TB, l)] = tbx
+        z[_iz(k, Z_TB + 1, l)] = tby
+        z[_iz(k, Z_BAD, l)] = bad
+        z[_iz(k, Z_GAM, l)] = gam
+
+
+@njit
+def _lane_forward(pk, z, lp, m, nl):
+    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of up to ``m`` markers."""
+    # row -1: zero but for the closing segment's length, -1/length and unit vector
+    for q in range(NZ * NL):
+        z[q] = 0.0
+    for l in range(nl):
+        ex = pk[_ip(1, PK_XS, l)] - pk[_ip(0, PK_XS, l)]
+        ey = pk[_ip(1, PK_XS + 1, l)] - pk[_ip(0, PK_XS + 1, l)]
+        h0 = _norm(ex, ey)
+        ih0 = 1.0 / h0
+        z[_iz(-1, Z_H, l)] = h0
+        z[_iz(-1, Z_C, l)] = -ih0
+        z[_iz(-1, Z_TB, l)] = ex * ih0
+        z[_iz(-1, Z_TB + 1, l)] = ey * ih0
+    for k in range(m):
+        _lane_row(pk, z, lp, k, nl)
+
+
+@njit
+def _lane_extrap(pk, lp, m, nl):
+    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for the packed rows 1 to m + 1."""
+    for r in range(1, m + 2):
+        for l in range(nl):
+            om = lp[_il(LP_OM, l)]
+            nx = pk[_ip(r + 1, PK_X + 1, l)] - pk[_ip(r - 1, PK_X + 1, l)]
+            ny = pk[_ip(r - 1, PK_X, l)] - pk[_ip(r + 1, PK_X, l)]
+            nn = nx * nx + ny * ny
+            xi = pk[_ip(r, PK_X, l)]
+            yi = pk[_ip(r, PK_X + 1, l)]
+            pr = om * (nx * (xi - pk[_ip(r, PK_XP, l)]) + ny * (yi - pk[_ip(r, PK_XP + 1, l)])) / nn
+            pk[_ip(r, PK_XS, l)] = xi + pr * nx if om != 0.0 else xi
+            pk[_ip(r, PK_XS + 1, l)] = yi + pr * ny if om != 0.0 else yi
+
+
+@njit
+def _lane_len_area(pk, lp, acc, m, nl):
+    """Each lane's sums of ``_curve_len_area`` (the same terms in the same order) into
+    ``acc[ACC_LEN:ACC_LEN+3]``."""
+    for l in range(nl):
+        acc[_il(ACC_LEN, l)] = 0.0
+        acc[_il(ACC_LEN + 1, l)] = 0.0
+        acc[_il(ACC_LEN + 2, l)] = 0.0
+    for r in range(1, m + 1):
+        rf = float(r)
+        for l in range(nl):
+            x0 = pk[_ip(r, PK_X, l)]
+            y0 = pk[_ip(r, PK_X + 1, l)]
+            x1 = pk[_ip(r + 1, PK_X, l)]
+            y1 = pk[_ip(r + 1, PK_X + 1, l)]
+            ex = x1 - x0
+            ey = y1 - y0
+            ln = np.sqrt(ex * ex + ey * ey)  # (** 2 would compile to a loop)
+            ar = 0.5 * (x0 * y1 - x1 * y0)
+            ex = pk[_ip(r + 1, PK_XP, l)] - pk[_ip(r, PK_XP, l)]
+            ey = pk[_ip(r + 1, PK_XP + 1, l)] - pk[_ip(r, PK_XP + 1, l)]
+            lnp = np.sqrt(ex * ex + ey * ey)
+            real = rf <= lp[_il(LP_LAST, l)] + 1.0
+            acc[_il(ACC_LEN, l)] += ln if real else 0.0
+            acc[_il(ACC_LEN + 1, l)] += lnp if real else 0.0
+            acc[_il(ACC_LEN + 2, l)] += ar if real else 0.0
+
+
+@njit
+def _lane_back(z, m, nl):
+    """Back substitution of ``_solve_curve`` for every lane (in the scratch)."""
+    e = m - 1
+    for l in range(nl):
+        g0 = z[_iz(e, Z_G, l)]
+        g1 = z[_iz(e, Z_G + 1, l)]
+        g2 = z[_iz(e, Z_G + 2, l)]
+        for q in range(4):
+            rx = z[_iz(e, 2 * q, l)]
+            ry = z[_iz(e, 2 * q + 1, l)]
+            z[_iz(e, 2 * q, l)] = g0 * rx + g1 * ry
+            z[_iz(e, 2 * q + 1, l)] = g1 * rx + g2 * ry
+    for k in range(m - 2, -1, -1):
+        for l in range(nl):
+            g0 = z[_iz(k, Z_G, l)]
+            g1 = z[_iz(k, Z_G + 1, l)]
+            g2 = z[_iz(k, Z_G + 2, l)]
+            c = z[_iz(k, Z_C, l)]
+            for q in range(4):
+                rx = z[_iz(k, 2 * q, l)] - c * z[_iz(k + 1, 2 * q, l)]
+                ry = z[_iz(k, 2 * q + 1, l)] - c * z[_iz(k + 1, 2 * q + 1, l)]
+                z[_iz(k, 2 * q, l)] = g0 * rx + g1 * ry
+                z[_iz(k, 2 * q + 1, l)] = g1 * rx + g2 * ry
+
+
+@njit
+def _lane_correct(pk, z, lp, acc, lm, m, nl):
+    """Woodbury correction of every lane (``_solve_curve``'s last loop; lane ``l`` has
+    ``lm[l]`` markers): the corrected base and ``f``-coefficient displacements into the first
+    four fields of ``z`` and the area sums into ``acc``."""
+    for l in range(nl):
+        e = lm[l] - 1
+        s = z[_iz(e, Z_C, l)] / z[_iz(0, Z_GAM, l)]
+        h00 = 1.0 + z[_iz(0, 4, l)] + s * z[_iz(e, 4, l)]
+        h10 = z[_iz(0, 5, l)] + s * z[_iz(e, 5, l)]
+        h01 = z[_iz(0, 6, l)] + s * z[_iz(e, 6, l)]
+        h11 = 1.0 + z[_iz(0, 7, l)] + s * z[_iz(e, 7, l)]
+        idet = 1.0 / (h00 * h11 - h01 * h10)
+        v0x = z[_iz(0, 0, l)] + s * z[_iz(e, 0, l)]
+        v0y = z[_iz(0, 1, l)] + s * z[_iz(e, 1, l)]
+        acc[_il(0, l)] = (h11 * v0x - h01 * v0y) * idet
+        acc[_il(1, l)] = (-h10 * v0x + h00 * v0y) * idet
+        v1x = z[_iz(0, 2, l)] + s * z[_iz(e, 2, l)]
+        v1y = z[_iz(0, 3, l)] + s * z[_iz(e, 3, l)]
+        acc[_il(2, l)] = (h11 * v1x - h01 * v1y) * idet
+        acc[_il(3, l)] = (-h10 * v1x + h00 * v1y) * idet
+    for k in range(m):
+        kf = float(k)
+        for l in range(nl):
+            w0x = acc[_il(0, l)]
+            w0y = acc[_il(1, l)]
+            w1x = acc[_il(2, l)]
+            w1y = acc[_il(3, l)]
+            r2x = z[_iz(k, 4, l)]
+            r2y = z[_iz(k, 5, l)]
+            r3x = z[_iz(k, 6, l)]
+            r3y = z[_iz(k, 7, l)]
+            d0x = z[_iz(k, 0, l)] - (r2x * w0x + r3x * w0y)
+            d0y = z[_iz(k, 1, l)] - (r2y * w0x + r3y * w0y)
+            vx = z[_iz(k, 2, l)] - (r2x * w1x + r3x * w1y)
+            vy = z[_iz(k, 3, l)] - (r2y * w1x + r3y * w1y)
+            z[_iz(k, 0, l)] = d0x
+            z[_iz(k, 1, l)] = d0y
+            z[_iz(k, 2, l)] = vx
+            z[_iz(k, 3, l)] = vy
+            ux = pk[_ip(k + 1, PK_X, l)] + d0x
+            uy = pk[_ip(k + 1, PK_X + 1, l)] + d0y
+            real = kf <= lp[_il(LP_LAST, l)]
+            if k > 0:
+                pux = acc[_il(11, l)]
+                puy = acc[_il(12, l)]
+                pvx = acc[_il(13, l)]
+                pvy = acc[_il(14, l)]
+                t0 = pux * uy - puy * ux
+                t1 = pux * vy - puy * vx + pvx * uy - pvy * ux
+                t2 = pvx * vy - pvy * vx
+                acc[_il(4, l)] += t0 if real else 0.0
+                acc[_il(5, l)] += t1 if real else 0.0
+                acc[_il(6, l)] += t2 if real else 0.0
+            else:
+                acc[_il(4, l)] = 0.0
+                acc[_il(5, l)] = 0.0
+                acc[_il(6, l)] = 0.0
+                acc[_il(7, l)] = ux
+                acc[_il(8, l)] = uy
+                acc[_il(9, l)] = vx
+                acc[_il(10, l)] = vy
+            acc[_il(11, l)] = ux if real else acc[_il(11, l)]
+            acc[_il(12, l)] = uy if real else acc[_il(12, l)]
+            acc[_il(13, l)] = vx if real else acc[_il(13, l)]
+            acc[_il(14, l)] = vy if real else acc[_il(14, l)]
+    for l in range(nl):
+        pux = acc[_il(11, l)]
+        puy = acc[_il(12, l)]
+        pvx = acc[_il(13, l)]
+        pvy = acc[_il(14, l)]
+        ux0 = acc[_il(7, l)]
+        uy0 = acc[_il(8, l)]
+        vx0 = acc[_il(9, l)]
+        vy0 = acc[_il(10, l)]
+        acc[_il(4, l)] += pux * uy0 - puy * ux0
+        acc[_il(5, l)] += pux * vy0 - puy * vx0 + pvx * uy0 - pvy * ux0
+        acc[_il(6, l)] += pvx * vy0 - pvy * vx0
+
+
+@njit
+def _solve_lanes(
+    X,
+    Xp,
+    offsets,
+    has_prev,
+    lanes,
+    nl,
+    m,
+    lom,
+    laa,
+    lbb,
+    dt,
+    turn,
+    alpha,
+    Xs,
+    V,
+    scr,
+    pk,
+    z,
+    lp,
+    acc,
+    cw,
+    lens,
+):
+    """Solve the BGN systems of the ``nl`` (<= NL) closed curves ``lanes[:nl]`` (of at most
+    ``m`` markers each) at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``,
+    ``lbb`` (>= nl,)); writes ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]``,
+    the quantities ``_solve_curve`` computes (equal up to rounding), and
+    with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s (bit for bit). Flat
+    scratch: ``pk`` (>= (m + 3) NPK NL,), ``z`` (>= (m + 1) NZ NL,), ``lp`` (NLP NL,), ``acc``
+    (NACC NL,)."""
+    lm = np.empty(nl, np.int64)
+    for l in range(nl):
+        lm[l] = offsets[lanes[l] + 1] - offsets[lanes[l]]
+        lp[_il(LP_DTP, l)] = dt / laa[l]
+        lp[_il(LP_BA, l)] = lbb[l] / laa[l]
+        lp[_il(LP_OM, l)] = lom[l]
+        lp[_il(LP_LAST, l)] = lm[l] - 1.0
+    # pack: row r = marker (r - 1) mod m_l; Xp = X where the curve has no previous step
+    for l in range(nl):
+        o0 = offsets[lanes[l]]
+        ml = lm[l]
+        be = has_prev[lanes[l]] == 0
+        j = ml - 1
+        for r in range(m + 3):
+            i = o0 + j
+            x = X[i, 0]
+            y = X[i, 1]
+            pk[_ip(r, PK_X, l)] = x
+            pk[_ip(r, PK_X + 1, l)] = y
+            pk[_ip(r, PK_XP, l)] = x if be else Xp[i, 0]
+            pk[_ip(r, PK_XP + 1, l)] = y if be else Xp[i, 1]
+            j = j + 1 if j < ml - 1 else 0
+    _lane_extrap(pk, lp, m, nl)
+    if lens:
+        _lane_len_area(pk, lp, acc, m, nl)
+        for l in range(nl):
+            c = lanes[l]
+            cw[c, CW_LEN] = acc[_il(ACC_LEN, l)]
+            cw[c, CW_LENP] = acc[_il(ACC_LEN + 1, l)]
+            cw[c, CW_LAREA] = acc[_il(ACC_LEN + 2, l)]
+    for l in range(nl):  # row 0 is the lane's last marker again
+        pk[_ip(0, PK_XS, l)] = pk[_ip(lm[l], PK_XS, l)]
+        pk[_ip(0, PK_XS + 1, l)] = pk[_ip(lm[l], PK_XS + 1, l)]
+    nbad = 1.0
+    if turn:  # (else, and in the arctan2 branch: per curve)
+        _lane_forward(pk, z, lp, m, nl)
+        nbad = 0.0
+        for k in range(m):
+            for l in range(nl):
+                nbad += z[_iz(k, Z_BAD, l)]
+    if nbad > 0.0:
+        for l in range(nl):
+            c = lanes[l]
+            cw[c, CW_A0], cw[c, CW_A1], cw[c, CW_A2] = _solve_curve(
+                X, Xp, offsets[c], lm[l], 0.0, 0.0, lom[l], laa[l], lbb[l], dt, turn, alpha, Xs,
+                V, scr,
+            )  # fmt: skip
+        return
+    _lane_back(z, m, nl)
+    _lane_correct(pk, z, lp, acc, lm, m, nl)
+    for l in range(nl):
+        c = lanes[l]
+        o0 = offsets[c]
+        for k in range(lm[l]):
+            i = o0 + k
+            Xs[i, 0] = pk[_ip(k + 1, PK_XS, l)]
+            Xs[i, 1] = pk[_ip(k + 1, PK_XS + 1, l)]
+            V[i, 0] = z[_iz(k, 0, l)]
+            V[i, 1] = z[_iz(k, 1, l)]
+            V[i, 2] = z[_iz(k, 2, l)]
+            V[i, 3] = z[_iz(k, 3, l)]
+        cw[c, CW_A0] = 0.5 * acc[_il(4, l)]
+        cw[c, CW_A1] = 0.5 * acc[_il(5, l)]
+        cw[c, CW_A2] = 0.5 * acc[_il(6, l)]
+
+
+@njit(inline="always")
+def _lane_able(offsets, shift, c):
+    """Whether curve ``c`` is solved in a lane batch (``_lane_plan``)."""
+    m = offsets[c + 1] - offsets[c]
+    return shift[c, 0] == 0.0 and shift[c, 1] == 0.0 and m >= LANE_M_MIN and m <= LANE_M_MAX
+
+
+@njit
+def _lane_plan(offsets, shift, lanes, bounds, bm):
+    """Batches for ``_solve_lanes``: the closed curves of ``LANE_M_MIN`` to ``LANE_M_MAX``
+    markers in ascending marker count (counting sort; ascending curve index within a count)
+    in ``lanes`` (n,); batch ``b`` is ``lanes[bounds[b]:bounds[b + 1]]``, at most NL curves
+    whose largest marker count ``bm[b]`` is at most ``LANE_PAD`` times the smallest plus 2.
+    Returns ``(nb, mmax)``: the number of batches and the largest ``bm`` (0 if none)."""
+    n = offsets.size - 1
+    cnt = np.zeros(LANE_M_MAX + 2, np.int64)
+    for c in range(n):
+        if _lane_able(offsets, shift, c):
+            cnt[offsets[c + 1] - offsets[c] + 1] += 1
+    for mm in range(LANE_M_MAX + 1):
+        cnt[mm + 1] += cnt[mm]
+    nlane = cnt[LANE_M_MAX + 1]
+    for c in range(n):  # cnt[m]: the next slot of marker count m
+        if _lane_able(offsets, shift, c):
+            m = offsets[c + 1] - offsets[c]
+            lanes[cnt[m]] = c
+            cnt[m] += 1
+    nb = 0
+    mmax = 0
+    s = 0
+    while s < nlane:
+        c0 = lanes[s]
+        m0 = offsets[c0 + 1] - offsets[c0]
+        e = s + 1
+        mb = m0
+        while e < nlane and e - s < NL:
+            me = offsets[lanes[e] + 1] - offsets[lanes[e]]
+            if me > LANE_PAD * m0 + 2.0:
+                break
+            mb = me
+            e += 1
+        bounds[nb] = s
+        bm[nb] = mb
+        mmax = max(mmax, mb)
+        nb += 1
+        s = e
+    bounds[nb] = nlane
+    return nb, mmax
+
+
 @njit
 def _uncommit(X, Xp, W, M):
     """Undo the optimistic commit of a rejected step: X <- Xp, Xp <- W."""
@@ -574,10 +1157,26 @@ def _run_chunk(
     check_far = np.isfinite(step_max)
     local = check_far and clim.shape[0] == n and n > 0
     scheme = int(cfg[C_CSCHEME])
+    lens = scheme == 1 and k_circ > 0  # the lane solve sums the curves' lengths and areas
     Snew = np.empty(k_circ)
     tvv = np.empty(k_circ)
 
     U = W
+    # lane batches of the solve (``_lane_plan``) and their scratch
+    lanes = np.empty(n, np.int64)
+    bounds = np.empty(n + 1, np.int64)
+    bm = np.empty(n, np.int64)
+    nb = 0
+    lmax = 0
+    if turn:  # (the lane solve has the turning-angle curvature only)
+        nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
+    pk = np.empty((lmax + 3) * NPK * NL)
+    zl = np.empty((lmax + 1) * NZ * NL)
+    lp = np.empty(NLP * NL)
+    acc = np.empty(NACC * NL)
+    lom = np.empty(NL)
+    laa = np.empty(NL)
+    lbb = np.empty(NL)
     cs0 = np.empty(k_circ)
     cs1 = np.empty(k_circ)
     # per-curve step strain and segment ratio of (X, Xp) (the BDF2 switch): from ``strain``
@@ -625,14 +1224,38 @@ def _run_chunk(
             a_c = (1.0 + 2.0 * omega) / (1.0 + omega)
             b_c = omega * omega / (1.0 + omega)
         # ------------------------------------------------------------ per-curve solves
+        # BDF2 on a curve only while the last step changed its geometry little (segment
+        # strain and displacement / radius of curvature below x_safe) and its markers are
+        # nearly equidistributed (max/min segment <= q_safe)
+        for b in range(nb):
+            s_ = bounds[b]
+            nl = bounds[b + 1] - s_
+            for q in range(nl):
+                c = lanes[s_ + q]
+                if (
+                    use2
+                    and has_prev[c] != 0
+                    and omega * cw[c, CW_DISP] <= x_safe
+                    and cw[c, CW_RATIO] <= q_safe
+                ):
+                    lom[q] = omega
+                    laa[q] = a_c
+                    lbb[q] = b_c
+                else:
+                    lom[q] = 0.0
+                    laa[q] = 1.0
+                    lbb[q] = 0.0
+            _solve_lanes(
+                X, Xp, offsets, has_prev, lanes[s_ : s_ + nl], nl, bm[b], lom, laa, lbb, dt,
+                turn, alpha, Xs, V, scr, pk, zl, lp, acc, cw, lens,
+            )  # fmt: skip
         for c in range(n):
+            if nb > 0 and _lane_able(offsets, shift, c):
+                continue
             o0 = offsets[c]
             m = offsets[c + 1] - o0
             wx = shift[c, 0]
             wy = shift[c, 1]
-            # BDF2 only while the last step changed the geometry little (segment strain and
-            # displacement / radius of curvature below x_safe) and the markers are nearly
-            # equidistributed (max/min segment <= q_safe)
             second = (
                 use2
                 and has_prev[c] != 0
@@ -703,7 +1326,28 @@ def _run_chunk(
             for j in range(k_circ):
                 Snew[j] = S[j]
                 tvv[j] = cvan[j]
-            P0, Pm, Kp, Ap0 = _polygon_len_turn_area(X, Xp, offsets, shift, has_prev)
+            # the curves' length now and a step earlier, turning and area (the lane-solved
+            # curves' from their batch, as ``_polygon_len_turn_area`` sums them)
+            P0 = 0.0
+            Pm = 0.0
+            Kp = 0.0
+            Ap0 = 0.0
+            for c in range(n):
+                wx = shift[c, 0]
+                wy = shift[c, 1]
+                if nb > 0 and _lane_able(offsets, shift, c):
+                    pc = cw[c, CW_LEN]
+                    pmc = cw[c, CW_LENP]
+                    ac = cw[c, CW_LAREA]
+                else:
+                    pc, pmc, ac = _curve_len_area(
+                        X, Xp, offsets[c], offsets[c + 1], wx, wy, has_prev[c]
+                    )
+                P0 += pc
+                Pm += pmc
+                Ap0 += ac
+                if wx == 0.0 and wy == 0.0:
+                    Kp += 2.0 * np.pi if ac > 0.0 else -2.0 * np.pi
             P1 = (P0 - Pm) / dt_prev if dt_prev > 0.0 else 0.0
             _circles_coupled(Snew, csign, tvv, dt, step * dt, target, lin, P0, P1, Kp, Ap0)
             q0 = q0p
@@ -1273,39 +1917,50 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
 
 
 @njit
+def _curve_len_area(X, Xp, o0, o1, wx, wy, hp):
+    """Length of one curve's ``X[o0:o1]`` and of ``Xp[o0:o1]`` (of X again unless ``hp``), and its
+    raw signed area (without the winding term)."""
+    p = 0.0
+    pm = 0.0
+    a = 0.0
+    for i in range(o0, o1):
+        if i == o1 - 1:
+            j = o0
+            ex = wx
+            ey = wy
+        else:
+            j = i + 1
+            ex = 0.0
+            ey = 0.0
+        x0 = X[i, 0]
+        y0 = X[i, 1]
+        x1 = X[j, 0] + ex
+        y1 = X[j, 1] + ey
+        ln = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
+        p += ln
+        a += 0.5 * (x0 * y1 - x1 * y0)
+        if hp != 0:
+            pm += np.sqrt((Xp[j, 0] + ex - Xp[i, 0]) ** 2 + (Xp[j, 1] + ey - Xp[i, 1]) ** 2)
+        else:
+            pm += ln
+    return p, pm, a
+
+
+@njit
 def _polygon_len_turn_area(X, Xp, offsets, shift, has_prev):
     """Total length now and one step earlier (``Xp`` where ``has_prev``, else now), total turning
-    2 pi (#CCW - #CW closed loops) and total raw signed area of the curves."""
+    2 pi (#CCW - #CW closed loops) and total raw signed area of the curves (per-curve sums of
+    ``_curve_len_area``, added in curve order)."""
     P = 0.0
     Pm = 0.0
     Kp = 0.0
     A = 0.0
     for c in range(offsets.size - 1):
-        o0 = offsets[c]
-        o1 = offsets[c + 1]
         wx = shift[c, 0]
         wy = shift[c, 1]
-        a = 0.0
-        for i in range(o0, o1):
-            if i == o1 - 1:
-                j = o0
-                ex = wx
-                ey = wy
-            else:
-                j = i + 1
-                ex = 0.0
-                ey = 0.0
-            x0 = X[i, 0]
-            y0 = X[i, 1]
-            x1 = X[j, 0] + ex
-            y1 = X[j, 1] + ey
-            ln = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
-            P += ln
-            a += 0.5 * (x0 * y1 - x1 * y0)
-            if has_prev[c] != 0:
-                Pm += np.sqrt((Xp[j, 0] + ex - Xp[i, 0]) ** 2 + (Xp[j, 1] + ey - Xp[i, 1]) ** 2)
-            else:
-                Pm += ln
+        p, pm, a = _curve_len_area(X, Xp, offsets[c], offsets[c + 1], wx, wy, has_prev[c])
+        P += p
+        Pm += pm
         A += a
         if wx == 0.0 and wy == 0.0:
             Kp += 2.0 * np.pi if a > 0.0 else -2.0 * np.pi
