@@ -555,3 +555,48 @@ def test_vector_arctan_against_numpy():
     ref = np.arctan(x)
     assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
     np.testing.assert_array_equal(out[: x.size // 2], -out[x.size // 2 :])
+
+
+_VECTOR_PROBE = """
+import re, sys
+import numpy as np
+sys.path.insert(0, {tests!r})
+from sharpfront import _stepper_kernels as K
+import test_stepper as T
+try:  # only to compile both solves on real batches (the test itself checks the values)
+    T.test_lane_solve_equals_per_curve_solve(True, np.random.default_rng(1))
+except AssertionError:
+    pass
+packed = re.compile(
+    r"\\bv(?:fmadd|fmsub|fnmadd|fnmsub)\\w*pd\\s+[^\\n]*%[yz]mm|\\bv(?:mul|add|sub|div)pd\\s+[^\\n]*%[yz]mm"
+)
+counts = [len(packed.findall(a)) for f in (K._solve_lanes, K._solve_curve) for a in f.inspect_asm().values()]
+print("PACKED", *counts)
+"""
+
+
+@pytest.mark.slow
+def test_lane_solve_is_vectorised(tmp_path):
+    """The lane solve's speed rests on LLVM vectorising its lane loops (results do not): in a
+    fresh process (numba disables inspection of cached code) the compiled ``_solve_lanes`` holds
+    packed-double AVX arithmetic on ymm/zmm registers, the per-curve ``_solve_curve`` none (so
+    the pattern does not match scalar code). Skipped on a CPU without AVX2."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import llvmlite.binding as ll
+
+    if not ll.get_host_cpu_features().get("avx2", False):
+        pytest.skip("no AVX2 on this CPU")
+    tests = str(Path(__file__).resolve().parent)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run(
+        [sys.executable, "-c", _VECTOR_PROBE.format(tests=tests)], env=env, capture_output=True,
+        text=True, timeout=600, check=True,
+    )  # fmt: skip
+    line = [s for s in out.stdout.splitlines() if s.startswith("PACKED")][-1]
+    lanes, scalar = (int(x) for x in line.split()[1:])
+    assert scalar == 0
+    assert lanes >= 50, f"only {lanes} packed-double vector instructions in _solve_lanes"
