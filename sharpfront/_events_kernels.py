@@ -516,9 +516,28 @@ def _junction_crosses_kernel(P, o0, m, lwx, lwy, junc, j0, j1, window):
 
 
 def pack_pieces(pieces, L):
-    """Pack surgery pieces ``[(p (m, 2), w (2,), junction), ...]`` into contiguous arrays:
-    ``(P (K, 2) float64, poff (n + 1,) int64, lw (n, 2) float64 = L * w, junc (J,) int64,
-    joff (n + 1,) int64)``. ``P`` is a copy; the caller reads the moved markers back."""
+    """Pack surgery pieces into the contiguous arrays the kernels take.
+
+    Parameters
+    ----------
+    pieces : list of (ndarray (m, 2), array_like (2,), sequence of int)
+        The new curves: lifted markers, winding, junction marker indices.
+    L : float
+        Box side.
+
+    Returns
+    -------
+    P : ndarray, shape (K, 2)
+        All markers, float64 (a copy: the caller reads moved markers back), K = sum of m.
+    poff : ndarray, shape (n + 1,)
+        Piece offsets into ``P`` (int64).
+    lw : ndarray, shape (n, 2)
+        ``L * winding`` of each piece.
+    junc : ndarray, shape (J,)
+        All junction indices (int64), piece ``q``'s in ``junc[joff[q]:joff[q + 1]]``.
+    joff : ndarray, shape (n + 1,)
+        Junction offsets (int64).
+    """
     sizes = [p.shape[0] for p, _, _ in pieces]
     poff = np.zeros(len(pieces) + 1, np.int64)
     np.cumsum(sizes, out=poff[1:])

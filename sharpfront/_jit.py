@@ -81,7 +81,7 @@ def njit(*args, **kwargs):
     def stamped(dispatcher):
         return with_source_stamp(dispatcher, kernel_sources_digest()) if cache else dispatcher
 
-    if len(args) == 1 and callable(args[0]) and not isinstance(args[0], (str, list, tuple)):
+    if len(args) == 1 and callable(args[0]):  # bare @njit
         return stamped(numba.njit(**kwargs)(args[0]))
     decorate = numba.njit(*args, **kwargs)
     return lambda func: stamped(decorate(func))

@@ -12,6 +12,10 @@ import math
 import numpy as np
 import shapely
 
+# the exact single-marker moves of the area restoration: the library's numpy code (kept in
+# topology.py for the morphological fallback), reused by the reference rather than copied
+from sharpfront.topology import _sequential_moves
+
 
 def segments(front):
     """Segment endpoints, curve index and arc-length intervals (plain loops)."""
@@ -489,39 +493,6 @@ def _compensate(pieces, target, radius, L):
         if target == 0.0:
             return
     _sequential_moves(pieces, cand, target, L)
-
-
-def _sequential_moves(pieces, cand, target, L):
-    """Exact single-marker normal moves realising ``target`` (see :func:`_compensate`)."""
-    wsum = sum(c[2] for c in cand)
-    remaining = target
-    for n_pass in range(3):
-        for q, k, wt in cand:
-            p, w, _ = pieces[q]
-            m = p.shape[0]
-            prev = p[k - 1] if k > 0 else p[m - 1] - L * w
-            nxt = p[k + 1] if k + 1 < m else p[0] + L * w
-            c = nxt - prev
-            cc = float(c @ c)
-            if cc == 0.0:
-                continue
-            share = remaining if n_pass else target * wt / wsum
-            alpha = 2.0 * share / cc
-            delta = alpha * np.array([c[1], -c[0]])
-            # exact area change of this move (recomputed, not assumed)
-            old = _local_terms(prev, p[k], nxt)
-            p[k] = p[k] + delta
-            new = _local_terms(prev, p[k], nxt)
-            remaining -= new - old
-            if n_pass:
-                break
-        if abs(remaining) <= 1e-15 * max(abs(target), 1.0):
-            break
-
-
-def _local_terms(prev, x, nxt):
-    """Half shoelace terms involving marker x: (prev x x + x x next) / 2."""
-    return 0.5 * (prev[0] * x[1] - prev[1] * x[0] + x[0] * nxt[1] - x[1] * nxt[0])
 
 
 def compensate(pieces, target, radius, L):
