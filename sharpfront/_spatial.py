@@ -1481,6 +1481,35 @@ def _local_check_kernel(
     return cnt
 
 
+@njit
+def _check_curves_kernel(
+    pts, off, winding, L, Q, U, lim, slack, R, d, arc_min, esc_mode, window, floor_, area,
+    perim, out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have, van_area, min_markers,
+):  # fmt: skip
+    """:func:`_local_check_kernel` with the two steps around it that its caller
+    :meth:`sharpfront.topology.Topology.check_local` made in numpy, in one call: first
+    ``lim[q] = U[q] + slack`` for ``q`` in ``Q`` (skipped for ``slack < 0``), then the kernel,
+    then the number of curves that may be due for the circle law (``|area| < van_area`` or
+    fewer than ``min_markers`` markers: the prefilter of ``Topology._vanish_candidates``, the
+    same comparisons). Returns ``(pairs, candidates)``; ``pairs`` as the kernel (-1: box too
+    small). A rerun after an overflow of ``out_*`` resets the limits of ``Q`` and lowers them
+    to the same minima (the same result)."""
+    if slack >= 0.0:
+        for t in range(Q.shape[0]):
+            lim[Q[t]] = U[Q[t]] + slack
+    cnt = _local_check_kernel(
+        pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
+        out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have,
+    )  # fmt: skip
+    nv = 0
+    if cnt >= 0:
+        n = off.shape[0] - 1
+        for c in range(n):
+            if abs(area[c]) < van_area or off[c + 1] - off[c] < min_markers:
+                nv += 1
+    return cnt, nv
+
+
 # ---------------------------------------------------------------------- public wrappers
 def segment_table(front, buffers=None):
     """Endpoints, curve index and arc-length interval of every segment of a front.
@@ -1850,7 +1879,19 @@ def near_pairs(front, distance, curves, arc_min=None, antiparallel_only=False, s
 
 
 def local_check(
-    front, radius, curves, U, lim, d, arc_min, esc_mode, window, floor, summary=None, valid=None
+    front,
+    radius,
+    curves,
+    U,
+    lim,
+    d,
+    arc_min,
+    esc_mode,
+    window,
+    floor,
+    summary=None,
+    valid=None,
+    work=None,
 ):
     r"""The limit update of a local contact check in one compiled call, without the table of
     all segments: per-curve boxes, areas and lengths (one O(M) pass, a few ns per marker, or
@@ -1897,6 +1938,9 @@ def local_check(
     valid : array_like of bool, shape (n,), optional
         With ``summary``: the curves whose rows of ``summary`` describe ``front`` (default:
         all); the others (curves changed since, e.g. by a surgery) are measured here.
+    work : dict, optional
+        Workspace kept by the caller between calls (the buffers of the returned pairs are
+        kept there and reused; the returned arrays are fresh either way).
 
     Returns
     -------
@@ -1914,41 +1958,75 @@ def local_check(
     if esc_mode not in (0, 1, 2):
         raise ValueError(f"esc_mode = {esc_mode!r}; allowed values: 0, 1, 2")
     sbox, sarea, sper, have = _summary_args(summary, valid, n)
+    pairs, area, perim, _ = _local_check_core(
+        front, np.ascontiguousarray(curves, dtype=np.int64), U, lim, -1.0, R, d, am, esc_mode,
+        window, floor, (sbox, sarea, sper, have), -1.0, 0, work,
+    )  # fmt: skip
+    return pairs, area, perim
+
+
+def _local_check_core(
+    front, Q, U, lim, slack, R, d, am, esc_mode, window, floor, summ, van_area, min_markers, work
+):  # fmt: skip
+    """:func:`local_check` on validated arguments (``Q`` int64, ``summ`` the kernel's
+    ``(sbox, sarea, sperim, have)``), through :func:`_check_curves_kernel`: also sets
+    ``lim[Q] = U[Q] + slack`` first (``slack >= 0``) and counts the curves that may be due for
+    the circle law (``van_area``, ``min_markers``). ``work``: a dict keeping the pair buffers
+    between calls (grown on overflow), or None. Returns ``(pairs, area, perimeter,
+    n_vanish_candidates)``."""
+    n = front.n_curves
     pts = np.ascontiguousarray(front.points, dtype=np.float64)
     off = np.ascontiguousarray(front.offsets, dtype=np.int64)
     winding = np.ascontiguousarray(front.winding, dtype=np.int64)
     L = float(front.L)
-    Q = np.ascontiguousarray(curves, dtype=np.int64)
     Uc = np.ascontiguousarray(U, dtype=np.float64)
     area = np.empty(n)
     perim = np.empty(n)
-    # room for a few returned pairs per segment of Q (a rerun redoes the whole call)
-    cap = max(256, 4 * int(np.sum(off[Q + 1] - off[Q])))
+    # room for the returned pairs (facing, below the escape window: few); a rerun with room
+    # for all of them redoes the whole call (the limits are minima: the same result)
+    bufs = None if work is None else work.get("lc_bufs")
+    if bufs is None:
+        bufs = _check_buffers(
+            max(4096 if work is not None else 256, 4 * int(np.sum(off[Q + 1] - off[Q])))
+        )
     while True:
-        bufs = _check_buffers(cap)
-        cnt = _local_check_kernel(
-            pts, off, winding, L, Q, Uc, lim, R, float(d), am, int(esc_mode), float(window),
-            float(floor), area, perim, *bufs, sbox, sarea, sper, have,
+        cap = bufs[0].shape[0]
+        cnt, nv = _check_curves_kernel(
+            pts, off, winding, L, Q, Uc, lim, float(slack), R, float(d), am, int(esc_mode),
+            float(window), float(floor), area, perim, *bufs, *summ, float(van_area),
+            int(min_markers),
         )  # fmt: skip
         if cnt <= cap:
             break
-        cap = cnt  # the limits are minima: a rerun changes nothing more
+        bufs = _check_buffers(cnt)
+    if work is not None:
+        work["lc_bufs"] = bufs
     if cnt < 0:
         raise ValueError(
             f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
             f"(longest segment + distance {R!r})"
         )
     oi, oj, osh, od, oc = bufs[0][:cnt], bufs[1][:cnt], bufs[2][:cnt], bufs[3][:cnt], bufs[4]
-    srt = np.lexsort((osh[:, 1], osh[:, 0], oj, oi))
-    pairs = (
-        oi[srt],
-        oj[srt],
-        np.ascontiguousarray(osh[srt]),
-        od[srt],
-        oc[:cnt, 0][srt],
-        oc[:cnt, 1][srt],
-    )
-    return pairs, area, perim
+    if cnt > 1:
+        srt = np.lexsort((osh[:, 1], osh[:, 0], oj, oi))
+        pairs = (
+            oi[srt],
+            oj[srt],
+            np.ascontiguousarray(osh[srt]),
+            od[srt],
+            oc[:cnt, 0][srt],
+            oc[:cnt, 1][srt],
+        )
+    else:  # (copies: the buffers are reused)
+        pairs = (
+            oi.copy(),
+            oj.copy(),
+            osh.copy(),
+            od.copy(),
+            oc[:cnt, 0].copy(),
+            oc[:cnt, 1].copy(),
+        )
+    return pairs, area, perim, nv
 
 
 def _summary_args(summary, valid, n):

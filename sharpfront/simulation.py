@@ -1559,6 +1559,17 @@ class Simulation:
             return {}
         return {"summary": (st.curve_box, st.curve_area, st.curve_perimeter)}
 
+    def _lc_due(self, curves) -> np.ndarray:
+        """The curves of a local check: those of ``curves`` (indices) below the current
+        curve count, and those at their limits (``U >= lim``); sorted unique int64."""
+        c = np.asarray(curves, np.int64).ravel()
+        sel = self._lc_lim <= self._lc_U
+        if c.size and c.min() < 0:  # (not from the run loop: kept as given)
+            q = np.union1d(c, np.flatnonzero(sel))
+            return q[q < self._ids.size]
+        sel[c[c < sel.size]] = True
+        return np.flatnonzero(sel)
+
     def _check_local(self, curves):
         """Local contact check of ``curves`` (Topology(local_checks=True)), surgery when
         due, then the check of the curves the surgery made."""
@@ -1566,10 +1577,9 @@ class Simulation:
         if self.model == "polygons" and self.state.S.size:
             self._promote_touching_circles()
         self._lc_sync()
-        q = np.union1d(np.asarray(curves, np.int64), np.flatnonzero(self._lc_lim <= self._lc_U))
-        q = q[q < self._ids.size]
         if self.state.X.shape[0] == 0:
             return None
+        q = self._lc_due(curves)
         due = topo.check_local(
             self._front_view(), self.spacing, q, self._lc_U, self._lc_lim, **self._lc_summary()
         )

@@ -583,14 +583,20 @@ class Topology:
             raise ValueError(f"U and lim must be float arrays of shape ({n},) (one per curve)")
         if n == 0:
             return False
-        Q = np.unique(np.asarray(curves, dtype=np.int64).ravel())
+        Q = np.asarray(curves, dtype=np.int64).ravel()
+        if Q.size > 1 and not bool(np.all(Q[1:] > Q[:-1])):
+            Q = np.unique(Q)  # (the Simulation passes sorted unique indices)
         if Q.size and (Q[0] < 0 or Q[-1] >= n):
             raise ValueError(f"curves must be curve indices in [0, {n}); got {Q[[0, -1]]}")
+        if lim.dtype != np.float64 or not lim.flags.c_contiguous:
+            raise ValueError(f"lim must be a contiguous float64 array of shape ({n},)")
         R = self.local_radius * d
         # no table of all segments: boxes and areas in one O(M) compiled pass (a few ns per
-        # marker), then the pairs from the segments of Q and of the curves whose boxes come
-        # within R of theirs, reduced to the limits in the pair loop itself (O(those
-        # markers) + O(curves)); only the facing pairs below the escape window come back
+        # marker; skipped for the curves of `summary`), then the pairs from the segments of Q
+        # and of the curves whose boxes come within R of theirs, reduced to the limits in the
+        # pair loop itself (O(those markers) + O(curves)); only the facing pairs below the
+        # escape window come back. One compiled call also sets the limits of Q first and
+        # counts the loops that may be due for the circle law
         frac = self.approach_fraction
         esc_mode = 0
         window = d
@@ -599,11 +605,25 @@ class Topology:
             frac = frac if frac is not None else self.escape_fraction
             window = (1.0 + 2.0 * self.check_fraction) * d
         floor = 1e-3 * d
-        lim[Q] = U[Q] + 0.5 * (R - 0.5 * d)
-        (ci, cj, cs, cg, ca, cb), areas, perims = _spatial.local_check(
-            front, R, Q, U, lim, d, self.arc_factor * d, esc_mode, window, floor, summary=summary
+        r2 = max(r_forced, r_round) ** 2
+        (ci, cj, cs, cg, ca, cb), areas, perims, n_van = _spatial._local_check_core(
+            front,
+            np.ascontiguousarray(Q),
+            U,
+            lim,
+            0.5 * (R - 0.5 * d),
+            R,
+            d,
+            self.arc_factor * d,
+            esc_mode,
+            window,
+            floor,
+            _spatial._summary_args(summary, None, n),
+            math.pi * r2,
+            self.min_markers,
+            self._work,
         )
-        if esc_mode:
+        if esc_mode and cg.size:
             # the escape refinement inside the window [d, window): per pair of loops (few)
             k = np.flatnonzero(cg >= d)
             if esc_mode == 1 and k.size:
@@ -630,15 +650,19 @@ class Topology:
                         np.minimum.at(lim, ca[grp], U[ca[grp]] + sl)
                         np.minimum.at(lim, cb[grp], U[cb[grp]] + sl)
                     prev[key] = gk
-        if self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size:
+        if (
+            n_van
+            and self._vanish_candidates(front, areas, {"perimeter": perims}, r_round, r_forced).size
+        ):
             # apply reuses this detection; its segment table is built as far as the
             # surgery reads it (the rows of the curves it reconnects), not here (O(M))
             self._remember(front, d, None, None)
             return True
-        near = cg < d  # facing pairs only come back
-        if np.any(near):
-            self._remember(front, d, None, (ci[near], cj[near], cs[near], cg[near]))
-            return True
+        if cg.size:
+            near = cg < d  # facing pairs only come back
+            if np.any(near):
+                self._remember(front, d, None, (ci[near], cj[near], cs[near], cg[near]))
+                return True
         return False
 
     def _escape_approach(self, front, table, areas, pairs, d, same_front=False):
@@ -1007,7 +1031,7 @@ class Topology:
         if summary is not None:
             kw = {"summary": summary[:3], "valid": summary[3]}
         (ci, cj, cs, cg, _, _), _, _ = _spatial.local_check(
-            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d, **kw
+            front, d, Q, U, lim, d, self.arc_factor * d, 0, d, 1e-3 * d, work=self._work, **kw
         )
         near = cg < d
         return ci[near], cj[near], cs[near], cg[near]
