@@ -611,3 +611,46 @@ def test_local_check_with_the_steppers_summary():
         np.testing.assert_array_equal(runs[0][0], runs[1][0])
         for w, g in zip(runs[0][1], runs[1][1]):
             np.testing.assert_array_equal(w, g)
+
+
+def _many_boxes(rng, n, L):
+    """Boxes ``(xmin, xmax, ymin, ymax)`` of n curves: most small, some spanning many cells of
+    the coarse grid (> 64, and a quarter of the box), some far outside [0, L) (unwrapped),
+    some empty (NaN, a curve without markers)."""
+    c = rng.uniform(-L, 2 * L, (n, 2))
+    w = rng.choice([0.5, 2.0, 6.0, 0.3 * L, 0.7 * L], size=(n, 2), p=[0.4, 0.3, 0.2, 0.07, 0.03])
+    box = np.column_stack(
+        [c[:, 0] - w[:, 0], c[:, 0] + w[:, 0], c[:, 1] - w[:, 1], c[:, 1] + w[:, 1]]
+    )
+    box[rng.random(n) < 0.03] = np.nan
+    return np.ascontiguousarray(box)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_near_marks_equal_near_curves_kernel(seed):
+    """The local check's candidate curves (``_near_marks``: the boxes of Q registered on the
+    coarse grid, one pass over all curves) are exactly those of ``_near_curves_kernel`` (all
+    boxes registered, queried from Q) and of the brute-force box test."""
+    rng = np.random.default_rng(700 + seed)
+    L = 100.0
+    for n in (1, 5, 40, 400):
+        box = _many_boxes(rng, n, L)
+        for pad in (0.0, 1.5, 7.0):
+            for size in (1, 3, max(1, n // 4), n):
+                Q = np.unique(rng.choice(n, size=min(size, n), replace=False)).astype(np.int64)
+                ref = np.zeros(n, np.int64)
+                _spatial._near_curves_kernel(box, Q, pad, L, ref)
+                got = np.zeros(n, np.int64)
+                got[Q] = 2
+                _spatial._near_marks(box, Q, pad, L, got)
+                assert np.array_equal(got > 0, ref > 0), (n, pad, size)
+                assert np.all(got[Q] == 2)
+                if n > 40:
+                    continue  # (the brute force below: a numba call per pair)
+                brute = np.zeros(n, bool)
+                brute[Q] = True
+                for q in Q:
+                    for c in range(n):
+                        if box[c, 0] <= box[c, 1] and box[q, 0] <= box[q, 1]:
+                            brute[c] |= bool(_spatial._boxes_close(box, q, c, pad, L))
+                assert np.array_equal(got > 0, brute)
