@@ -1192,12 +1192,21 @@ class Topology:
             if a_ == a and b_ == b and (i - fa - lo_a) % ma <= n_a and (j - fb - lo_b) % mb <= n_b:
                 return None
 
-        def coords(p, m, w, lidx, base):
-            """Lifted marker coordinates at lifted local indices lidx (array)."""
-            lidx = np.asarray(lidx, np.int64)
-            k = np.floor_divide(lidx, m)
-            r = lidx - k * m
-            return p[r] + L * (k[:, None] * w[None, :]) + base
+        def coords(p, m, w, lo, hi, base):
+            """Lifted marker coordinates at the lifted local indices ``lo .. hi - 1``, shape
+            (hi - lo, 2): ``p[i mod m] + L * ((i // m) * w) + base``, one slice per lap (the
+            same values as that formula elementwise: the zero lift term is left out, which
+            changes nothing once ``base`` is added)."""
+            if hi <= lo:
+                return np.zeros((0, 2)) + base
+            k0, k1 = lo // m, (hi - 1) // m
+            parts = []
+            for k in range(k0, k1 + 1):
+                q = p[max(lo, k * m) - k * m : min(hi, (k + 1) * m) - k * m]
+                if k:
+                    q = q + L * (k * w)
+                parts.append(q + base)
+            return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
         same = a == b
         la = i - fa
@@ -1247,12 +1256,12 @@ class Topology:
             ib = np.arange(lbb - KB, lbb + KB + 1)
             # segment ends: the markers of the window and one more (the same values as
             # coordinates of ia and ia + 1 taken apart)
-            CA = coords(pa, ma, wa, np.arange(ia[0], ia[-1] + 2), base_a)
+            CA = coords(pa, ma, wa, ia[0], ia[-1] + 2, base_a)
             A0, A1 = CA[:-1], CA[1:]
             if same:
-                CB = coords(pa, ma, wa, np.arange(ib[0], ib[-1] + 2), baseB)
+                CB = coords(pa, ma, wa, ib[0], ib[-1] + 2, baseB)
             else:
-                CB = coords(pb, mb, wb, np.arange(ib[0], ib[-1] + 2), baseB)
+                CB = coords(pb, mb, wb, ib[0], ib[-1] + 2, baseB)
             B0, B1 = CB[:-1], CB[1:]
             nA, nB = ia.size, ib.size
             from sharpfront._surgery_kernels import window_min_distances
@@ -1318,10 +1327,10 @@ class Topology:
         # ---- the four loose ends (window coordinates)
         lbb = lb if same else j - fb
         pp, mm, ww = (pa, ma, wa) if same else (pb, mb, wb)
-        P_start = coords(pa, ma, wa, [la - bA], base_a)[0]
-        P_end = coords(pa, ma, wa, [la + fA + 1], base_a)[0]
-        Q_start = coords(pp, mm, ww, [lbb - bB], baseB)[0]
-        Q_end = coords(pp, mm, ww, [lbb + fB + 1], baseB)[0]
+        P_start = coords(pa, ma, wa, la - bA, la - bA + 1, base_a)[0]
+        P_end = coords(pa, ma, wa, la + fA + 1, la + fA + 1 + 1, base_a)[0]
+        Q_start = coords(pp, mm, ww, lbb - bB, lbb - bB + 1, baseB)[0]
+        Q_end = coords(pp, mm, ww, lbb + fB + 1, lbb + fB + 1 + 1, baseB)[0]
         # the two new junction edges join strand ends that lay within ~d of the other strand:
         # a much longer edge means the zone was mis-grown (e.g. across a fold); refuse it
         seg_max = float(max(len_a.max(), (len_a if same else table.rows(b)[2]).max()))
@@ -1329,22 +1338,24 @@ class Topology:
         if max(np.hypot(*(Q_end - P_start)), np.hypot(*(P_end - Q_start))) > j_max:
             return refuse("junction edge too long")
         # removed strips (window coordinates), for the exact area defect
-        stripA = coords(pa, ma, wa, np.arange(la - bA, la + fA + 2), base_a)
-        stripB = coords(pp, mm, ww, np.arange(lbb - bB, lbb + fB + 2), baseB)
+        stripA = coords(pa, ma, wa, la - bA, la + fA + 2, base_a)
+        stripB = coords(pp, mm, ww, lbb - bB, lbb + fB + 2, baseB)
         poly = np.concatenate([stripA[:1], stripB[::-1], stripA[:0:-1]])
         # poly = P_start, Q_end, ..., Q_start, P_end, ..., (A interior reversed) -> P_start
         defect = _shoelace(poly, poly[0])
-        where = 0.5 * (coords(pa, ma, wa, [la], base_a)[0] + coords(pp, mm, ww, [lbb], baseB)[0])
+        where = 0.5 * (
+            coords(pa, ma, wa, la, la + 1, base_a)[0] + coords(pp, mm, ww, lbb, lbb + 1, baseB)[0]
+        )
         zone_len = max(
             float(np.sum(np.hypot(*np.diff(stripA, axis=0).T))),
             float(np.sum(np.hypot(*np.diff(stripB, axis=0).T))),
         )
         # ---- build the new curves
         if not same:
-            chainA = coords(pa, ma, wa, np.arange(la + fA + 1, la - bA + ma + 1), base_a)
+            chainA = coords(pa, ma, wa, la + fA + 1, la - bA + ma + 1, base_a)
             # chain B placed so that P_start(lifted once round A) -> Q_end is the short edge
             shiftB = chainA[-1] - P_start
-            chainB = coords(pb, mb, wb, np.arange(lbb + fB + 1, lbb - bB + mb + 1), baseB) + shiftB
+            chainB = coords(pb, mb, wb, lbb + fB + 1, lbb - bB + mb + 1, baseB) + shiftB
             newp = np.concatenate([chainA, chainB])
             end = newp[-1] + (P_end - Q_start)
             W = (end - newp[0]) / L
@@ -1353,9 +1364,9 @@ class Topology:
                 return refuse("non-integer winding")
             pieces = [(newp, Wi, [chainA.shape[0] - 1, chainA.shape[0], newp.shape[0] - 1, 0])]
         else:
-            ch1 = coords(pa, ma, wa, np.arange(la + fA + 1, lb - bB + 1), base_a)
+            ch1 = coords(pa, ma, wa, la + fA + 1, lb - bB + 1, base_a)
             end1 = ch1[-1] + (P_end - Q_start)
-            ch2 = coords(pa, ma, wa, np.arange(lb + fB + 1, la - bA + m + 1), base_a)
+            ch2 = coords(pa, ma, wa, lb + fB + 1, la - bA + m + 1, base_a)
             end2 = ch2[-1] + (Q_end - P_start)
             pieces = []
             for ch, end in ((ch1, end1), (ch2, end2)):
