@@ -893,13 +893,15 @@ _SINK_BATCH = 4096  # candidate pairs buffered before the pair test runs on them
 @njit
 def _pair_sink(
     ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max, arc_min, d, sgn,
-    esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt,
+    esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, flag,
 ):  # fmt: skip
     """The pair test and limit sink of :func:`_local_limits_kernel` for the first ``nc``
     buffered candidates ``ci[r] < cj[r]`` (``cj`` shifted by ``(csx, csy)`` periods) that
     passed the midpoint prefilter; returns the updated count of returned pairs. The loops
     that find candidates only buffer them (a call per pair would cost more than the test:
-    numba passes and reference-counts every array argument)."""
+    numba passes and reference-counts every array argument). ``flag`` (k,): the
+    :func:`_self_loop_flags` of the packed segments; a pair of a flagged curve with itself
+    skips the arc criterion here (its finder applied it)."""
     for r in range(nc):
         i = ci[r]
         j = cj[r]
@@ -909,8 +911,10 @@ def _pair_sink(
         oy = sy * L
         x = seg_curve[i]
         y = seg_curve[j]
-        if x == y:
-            # the arc criterion first: the commonest rejection (filters commute)
+        if x == y and flag[i] == 0:
+            # the arc criterion first: the commonest rejection (filters commute); the pairs
+            # of a flagged curve with itself (:func:`_self_loop_flags`) passed the same test
+            # (written out for shift 0) before they were buffered
             g = _same_curve_gap(i, j, sx, sy, x, s0, s1, perim, winding)
             if g < arc_min:
                 continue
@@ -1065,14 +1069,14 @@ def _self_pairs(
                             cnt = _pair_sink(
                                 ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding,
                                 L, d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim,
-                                out_i, out_j, out_s, out_d, cnt,
+                                out_i, out_j, out_s, out_d, cnt, flag,
                             )  # fmt: skip
                             nc = 0
                     j += 1
         r0 = r1
     return _pair_sink(
         ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max, arc_min, d,
-        sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt,
+        sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s, out_d, cnt, flag,
     )  # fmt: skip
 
 
@@ -1230,7 +1234,7 @@ def _local_limits_kernel(
                 cnt = _pair_sink(
                     ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L, d2max,
                     arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i, out_j, out_s,
-                    out_d, cnt,
+                    out_d, cnt, flag,
                 )  # fmt: skip
                 nc = 0
     return _self_pairs(
@@ -1342,7 +1346,7 @@ def _full_limits_kernel(
                             cnt = _pair_sink(
                                 ci, cj, csx, csy, nc, a, b, seg_curve, s0, s1, perim, winding, L,
                                 d2max, arc_min, d, sgn, esc_mode, window, floor_, U, lim, out_i,
-                                out_j, out_s, out_d, cnt,
+                                out_j, out_s, out_d, cnt, flag,
                             )  # fmt: skip
                             nc = 0
     return _self_pairs(
