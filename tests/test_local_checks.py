@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from naive_local_checks import naive_limits
 from naive_topology import random_scene
@@ -178,6 +178,9 @@ def test_random_scenes_through_events(monkeypatch, seed, reservoir):
     f, _ = random_scene(rng, L=L, h=1.0, n_max=8, max_overlap=0.2)
     top = Topology(validate=True)
     f, circ = top.apply(f, 0.0, EventLog(), spacing=1.0)
+    # a scene whose loops were all handed to the circle law at once has no polygon chunk to
+    # monitor (e.g. seed 423077412: one circle left); the assertions below would be vacuous
+    assume(f.n_curves > 0)
     A = f.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
     eps = min(0.9, A / L**2 + 0.05 + rng.uniform(0.0, 0.15))
     closure = "reservoir" if reservoir else "area"
