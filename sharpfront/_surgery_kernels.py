@@ -1,7 +1,8 @@
 """Compiled kernels of the contact surgery (loaded lazily by :mod:`sharpfront.topology`).
 
-Private kernels behind the validating wrapper :func:`window_min_distances`; the numpy
-reference is ``tests/naive_topology.py::window_min_distances``.
+Private kernels behind the validating wrappers :func:`window_min_distances` and
+:func:`new_segments_cross`; the references are ``tests/naive_topology.py::window_min_distances``
+and ``tests/naive_local_checks.py::naive_new_segments_cross``.
 """
 
 from __future__ import annotations
@@ -11,9 +12,17 @@ import math
 import numpy as np
 
 from sharpfront._jit import njit
-from sharpfront._spatial import _seg_seg_dist2
+from sharpfront._spatial import (
+    _bin_segments_table,
+    _bucket,
+    _grid_size_k,
+    _period,
+    _seg_seg_dist2,
+    _segments_intersect,
+    _table_slots_k,
+)
 
-__all__ = ["window_min_distances"]
+__all__ = ["window_min_distances", "new_segments_cross"]
 
 
 @njit
@@ -103,3 +112,173 @@ def window_min_distances(A0, A1, B0, B1, arcs=None, perimeter=0.0, arc_min=0.0, 
     dB = np.empty(nB)
     _window_min_kernel(A0, A1, B0, B1, sa0, sa1, sb0, sb1, float(perimeter), arc_min, mode, dA, dB)
     return dA, dB
+
+
+@njit
+def _new_cross_kernel(pts, before, off, winding, L, junction):
+    """Whether a *new* segment of the curves ``pts``/``off``/``winding`` crosses (or touches)
+    another segment that is not its neighbour along the curve: the pairs and the test of
+    :func:`sharpfront._spatial._crossing_kernel` (the same period shift, midpoint prefilter,
+    neighbour exclusions and exact intersection), queried from the new segments only. New:
+    segment ``k`` when marker ``k`` or ``k + 1`` (cyclically within its curve) differs from
+    ``before``, and the junction edges (global segment indices ``junction``). Returns 1 or 0
+    (-1: the box is too small for the hash, as ``crossing_segment_pairs`` raises)."""
+    n_c = off.shape[0] - 1
+    m = pts.shape[0]
+    a = np.empty((m, 2))
+    b = np.empty((m, 2))
+    seg_curve = np.empty(m, np.int64)
+    new = np.zeros(m, np.int64)
+    lmax = 0.0
+    for c in range(n_c):
+        o0 = off[c]
+        o1 = off[c + 1]
+        sx = L * winding[c, 0]
+        sy = L * winding[c, 1]
+        for k in range(o0, o1):
+            a[k, 0] = pts[k, 0]
+            a[k, 1] = pts[k, 1]
+            if k == o1 - 1:
+                b[k, 0] = pts[o0, 0] + sx
+                b[k, 1] = pts[o0, 1] + sy
+                k1 = o0
+            else:
+                b[k, 0] = pts[k + 1, 0]
+                b[k, 1] = pts[k + 1, 1]
+                k1 = k + 1
+            seg_curve[k] = c
+            dx = b[k, 0] - a[k, 0]
+            dy = b[k, 1] - a[k, 1]
+            ell = math.sqrt(dx * dx + dy * dy)
+            if ell > lmax:
+                lmax = ell
+            if (
+                pts[k, 0] != before[k, 0]
+                or pts[k, 1] != before[k, 1]
+                or pts[k1, 0] != before[k1, 0]
+                or pts[k1, 1] != before[k1, 1]
+            ):
+                new[k] = 1
+    for t in range(junction.shape[0]):
+        new[junction[t]] = 1
+    n = _grid_size_k(L, lmax * (1.0 + 1e-9) + 1e-12 * L)
+    if n < 3:
+        return -1
+    T = _table_slots_k(n, m)
+    cell, start, order = _bin_segments_table(a, b, L, n, T)
+    hl = np.empty(m)
+    for k in range(m):
+        hl[k] = 0.5 * math.sqrt((b[k, 0] - a[k, 0]) ** 2 + (b[k, 1] - a[k, 1]) ** 2)
+    for p in range(m):
+        if new[p] == 0:
+            continue
+        cp = cell[p]
+        cix = cp % n
+        ciy = cp // n
+        for dyc in range(-1, 2):
+            for dxc in range(-1, 2):
+                nx = (cix + dxc) % n
+                ny = (ciy + dyc) % n
+                key = ny * n + nx
+                cc = _bucket(nx, ny, n, T)
+                for q in range(start[cc], start[cc + 1]):
+                    t = order[q]
+                    if t == p or cell[t] != key:
+                        continue
+                    if p < t:
+                        i = p
+                        j = t
+                    else:
+                        i = t
+                        j = p
+                    mix = 0.5 * (a[i, 0] + b[i, 0])
+                    miy = 0.5 * (a[i, 1] + b[i, 1])
+                    mjx = 0.5 * (a[j, 0] + b[j, 0])
+                    mjy = 0.5 * (a[j, 1] + b[j, 1])
+                    sx = _period(mix - mjx, L)
+                    sy = _period(miy - mjy, L)
+                    ex = mix - mjx - sx * L
+                    ey = miy - mjy - sy * L
+                    rr = (hl[i] + hl[j]) * 1.000001 + 1e-300
+                    if ex * ex + ey * ey > rr * rr:
+                        continue
+                    c = seg_curve[i]
+                    if c == seg_curve[j]:
+                        f = off[c]
+                        last = off[c + 1] - 1
+                        if j == i + 1 and sx == 0 and sy == 0:
+                            continue
+                        if i == f and j == last and sx == -winding[c, 0] and sy == -winding[c, 1]:
+                            continue
+                    ox = sx * L
+                    oy = sy * L
+                    if _segments_intersect(
+                        a[i, 0], a[i, 1], b[i, 0], b[i, 1],
+                        a[j, 0] + ox, a[j, 1] + oy, b[j, 0] + ox, b[j, 1] + oy,
+                    ):  # fmt: skip
+                        return 1
+    return 0
+
+
+def new_segments_cross(points, before, offsets, winding, L, junction):
+    r"""Whether a new segment crosses any segment of the curves (the check of a surgery's
+    pieces before it is committed).
+
+    Parameters
+    ----------
+    points, before : array_like, shape (M, 2)
+        The markers of the curves after and before the area restoration (unwrapped, curve
+        after curve).
+    offsets : array_like of int, shape (n + 1,)
+        Curve ``c`` holds markers ``offsets[c] .. offsets[c + 1] - 1``.
+    winding : array_like of int, shape (n, 2)
+        Per-curve winding (the closing segment of curve ``c`` ends at its first marker plus
+        ``L * winding[c]``).
+    L : float
+        Box side, ``> 0``.
+    junction : array_like of int, shape (k,)
+        Global indices of the junction edges (segment ``e`` joins markers ``e`` and ``e + 1``
+        of its curve, cyclically).
+
+    Returns
+    -------
+    bool
+        Whether some pair of segments that intersect or touch, other than consecutive
+        segments of a curve (the pairs of :func:`sharpfront._spatial.crossing_segment_pairs`),
+        contains a new segment: a junction edge or a segment with a marker that differs from
+        ``before``.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    bef = np.ascontiguousarray(before, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int64)
+    w = np.ascontiguousarray(winding, dtype=np.int64).reshape(-1, 2)
+    jn = np.ascontiguousarray(junction, dtype=np.int64).ravel()
+    L = float(L)
+    if not (math.isfinite(L) and L > 0.0):
+        raise ValueError(f"L = {L!r}; allowed range: L > 0")
+    if pts.ndim != 2 or pts.shape[1] != 2 or bef.shape != pts.shape:
+        raise ValueError(
+            f"points and before must have the same shape (M, 2), got {pts.shape} and {bef.shape}"
+        )
+    if (
+        off.ndim != 1
+        or off.size < 1
+        or off[0] != 0
+        or off[-1] != pts.shape[0]
+        or np.any(np.diff(off) < 0)
+    ):
+        raise ValueError("offsets must be non-decreasing from 0 to the number of markers")
+    if w.shape != (off.size - 1, 2):
+        raise ValueError(f"winding must have shape ({off.size - 1}, 2), got {w.shape}")
+    if jn.size and (jn.min() < 0 or jn.max() >= pts.shape[0]):
+        raise ValueError(f"junction must hold segment indices in [0, {pts.shape[0]})")
+    if pts.shape[0] == 0:
+        return False
+    r = _new_cross_kernel(pts, bef, off, w, L, jn)
+    if r < 0:
+        lmax = float(np.max(np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T)))
+        raise ValueError(
+            f"box L = {L!r} is too small for the spatial hash: need L >= 3 * "
+            f"(longest segment + contact distance) = {3 * lmax!r}"
+        )
+    return bool(r)

@@ -1422,31 +1422,25 @@ class Topology:
 
 def _pieces_cross(pieces, before, L):
     """Whether the surgery made a crossing: a junction edge or a segment with a marker moved
-    by the area restoration that crosses any segment of the new pieces (on the torus; the
-    O(markers) crossing kernel of :mod:`sharpfront._spatial`).
+    by the area restoration that crosses any segment of the new pieces (on the torus; one
+    compiled call, :func:`sharpfront._surgery_kernels.new_segments_cross`, which queries the
+    hash of the pieces' segments from the new segments only: the same answer as every
+    crossing pair of :func:`sharpfront._spatial.crossing_segment_pairs` filtered for new
+    segments, ``tests/naive_local_checks.py::naive_pieces_cross``).
 
     ``pieces``: ``[(p (m, 2), w (2,), junction), ...]`` with ``junction`` the marker indices
     whose consecutive pairs are the junction edges; ``before``: the markers before the area
     move, same shapes. Crossings between two untouched segments were there before the surgery
     (parents that overlap, e.g. an initial scene) and do not count."""
-    from sharpfront import _spatial
+    from sharpfront._surgery_kernels import new_segments_cross
 
-    pts = np.ascontiguousarray(np.concatenate([p for p, _, _ in pieces]), dtype=np.float64)
-    sizes = [p.shape[0] for p, _, _ in pieces]
-    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    pts = np.concatenate([p for p, _, _ in pieces])
+    bef = np.concatenate(before)
+    off = np.zeros(len(pieces) + 1, np.int64)
+    off[1:] = np.cumsum([p.shape[0] for p, _, _ in pieces])
     w = np.array([np.asarray(w, np.int64) for _, w, _ in pieces], np.int64).reshape(-1, 2)
-    tmp = FrontState._trusted(pts, off, L, w, np.arange(len(pieces), dtype=np.int64), 0, 0)
-    ci, cj, _ = _spatial.crossing_segment_pairs(tmp)
-    if ci.size == 0:
-        return False
-    new = np.zeros(pts.shape[0], bool)
-    for q, ((p, _, jn), p0) in enumerate(zip(pieces, before)):
-        moved = np.any(p != p0, axis=1)
-        seg_new = moved | np.roll(moved, -1)  # segment k: markers k and k + 1
-        for e in list(jn)[0::2]:
-            seg_new[int(e)] = True
-        new[off[q] : off[q + 1]] = seg_new
-    return bool(np.any(new[ci] | new[cj]))
+    jn = [int(off[q]) + int(e) for q, (_, _, j) in enumerate(pieces) for e in list(j)[0::2]]
+    return new_segments_cross(pts, bef, off, w, L, np.array(jn, np.int64))
 
 
 def _classify_morph(front, consumed, out, L):

@@ -96,3 +96,35 @@ def naive_local_check(front, Q, U, lim, d, R, arc_min, esc_mode, window, floor):
         if facing and g < window:
             back[key] = g
     return lim, back
+
+
+def naive_pieces_cross(pieces, before, L):
+    """Reference of ``sharpfront.topology._pieces_cross`` (its code until the seventh
+    session): every crossing pair of the pieces (``crossing_segment_pairs``, the hash of all
+    their segments), then whether one of the two is new. Whether the surgery made a crossing:
+    a junction edge or a segment with a marker moved by the area restoration that crosses any
+    segment of the new pieces (on the torus).
+
+    ``pieces``: ``[(p (m, 2), w (2,), junction), ...]`` with ``junction`` the marker indices
+    whose consecutive pairs are the junction edges; ``before``: the markers before the area
+    move, same shapes. Crossings between two untouched segments were there before the surgery
+    (parents that overlap, e.g. an initial scene) and do not count."""
+    from sharpfront import _spatial
+    from sharpfront.front import FrontState
+
+    pts = np.ascontiguousarray(np.concatenate([p for p, _, _ in pieces]), dtype=np.float64)
+    sizes = [p.shape[0] for p, _, _ in pieces]
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    w = np.array([np.asarray(w, np.int64) for _, w, _ in pieces], np.int64).reshape(-1, 2)
+    tmp = FrontState._trusted(pts, off, L, w, np.arange(len(pieces), dtype=np.int64), 0, 0)
+    ci, cj, _ = _spatial.crossing_segment_pairs(tmp)
+    if ci.size == 0:
+        return False
+    new = np.zeros(pts.shape[0], bool)
+    for q, ((p, _, jn), p0) in enumerate(zip(pieces, before)):
+        moved = np.any(p != p0, axis=1)
+        seg_new = moved | np.roll(moved, -1)  # segment k: markers k and k + 1
+        for e in list(jn)[0::2]:
+            seg_new[int(e)] = True
+        new[off[q] : off[q + 1]] = seg_new
+    return bool(np.any(new[ci] | new[cj]))

@@ -6,12 +6,14 @@ circles, a neck, a pair across the periodic boundary, a band breaking, a hole es
 import copy
 import math
 
+import naive_local_checks as naive_lc
 import naive_topology as naive
 import numpy as np
 import pytest
 
 import sharpfront.topology as topology
 from sharpfront import _events_kernels as ek
+from sharpfront._spatial import crossing_segment_pairs
 from sharpfront.events import EventLog
 from sharpfront.front import FrontState
 from sharpfront.topology import Topology
@@ -166,6 +168,48 @@ def test_junction_crosses_matches_reference(rng):
     assert seen == {True, False}
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_pieces_cross_matches_reference_on_random_pieces(seed):
+    """``_pieces_cross`` (one compiled query from the new segments) against the reference
+    (every crossing pair of the pieces, then filtered for new segments): random pieces, some
+    markers moved (new segments), some moved across the curve (crossings), some crossings
+    between untouched segments only (which do not count)."""
+    rng = np.random.default_rng(3000 + seed)
+    seen = {True: 0, False: 0}
+    n_old_only = 0
+    for _ in range(80):
+        pieces = random_pieces(rng, int(rng.integers(1, 4)))
+        before = [p.copy() for p, _, _ in pieces]
+        for p, _, _ in pieces:
+            m = p.shape[0]
+            for k in rng.choice(m, size=min(m, int(rng.integers(0, 4))), replace=False):
+                scale = float(rng.choice([0.01, 0.3, 3.0, 20.0]))
+                p[k] += scale * rng.standard_normal(2)
+        if rng.random() < 0.3:  # a crossing of untouched segments, in the markers "before"
+            q = int(rng.integers(0, len(pieces)))
+            p = pieces[q][0]
+            k = int(rng.integers(0, p.shape[0]))
+            p[k] += 15.0 * rng.standard_normal(2)
+            before[q][k] = p[k]
+        try:
+            want = naive_lc.naive_pieces_cross(pieces, before, L)
+        except ValueError:  # segments too long for the hash: both refuse
+            with pytest.raises(ValueError, match="too small for the spatial hash"):
+                topology._pieces_cross(pieces, before, L)
+            continue
+        got = topology._pieces_cross(pieces, before, L)
+        assert got == want
+        seen[got] += 1
+        if not got:
+            pts = np.concatenate([p for p, _, _ in pieces])
+            off = np.r_[0, np.cumsum([p.shape[0] for p, _, _ in pieces])]
+            w = np.array([w for _, w, _ in pieces], np.int64).reshape(-1, 2)
+            f = FrontState._trusted(pts, off, L, w, np.arange(len(pieces)), 0, 0)
+            n_old_only += crossing_segment_pairs(f)[0].size > 0
+    assert seen[True] >= 10 and seen[False] >= 10
+    assert n_old_only >= 1  # crossings of untouched segments were there and did not count
+
+
 def _scenes():
     t = np.linspace(0, 2 * np.pi, 300, endpoint=False)
     x = 30 * np.cos(t)
@@ -217,8 +261,17 @@ def test_surgery_calls_match_reference(name, monkeypatch):
         calls["junction"] += 1
         return got
 
+    real_pc = topology._pieces_cross
+
+    def pc(pieces, before, L_):
+        got = real_pc(pieces, before, L_)
+        assert got == naive_lc.naive_pieces_cross(pieces, before, L_)
+        calls["cross"] = calls.get("cross", 0) + 1
+        return got
+
     monkeypatch.setattr(topology, "_compensate", comp)
     monkeypatch.setattr(topology, "_junction_crosses", jc)
+    monkeypatch.setattr(topology, "_pieces_cross", pc)
     top = Topology()
     h = 2 * np.pi * 20 / 630 if name == "fine spacing" else 1.0
     assert top.needs_surgery(front, h)
@@ -226,7 +279,7 @@ def test_surgery_calls_match_reference(name, monkeypatch):
     g, circ = top.apply(front, 0.0, EventLog())
     A1 = g.precipitate_area() + float(np.sum(circ["sign"] * np.pi * circ["radii"] ** 2))
     assert abs(A1 - A0) <= 1e-12 * A0
-    assert calls["compensate"] >= 1 and calls["junction"] >= 1
+    assert calls["compensate"] >= 1 and calls["junction"] >= 1 and calls["cross"] >= 1
 
 
 def test_loop_centroids_match_reference(rng):
