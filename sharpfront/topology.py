@@ -154,21 +154,22 @@ class _SegTable:
             return t["s0"][o0:o1], t["s1"][o0:o1], t["length"][o0:o1], float(t["perimeter"][c])
         r = self._rows.get(c)
         if r is None:
-            from sharpfront import _spatial
+            from sharpfront._spatial import _segment_table_kernel
 
+            # the table of curve c alone (what segment_table of a front of that curve gives:
+            # the same kernel on the same arrays)
             f = self.front
             o0, o1 = int(f.offsets[c]), int(f.offsets[c + 1])
-            sub = FrontState._trusted(
-                f.points[o0:o1],
-                np.array([0, o1 - o0], np.int64),
-                f.L,
-                f.winding[c : c + 1],
-                f.ids[c : c + 1],
-                f.background,
-                f.next_id,
-            )
-            t = _spatial.segment_table(sub)
-            r = (t["s0"], t["s1"], t["length"], float(t["perimeter"][0]))
+            m = o1 - o0
+            pts = np.ascontiguousarray(f.points[o0:o1], dtype=np.float64)
+            shift = np.ascontiguousarray(f.L * f.winding[c : c + 1], dtype=np.float64)
+            b, length, s0, s1 = np.empty((m, 2)), np.empty(m), np.empty(m), np.empty(m)
+            perim = np.zeros(1)
+            _segment_table_kernel(
+                pts, np.array([0, m], np.int64), shift.reshape(1, 2), b, length, s0, s1,
+                np.empty(m, np.int64), perim,
+            )  # fmt: skip
+            r = (s0, s1, length, float(perim[0]))
             self._rows[c] = r
         return r
 
@@ -726,13 +727,15 @@ class Topology:
         last = self._last
         if last is None:
             return None
+        from sharpfront._surgery_kernels import same_points
+
         pts, off, w, d0, table, pairs = last
         if (
             d0 == d
             and pts.shape == front.points.shape
             and np.array_equal(off, front.offsets)
             and np.array_equal(w, front.winding)
-            and np.array_equal(pts, front.points)
+            and same_points(pts, front.points)
         ):
             return table, pairs
         return None
@@ -1264,18 +1267,22 @@ class Topology:
                 CB = coords(pb, mb, wb, ib[0], ib[-1] + 2, baseB)
             B0, B1 = CB[:-1], CB[1:]
             nA, nB = ia.size, ib.size
-            from sharpfront._surgery_kernels import window_min_distances
+            from sharpfront._surgery_kernels import _window_min_kernel
 
             # each segment's distance to the other strand (pairs of one lift of one curve
             # closer than arc_factor * d along it skipped): compiled, no (nA, nB) matrices
+            # (the kernel of window_min_distances on the window arrays, contiguous float64)
+            dA, dB = np.empty(ia.size), np.empty(ib.size)
             if same and same_lift:
                 sa0, sa1 = arcs(s0a, s1a, Pa, ma, ia)
                 sb0, sb1 = arcs(s0a, s1a, Pa, ma, ib)
-                dA, dB = window_min_distances(
-                    A0, A1, B0, B1, (sa0, sa1, sb0, sb1), Pa, self.arc_factor * d, closed_a
-                )
+                _window_min_kernel(
+                    A0, A1, B0, B1, sa0, sa1, sb0, sb1, float(Pa), float(self.arc_factor * d),
+                    2 if closed_a else 1, dA, dB,
+                )  # fmt: skip
             else:
-                dA, dB = window_min_distances(A0, A1, B0, B1)
+                za, zb = np.zeros(ia.size), np.zeros(ib.size)
+                _window_min_kernel(A0, A1, B0, B1, za, za, zb, zb, 0.0, 0.0, 0, dA, dB)
             c0A, c0B = KA, KB  # window index of la, lb
             if not (dA[c0A] < d and dB[c0B] < d):
                 return None
