@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from sharpfront._events_kernels import _EXACT, _pairwise_sum
 from sharpfront._jit import njit
 from sharpfront._spatial import (
     _bin_segments_table,
@@ -18,11 +19,12 @@ from sharpfront._spatial import (
     _grid_size_k,
     _period,
     _seg_seg_dist2,
+    _segment_table_kernel,
     _segments_intersect,
     _table_slots_k,
 )
 
-__all__ = ["window_min_distances", "new_segments_cross", "same_points"]
+__all__ = ["window_min_distances", "new_segments_cross", "same_points", "vanish_due_from_areas"]
 
 
 @njit
@@ -313,3 +315,121 @@ def same_points(a, b):
     if b.shape != a.shape:
         return False
     return bool(_same_points_kernel(a, b))
+
+
+@njit(**_EXACT)
+def _vanish_due_kernel(
+    pts, off, winding, L, approx, thr_sel, min_markers, pi_r2, pi_rf2, pi_rr2, c4pi, roundness,
+    due, due_area, due_perim,
+):  # fmt: skip
+    """The loops due for the circle law, selected from approximate areas: the candidates are
+    the closed loops with ``|approx| < thr_sel`` or fewer than ``min_markers`` markers; for
+    each, the exact signed area and length as ``Topology._vanish_due_subset`` computes them
+    (the segment-table kernel on the loop's markers, the cross products summed as
+    ``np.add.reduceat`` sums them: the first term plus numpy's pairwise sum of the rest, the
+    winding term), then the test of ``Topology._vanish_candidates``: ``|a| < pi_r2`` or too
+    few markers, and then ``|a| < pi_rf2``, or ``|a| < pi_rr2`` with isoperimetric ratio
+    ``c4pi |a| / P^2 >= roundness``, or too few markers. Writes the due loops (increasing)
+    with their exact areas and lengths; returns their number. Compiled without fast-math
+    (the numpy arithmetic, rounded the same)."""
+    n = off.shape[0] - 1
+    nd = 0
+    for c in range(n):
+        o0 = off[c]
+        m = off[c + 1] - o0
+        if not (abs(approx[c]) < thr_sel or m < min_markers):
+            continue
+        if winding[c, 0] != 0 or winding[c, 1] != 0:
+            continue
+        if m == 0:
+            area = 0.0
+            per = 0.0
+        else:
+            p = pts[o0 : o0 + m]
+            shift = np.empty((1, 2))
+            shift[0, 0] = L * winding[c, 0]
+            shift[0, 1] = L * winding[c, 1]
+            b = np.empty((m, 2))
+            ln = np.empty(m)
+            s0 = np.empty(m)
+            s1 = np.empty(m)
+            cv = np.empty(m, np.int64)
+            perim = np.zeros(1)
+            o = np.zeros(2, np.int64)
+            o[1] = m
+            _segment_table_kernel(p, o, shift, b, ln, s0, s1, cv, perim)
+            cr = np.empty(m)
+            for k in range(m):
+                cr[k] = p[k, 0] * b[k, 1] - p[k, 1] * b[k, 0]
+            t = cr[0]
+            if m > 1:
+                t = t + _pairwise_sum(cr, 1, m - 1)
+            area = t * 0.5 + 0.5 * (p[0, 0] * shift[0, 1] - p[0, 1] * shift[0, 0])
+            per = perim[0]
+        a = abs(area)
+        if not (a < pi_r2 or m < min_markers):
+            continue
+        iso = c4pi * a / (max(per, 1e-300) * max(per, 1e-300)) if per > 0.0 else 0.0
+        if a < pi_rf2 or (a < pi_rr2 and iso >= roundness) or m < min_markers:
+            due[nd] = c
+            due_area[nd] = area
+            due_perim[nd] = per
+            nd += 1
+    return nd
+
+
+def vanish_due_from_areas(front, approx, r_round, r_forced, roundness, min_markers):
+    r"""The closed loops of ``front`` due for the circle law, selected with approximate areas.
+
+    Parameters
+    ----------
+    front : FrontState
+    approx : array_like, shape (n_curves,)
+        Signed areas within round-off of the exact ones (0 where unknown: a candidate).
+    r_round, r_forced : float
+        Hand-off radii (``Topology.distances``), ``> 0``.
+    roundness : float
+        Isoperimetric ratio :math:`4\pi |a| / P^2` above which a loop below
+        :math:`\pi r_{round}^2` is due.
+    min_markers : int
+        Loops with fewer markers are due.
+
+    Returns
+    -------
+    due : ndarray, shape (k,), int64
+        The due loops, increasing: area below :math:`\pi r_{forced}^2`, or below
+        :math:`\pi r_{round}^2` and round, or too few markers; the candidates are those with
+        :math:`|a_{approx}| < \pi \max(r_{round}, r_{forced})^2 (1 + 10^{-6}) + 10^{-9}`.
+    area, perimeter : ndarray, shape (k,)
+        Their exact signed areas and lengths (those of the segment table and
+        ``topology._curve_areas``, bit for bit).
+    """
+    n = front.n_curves
+    approx = np.ascontiguousarray(approx, dtype=np.float64)
+    if approx.shape != (n,):
+        raise ValueError(f"approx must have shape ({n},), got {approx.shape}")
+    for name, v in (("r_round", r_round), ("r_forced", r_forced)):
+        if not (math.isfinite(float(v)) and float(v) > 0.0):
+            raise ValueError(f"{name} = {v!r}; allowed range: {name} > 0")
+    r2 = max(r_round, r_forced) ** 2
+    due = np.empty(n, np.int64)
+    area = np.empty(n)
+    per = np.empty(n)
+    k = _vanish_due_kernel(
+        np.ascontiguousarray(front.points, dtype=np.float64),
+        np.ascontiguousarray(front.offsets, dtype=np.int64),
+        np.ascontiguousarray(front.winding, dtype=np.int64),
+        float(front.L),
+        approx,
+        math.pi * r2 * (1.0 + 1e-6) + 1e-9,
+        int(min_markers),
+        math.pi * r2,
+        math.pi * r_forced**2,
+        math.pi * r_round**2,
+        4.0 * math.pi,
+        float(roundness),
+        due,
+        area,
+        per,
+    )
+    return due[:k].copy(), area[:k].copy(), per[:k].copy()

@@ -391,8 +391,20 @@ class Topology:
 
         n = front.n_curves
         off = front.offsets
+        if approx is not None:
+            # selection, exact values and test in one compiled call (the same arithmetic as
+            # below: tests/test_topology.py::test_vanish_due_subset_matches_the_whole_table)
+            from sharpfront._surgery_kernels import vanish_due_from_areas
+
+            due, a_due, p_due = vanish_due_from_areas(
+                front, approx, r_round, r_forced, self.roundness, self.min_markers
+            )
+            areas, perim = np.full(n, np.nan), np.full(n, np.nan)
+            areas[due] = a_due
+            perim[due] = p_due
+            return due, areas, perim
         shift = front.L * front.winding.astype(np.float64)
-        a0 = np.abs(_signed_areas(front.points, off, shift) if approx is None else approx)
+        a0 = np.abs(_signed_areas(front.points, off, shift))
         sizes = off[1:] - off[:-1]
         r2 = max(r_round, r_forced) ** 2
         # the roundness test only narrows the area test: no perimeters needed to select

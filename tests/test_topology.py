@@ -645,6 +645,14 @@ def test_vanish_due_subset_matches_the_whole_table(rng):
             assert np.array_equal(d1, d2)
             assert np.array_equal(a[d1], a2[d2]) and np.array_equal(tab["perimeter"][d1], p2[d2])
             assert np.all(np.isnan(np.delete(a2, d2)))
+            # the compiled path from approximate areas (the stepper's summary; 0 = unknown,
+            # e.g. a curve a surgery made): the same loops and exact values, bit for bit
+            approx = f.signed_areas() * (1.0 + 1e-13 * rng.standard_normal(f.n_curves))
+            approx[rng.random(f.n_curves) < 0.2] = 0.0
+            d3, a3, p3 = top._vanish_due_subset(f, r_round, r_forced, approx)
+            assert np.array_equal(d1, d3)
+            assert np.array_equal(a[d1], a3[d3]) and np.array_equal(tab["perimeter"][d1], p3[d3])
+            assert np.all(np.isnan(np.delete(a3, d3)))
             # plain numpy
             A, P = np.abs(f.signed_areas()), f.perimeters()
             iso = 4 * np.pi * A / P**2
