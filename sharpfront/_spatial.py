@@ -1481,7 +1481,8 @@ def _near_marks(box, Q, pad, L, mark):
 @njit
 def _local_check_kernel(
     pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
-    out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have,
+    out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have, slack, van_area,
+    min_markers, nvan,
 ):  # fmt: skip
     """The whole of :func:`local_check` in one call (see there): writes ``area``/``perim``
     (n,), updates ``lim``, and writes the facing pairs below ``window`` (global segment
@@ -1490,8 +1491,19 @@ def _local_check_kernel(
     ``have`` (n,) int64, or empty: the curves with ``have[c] != 0`` take their box, area and
     length from ``sbox`` (n, 4) ``(xmin, ymin, xmax, ymax)`` of the markers, ``sarea``,
     ``sperim`` (the box grown by the closing end ``points[first] + L * winding``), the others
-    are measured here (one pass over their markers)."""
+    are measured here (one pass over their markers).
+
+    The two steps around it that :meth:`sharpfront.topology.Topology.check_local` made in
+    numpy are done here too: first ``lim[q] = U[q] + slack`` for ``q`` in ``Q`` (skipped for
+    ``slack < 0``), and ``nvan[0]`` receives the number of curves that may be due for the
+    circle law (``|area| < van_area`` or fewer than ``min_markers`` markers: the prefilter of
+    ``Topology._vanish_candidates``, the same comparisons). A rerun after an overflow of
+    ``out_*`` resets the limits of ``Q`` and lowers them to the same minima (the same
+    result)."""
     n = off.shape[0] - 1
+    if slack >= 0.0:
+        for t in range(Q.shape[0]):
+            lim[Q[t]] = U[Q[t]] + slack
     shift = np.empty((n, 2))
     for c in range(n):
         shift[c, 0] = L * winding[c, 0]
@@ -1517,12 +1529,16 @@ def _local_check_kernel(
             perim[c] = sperim[c]
     _curve_summary_masked(pts, off, shift, have, box, area, perim)
     sgn = np.zeros(n)
+    nv = 0
     for c in range(n):
         if winding[c, 0] == 0 and winding[c, 1] == 0:
             if area[c] > 0.0:
                 sgn[c] = 1.0
             elif area[c] < 0.0:
                 sgn[c] = -1.0
+        if abs(area[c]) < van_area or off[c + 1] - off[c] < min_markers:
+            nv += 1
+    nvan[0] = nv
     mark = np.zeros(n, np.int64)
     for t in range(Q.shape[0]):
         mark[Q[t]] = 2
@@ -1585,35 +1601,6 @@ def _local_check_kernel(
         out_i[r] = glob[li]
         out_j[r] = glob[lj]
     return cnt
-
-
-@njit
-def _check_curves_kernel(
-    pts, off, winding, L, Q, U, lim, slack, R, d, arc_min, esc_mode, window, floor_, area,
-    perim, out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have, van_area, min_markers,
-):  # fmt: skip
-    """:func:`_local_check_kernel` with the two steps around it that its caller
-    :meth:`sharpfront.topology.Topology.check_local` made in numpy, in one call: first
-    ``lim[q] = U[q] + slack`` for ``q`` in ``Q`` (skipped for ``slack < 0``), then the kernel,
-    then the number of curves that may be due for the circle law (``|area| < van_area`` or
-    fewer than ``min_markers`` markers: the prefilter of ``Topology._vanish_candidates``, the
-    same comparisons). Returns ``(pairs, candidates)``; ``pairs`` as the kernel (-1: box too
-    small). A rerun after an overflow of ``out_*`` resets the limits of ``Q`` and lowers them
-    to the same minima (the same result)."""
-    if slack >= 0.0:
-        for t in range(Q.shape[0]):
-            lim[Q[t]] = U[Q[t]] + slack
-    cnt = _local_check_kernel(
-        pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
-        out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have,
-    )  # fmt: skip
-    nv = 0
-    if cnt >= 0:
-        n = off.shape[0] - 1
-        for c in range(n):
-            if abs(area[c]) < van_area or off[c + 1] - off[c] < min_markers:
-                nv += 1
-    return cnt, nv
 
 
 # ---------------------------------------------------------------------- public wrappers
@@ -2075,7 +2062,7 @@ def _local_check_core(
     front, Q, U, lim, slack, R, d, am, esc_mode, window, floor, summ, van_area, min_markers, work
 ):  # fmt: skip
     """:func:`local_check` on validated arguments (``Q`` int64, ``summ`` the kernel's
-    ``(sbox, sarea, sperim, have)``), through :func:`_check_curves_kernel`: also sets
+    ``(sbox, sarea, sperim, have)``); the kernel also sets
     ``lim[Q] = U[Q] + slack`` first (``slack >= 0``) and counts the curves that may be due for
     the circle law (``van_area``, ``min_markers``). ``work``: a dict keeping the pair buffers
     between calls (grown on overflow), or None. Returns ``(pairs, area, perimeter,
@@ -2090,6 +2077,7 @@ def _local_check_core(
     perim = np.empty(n)
     # room for the returned pairs (facing, below the escape window: few); a rerun with room
     # for all of them redoes the whole call (the limits are minima: the same result)
+    nvan = np.zeros(1, np.int64)
     bufs = None if work is None else work.get("lc_bufs")
     if bufs is None:
         bufs = _check_buffers(
@@ -2097,10 +2085,10 @@ def _local_check_core(
         )
     while True:
         cap = bufs[0].shape[0]
-        cnt, nv = _check_curves_kernel(
-            pts, off, winding, L, Q, Uc, lim, float(slack), R, float(d), am, int(esc_mode),
-            float(window), float(floor), area, perim, *bufs, *summ, float(van_area),
-            int(min_markers),
+        cnt = _local_check_kernel(
+            pts, off, winding, L, Q, Uc, lim, R, float(d), am, int(esc_mode), float(window),
+            float(floor), area, perim, *bufs, *summ, float(slack), float(van_area),
+            int(min_markers), nvan,
         )  # fmt: skip
         if cnt <= cap:
             break
@@ -2132,7 +2120,7 @@ def _local_check_core(
             oc[:cnt, 0].copy(),
             oc[:cnt, 1].copy(),
         )
-    return pairs, area, perim, nv
+    return pairs, area, perim, int(nvan[0])
 
 
 def _summary_args(summary, valid, n):

@@ -883,7 +883,11 @@ class Topology:
                 break
             if refused[0] is not table:
                 refused[0], refused[1] = table, []
-            order = np.argsort(cd, kind="stable")
+            order = np.argsort(cd, kind="stable").tolist()
+            # the curves of every pair at once (table.curve_of, vectorised)
+            off_now = front.offsets
+            cur_i = (np.searchsorted(off_now, ci, side="right") - 1).tolist()
+            cur_j = (np.searchsorted(off_now, cj, side="right") - 1).tolist()
             touched = np.zeros(front.n_curves, bool)
             new_curves: list[_Curve] = []
             did = 0
@@ -895,7 +899,7 @@ class Topology:
             for stage in (0, 1):
                 for k in order if stage == 0 else list(deferred):
                     i, j = int(ci[k]), int(cj[k])
-                    a, b = table.curve_of(i), table.curve_of(j)
+                    a, b = cur_i[k], cur_j[k]
                     if touched[a] or touched[b]:
                         continue
                     key = (
@@ -976,21 +980,20 @@ class Topology:
             if due.size:
                 cen = self._centroids(front, due)
                 n_mark = (front.offsets[due + 1] - front.offsets[due]).tolist()
-                for q, c in enumerate(due):
-                    a = float(areas[c])
-                    cid = int(front.ids[c])
-                    circ["centers"].append(cen[q])
+                # (Python floats and ints of the same values, converted once)
+                a_l, p_l, id_l = areas[due].tolist(), perim[due].tolist(), front.ids[due].tolist()
+                for q, (a, P, cid, cq) in enumerate(zip(a_l, p_l, id_l, cen.tolist())):
+                    circ["centers"].append(cq)
                     circ["radii"].append(math.sqrt(abs(a) / math.pi))
                     circ["ids"].append(cid)
                     circ["sign"].append(1 if a > 0 else -1)
-                    P = float(perim[c])
                     log.append(
                         t,
                         "demote",
                         (cid,),
                         (cid,),
-                        float(cen[q, 0]),
-                        float(cen[q, 1]),
+                        cq[0],
+                        cq[1],
                         f"area={a!r} iso={4 * math.pi * abs(a) / P**2:.4f} markers={n_mark[q]}",
                     )
                 keepmask = np.ones(front.n_curves, bool)
