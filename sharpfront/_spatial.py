@@ -1377,108 +1377,6 @@ def _table_slots_k(n, m):
 
 
 @njit
-def _near_marks(box, Q, pad, L, mark):
-    """Mark ``mark[c] = 1`` (``mark`` (n,) int64, 2 on the curves of ``Q``, 0 elsewhere on
-    entry) for every curve ``c`` not in ``Q`` whose box comes within ``pad`` of the box of a
-    curve of ``Q`` (:func:`_boxes_close`): the set of :func:`_near_curves_kernel`, found
-    the other way round. The cells (a coarse periodic grid of about ``n`` cells) that the
-    boxes of ``Q``, grown by ``pad`` and one cell, cover are registered with their curves
-    (a list per cell; a box covering more than a quarter of the cells goes to a list tested
-    against every curve); one pass over all curves then tests each against the curves
-    registered in the cells of its box (a box covering more than 64 cells: against every
-    curve of ``Q``). O(n) cheap per-curve arithmetic, no table of all boxes."""
-    n = box.shape[0]
-    nq = Q.shape[0]
-    if nq == n:
-        return  # (every curve is in Q)
-    ng = max(1, int(math.sqrt(n)))
-    inv = ng / L
-    s = 1.0 / inv
-    head = np.full(ng * ng, -1, np.int64)
-    # entries: (curve of Q, next entry) per registered cell
-    cap = 16 * nq + 16
-    e_q = np.empty(cap, np.int64)
-    e_nx = np.empty(cap, np.int64)
-    ne = 0
-    bigq = np.empty(nq, np.int64)
-    nbq = 0
-    okq = np.empty(nq, np.int64)
-    nok = 0
-    for t in range(nq):
-        q = Q[t]
-        if not (box[q, 0] <= box[q, 1]):
-            continue
-        okq[nok] = q
-        nok += 1
-        qx0, qnx = _cell_range(box[q, 0] - pad - s, box[q, 1] + pad + s, inv, ng)
-        qy0, qny = _cell_range(box[q, 2] - pad - s, box[q, 3] + pad + s, inv, ng)
-        if 4 * qnx * qny > ng * ng:
-            bigq[nbq] = q
-            nbq += 1
-            continue
-        for u in range(qny):
-            iy = qy0 + u
-            if iy >= ng:
-                iy -= ng
-            for v in range(qnx):
-                ix = qx0 + v
-                if ix >= ng:
-                    ix -= ng
-                k = iy * ng + ix
-                if ne == cap:
-                    cap *= 2
-                    a1 = np.empty(cap, np.int64)
-                    a2 = np.empty(cap, np.int64)
-                    a1[:ne] = e_q[:ne]
-                    a2[:ne] = e_nx[:ne]
-                    e_q = a1
-                    e_nx = a2
-                e_q[ne] = q
-                e_nx[ne] = head[k]
-                head[k] = ne
-                ne += 1
-    if nok == 0:
-        return
-    for c in range(n):
-        if mark[c] != 0 or not (box[c, 0] <= box[c, 1]):
-            continue
-        hit = False
-        for r in range(nbq):
-            if _boxes_close(box, bigq[r], c, pad, L):
-                hit = True
-                break
-        if not hit:
-            bx0, bnx = _cell_range(box[c, 0], box[c, 1], inv, ng)
-            by0, bny = _cell_range(box[c, 2], box[c, 3], inv, ng)
-            if bnx * bny > 64:
-                for r in range(nok):
-                    if _boxes_close(box, okq[r], c, pad, L):
-                        hit = True
-                        break
-            else:
-                for u in range(bny):
-                    iy = by0 + u
-                    if iy >= ng:
-                        iy -= ng
-                    for v in range(bnx):
-                        ix = bx0 + v
-                        if ix >= ng:
-                            ix -= ng
-                        e = head[iy * ng + ix]
-                        while e >= 0:
-                            if _boxes_close(box, e_q[e], c, pad, L):
-                                hit = True
-                                break
-                            e = e_nx[e]
-                        if hit:
-                            break
-                    if hit:
-                        break
-        if hit:
-            mark[c] = 1
-
-
-@njit
 def _local_check_kernel(
     pts, off, winding, L, Q, U, lim, R, d, arc_min, esc_mode, window, floor_, area, perim,
     out_i, out_j, out_s, out_d, out_c, sbox, sarea, sperim, have, slack, van_area,
@@ -1540,10 +1438,8 @@ def _local_check_kernel(
             nv += 1
     nvan[0] = nv
     mark = np.zeros(n, np.int64)
-    for t in range(Q.shape[0]):
-        mark[Q[t]] = 2
     pad = R * (1.0 + 1e-9) + 1e-9 * L
-    _near_marks(box, Q, pad, L, mark)
+    _near_curves_kernel(box, Q, pad, L, mark)
     ns = 0
     k = 0
     for c in range(n):
@@ -1570,12 +1466,14 @@ def _local_check_kernel(
     if ng < 3:
         return -1
     cell, start, order = _bin_segments_table(a, b, L, ng, _table_slots_k(ng, k))
+    inq = np.zeros(n, np.int64)
+    for t in range(Q.shape[0]):
+        inq[Q[t]] = 1
     in_sub = np.empty(k, np.int64)
     nsub = 0
     for r in range(k):
-        v = 1 if mark[seg_curve[r]] == 2 else 0
-        in_sub[r] = v
-        nsub += v
+        in_sub[r] = inq[seg_curve[r]]
+        nsub += in_sub[r]
     sub = np.empty(nsub, np.int64)
     t = 0
     for r in range(k):
