@@ -24,7 +24,7 @@ from sharpfront._spatial import (
     _table_slots_k,
 )
 
-__all__ = ["window_min_distances", "new_segments_cross", "same_points", "vanish_due_from_areas"]
+__all__ = ["window_min_distances", "new_segments_cross", "vanish_due_from_areas"]
 
 
 @njit
@@ -284,37 +284,6 @@ def new_segments_cross(points, before, offsets, winding, L, junction):
             f"(longest segment + contact distance) = {3 * lmax!r}"
         )
     return bool(r)
-
-
-@njit
-def _same_points_kernel(a, b):
-    """1 when every element of ``a`` equals that of ``b`` (``==``: NaN differs, -0.0 equals
-    0.0), shapes (M, 2) equal; 0 at the first difference."""
-    for k in range(a.shape[0]):
-        if a[k, 0] != b[k, 0] or a[k, 1] != b[k, 1]:
-            return 0
-    return 1
-
-
-def same_points(a, b):
-    """``np.array_equal(a, b)`` for two marker arrays of shape (M, 2), in one compiled pass
-    that stops at the first difference (no temporary (M, 2) array of booleans).
-
-    Parameters
-    ----------
-    a, b : ndarray, shape (M, 2)
-
-    Returns
-    -------
-    bool
-    """
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    b = np.ascontiguousarray(b, dtype=np.float64)
-    if a.ndim != 2 or a.shape[1] != 2:
-        raise ValueError(f"a must have shape (M, 2), got {a.shape}")
-    if b.shape != a.shape:
-        return False
-    return bool(_same_points_kernel(a, b))
 
 
 @njit(**_EXACT)

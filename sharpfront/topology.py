@@ -739,15 +739,13 @@ class Topology:
         last = self._last
         if last is None:
             return None
-        from sharpfront._surgery_kernels import same_points
-
         pts, off, w, d0, table, pairs = last
         if (
             d0 == d
             and pts.shape == front.points.shape
             and np.array_equal(off, front.offsets)
             and np.array_equal(w, front.winding)
-            and same_points(pts, front.points)
+            and np.array_equal(pts, front.points)
         ):
             return table, pairs
         return None

@@ -396,26 +396,3 @@ def test_copy_kernel_wrappers_validate_and_match(rng):
         ek.carry_previous(np.roll(np.arange(12), 1), pts, off, np.ones(12, np.int64), pts, off)
     with pytest.raises(ValueError, match="old curves"):
         ek.carry_previous(np.full(12, 12), pts, off, np.ones(12, np.int64), pts, off)
-
-
-def test_same_points_is_array_equal(rng):
-    """``same_points`` (the recall of the last detection) against ``np.array_equal``: equal
-    arrays, one element changed anywhere, NaN (never equal), signed zeros (equal), shapes."""
-    from sharpfront._surgery_kernels import same_points
-
-    for m in (0, 1, 7, 1000):
-        a = rng.standard_normal((m, 2))
-        assert same_points(a, a.copy()) and np.array_equal(a, a.copy())
-        for _ in range(5 if m else 0):
-            b = a.copy()
-            b[int(rng.integers(0, m)), int(rng.integers(0, 2))] += 1e-300 + 1e-16
-            assert same_points(a, b) == np.array_equal(a, b)
-        if m:
-            b = a.copy()
-            b[-1, 1] = np.nan
-            assert not same_points(b, b.copy()) and not np.array_equal(b, b.copy())
-            z, nz = np.zeros((m, 2)), -np.zeros((m, 2))
-            assert same_points(z, nz) and np.array_equal(z, nz)
-    assert not same_points(np.zeros((3, 2)), np.zeros((4, 2)))
-    with pytest.raises(ValueError, match="shape"):
-        same_points(np.zeros(3), np.zeros(3))
