@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ._events_kernels import _pairwise_sum
 from ._jit import njit
 
 
@@ -256,3 +257,86 @@ def _segment_intersections(points, offsets, shift, L, max_pairs):
                         out[npairs, 1] = j
                         npairs += 1
     return out[:npairs]
+
+
+@njit
+def _areas_perimeters(points, offsets, shift, area, perim):
+    """Signed area and length of every curve in one pass over the markers, written into
+    ``area`` (n,) and ``perim`` (n,): the same per-curve sums, in the same order and with
+    the same arithmetic as :func:`_signed_areas` and :func:`_perimeters` (so bit for bit
+    their values); the two running sums are independent, so the fused loop costs about one
+    of the two passes."""
+    n = offsets.size - 1
+    for c in range(n):
+        o0 = offsets[c]
+        o1 = offsets[c + 1]
+        wx = shift[c, 0]
+        wy = shift[c, 1]
+        s = 0.0
+        p = 0.0
+        for i in range(o0, o1 - 1):
+            px = points[i, 0]
+            py = points[i, 1]
+            qx = points[i + 1, 0]
+            qy = points[i + 1, 1]
+            s += px * qy - py * qx
+            dx = qx - px
+            dy = qy - py
+            p += math.sqrt(dx * dx + dy * dy)
+        if o1 > o0:
+            px = points[o1 - 1, 0]
+            py = points[o1 - 1, 1]
+            qx = points[o0, 0] + wx
+            qy = points[o0, 1] + wy
+            s += px * qy - py * qx
+            dx = qx - px
+            dy = qy - py
+            p += math.sqrt(dx * dx + dy * dy)
+            s += points[o0, 0] * wy - points[o0, 1] * wx
+        area[c] = 0.5 * s
+        perim[c] = p
+
+
+@njit(fastmath=False)
+def _observables_kernel(points, offsets, shift, closed, S, csign, area, perim, tmp):
+    """The sums of :meth:`sharpfront.Simulation.observables` in one compiled call.
+
+    ``closed`` (n,) bool: closed loops; ``S``, ``csign`` (k,): the signed circles' squared
+    radii and signs; ``area``, ``perim`` (n,): filled with the curves' signed areas and
+    lengths (:func:`_areas_perimeters`); ``tmp`` (n + k,) scratch. Returns ``(sum of the
+    curve areas, sum of csign * S, total length incl. circles, clusters, holes, bands, sum of
+    the cluster radii)``, each sum as numpy's ``np.sum`` forms it (pairwise), the radii as
+    ``np.sqrt(a / np.pi)`` of the CCW loops followed by the cluster circles'
+    ``sqrt(max(S, 0))``; compiled without fast-math, so every value is the numpy
+    expression's bit for bit.
+    """
+    n = offsets.size - 1
+    k = S.size
+    _areas_perimeters(points, offsets, shift, area, perim)
+    a_sum = _pairwise_sum(area, 0, n)
+    p_sum = _pairwise_sum(perim, 0, n)
+    for j in range(k):
+        tmp[j] = csign[j] * S[j]
+    cs_sum = _pairwise_sum(tmp, 0, k)
+    for j in range(k):
+        tmp[j] = 2 * math.pi * math.sqrt(max(S[j], 0.0))
+    p_total = p_sum + _pairwise_sum(tmp, 0, k)
+    holes = 0
+    bands = 0
+    q = 0
+    for c in range(n):
+        if not closed[c]:
+            bands += 1
+        elif area[c] > 0:
+            tmp[q] = math.sqrt(area[c] / np.pi)
+            q += 1
+        elif area[c] < 0:
+            holes += 1
+    for j in range(k):
+        if csign[j] > 0:
+            tmp[q] = math.sqrt(max(S[j], 0.0))
+            q += 1
+        elif csign[j] < 0:
+            holes += 1
+    r_sum = _pairwise_sum(tmp, 0, q)
+    return a_sum, cs_sum, p_total, q, holes, bands, r_sum

@@ -645,27 +645,33 @@ class Simulation:
         return self._raw_area() + self._kA * self.params.box_area
 
     def observables(self) -> dict:
-        """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``."""
-        from ._geometry_kernels import _perimeters, _signed_areas
+        """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``.
 
-        X, off, sh = self.state.X, self.state.offsets, self.state.shift
-        a = _signed_areas(X, off, sh)
-        P = float(np.sum(_perimeters(X, off, sh)))
-        closed = self._closed_mask()
-        r = np.sqrt(np.maximum(self.state.S, 0.0))
-        cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])
-        holes = int(np.sum(closed & (a < 0)) + np.sum(self.state.csign < 0))
+        One compiled pass over the markers (:func:`sharpfront._geometry_kernels.
+        _observables_kernel`): the exact shoelace areas and lengths of the current markers
+        and numpy's sums of them, bit for bit the values of the numpy expressions
+        (``np.sum`` of :func:`~sharpfront.geometry.signed_areas`, etc.)."""
+        from ._geometry_kernels import _observables_kernel
+
+        st = self.state
+        X = st.X
+        n = st.offsets.size - 1
+        k = st.S.size
+        a_sum, cs_sum, P, n_cl, holes, bands, r_sum = _observables_kernel(
+            X, st.offsets, st.shift, self._closed_mask(), st.S, st.csign,
+            np.empty(n), np.empty(n), np.empty(n + k),
+        )  # fmt: skip
         return {
             "t": self.t,
             "ng": self.ng,
-            "clusters": int(cl.size),
-            "holes": holes,
-            "bands": int(np.sum(~closed)),
-            "area": self._raw_area(a) + self._kA * self.params.box_area,
-            "perimeter": float(P + np.sum(2 * math.pi * r)),
-            "mean_radius": float(cl.mean()) if cl.size else math.nan,
+            "clusters": int(n_cl),
+            "holes": int(holes),
+            "bands": int(bands),
+            "area": (a_sum + math.pi * cs_sum) + self._kA * self.params.box_area,
+            "perimeter": float(P),
+            "mean_radius": r_sum / n_cl if n_cl else math.nan,
             "n_markers": int(X.shape[0]),
-            "n_circles": int(self.state.S.size),
+            "n_circles": int(k),
         }
 
     # ------------------------------------------------------------------ snapshots / restart
