@@ -340,3 +340,105 @@ def _observables_kernel(points, offsets, shift, closed, S, csign, area, perim, t
             holes += 1
     r_sum = _pairwise_sum(tmp, 0, q)
     return a_sum, cs_sum, p_total, q, holes, bands, r_sum
+
+
+@njit
+def _curve_area_perimeter(points, o0, o1, wx, wy):
+    """``(area, length)`` of the curve ``points[o0:o1]`` (closing shift ``(wx, wy)``), the
+    per-curve sums of :func:`_areas_perimeters` (bit for bit those of :func:`_signed_areas`
+    and :func:`_perimeters`)."""
+    s = 0.0
+    p = 0.0
+    for i in range(o0, o1 - 1):
+        px = points[i, 0]
+        py = points[i, 1]
+        qx = points[i + 1, 0]
+        qy = points[i + 1, 1]
+        s += px * qy - py * qx
+        dx = qx - px
+        dy = qy - py
+        p += math.sqrt(dx * dx + dy * dy)
+    if o1 > o0:
+        px = points[o1 - 1, 0]
+        py = points[o1 - 1, 1]
+        qx = points[o0, 0] + wx
+        qy = points[o0, 1] + wy
+        s += px * qy - py * qx
+        dx = qx - px
+        dy = qy - py
+        p += math.sqrt(dx * dx + dy * dy)
+        s += points[o0, 0] * wy - points[o0, 1] * wx
+    return 0.5 * s, p
+
+
+@njit
+def _carry_state_kernel(
+    keep, flags, X, off, shift, old_prev, old_off, old_has_prev, Xp, has_prev,
+    old_strain, strain, old_area, old_perim, old_box, ca, cp, cb,
+):  # fmt: skip
+    """The per-curve state a replacing front takes from the one it replaces, in one pass over
+    the new curves: curve ``c`` is old curve ``keep[c]`` unchanged where ``keep[c] >= 0``,
+    else new.
+
+    ``flags`` bit 1: previous markers ``Xp`` (M, 2) and ``has_prev`` (n,): a kept curve takes
+    the old ones (``old_prev`` with offsets ``old_off``, ``old_has_prev``), a new one its own
+    markers ``X`` and 0 (without bit 1 neither is written). Bit 2: the step strain rows ``strain`` (2, n) from ``old_strain`` (2, n_old)
+    (0 for a new curve, whose value is not read). Bit 4: the per-curve summary ``ca``,
+    ``cp`` (n,), ``cb`` (n, 4) (area, length, box): a kept curve's rows copied, a new curve's
+    computed from ``X`` (:func:`_curve_area_perimeter`, the exact per-curve sums; the box
+    exact). Returns the number of kept curves, or -1 when a kept curve's size differs
+    from its old curve's (nothing more is written)."""
+    n = keep.shape[0]
+    do_prev = (flags & 1) != 0
+    do_strain = (flags & 2) != 0
+    do_sum = (flags & 4) != 0
+    kept = 0
+    for c in range(n):
+        o = off[c]
+        m = off[c + 1] - o
+        k = keep[c]
+        if k >= 0:
+            p = old_off[k]
+            if old_off[k + 1] - p != m:
+                return -1
+            if do_prev:
+                for q in range(m):
+                    Xp[o + q, 0] = old_prev[p + q, 0]
+                    Xp[o + q, 1] = old_prev[p + q, 1]
+                has_prev[c] = old_has_prev[k]
+            if do_strain:
+                strain[0, c] = old_strain[0, k]
+                strain[1, c] = old_strain[1, k]
+            if do_sum:
+                ca[c] = old_area[k]
+                cp[c] = old_perim[k]
+                for j in range(4):
+                    cb[c, j] = old_box[k, j]
+            kept += 1
+            continue
+        if do_prev:
+            for q in range(m):
+                Xp[o + q, 0] = X[o + q, 0]
+                Xp[o + q, 1] = X[o + q, 1]
+            has_prev[c] = 0
+        if do_strain:
+            strain[0, c] = 0.0
+            strain[1, c] = 0.0
+        if do_sum:
+            a, per = _curve_area_perimeter(X, o, o + m, shift[c, 0], shift[c, 1])
+            ca[c] = a
+            cp[c] = per
+            x0 = np.inf
+            y0 = np.inf
+            x1 = -np.inf
+            y1 = -np.inf
+            for i in range(o, o + m):
+                x0 = min(x0, X[i, 0])
+                y0 = min(y0, X[i, 1])
+                x1 = max(x1, X[i, 0])
+                y1 = max(y1, X[i, 1])
+            cb[c, 0] = x0
+            cb[c, 1] = y0
+            cb[c, 2] = x1
+            cb[c, 3] = y1
+    return kept

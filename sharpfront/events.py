@@ -67,6 +67,57 @@ class EventLog:
         self.y.append(float(y))
         self.info.append(str(info))
 
+    def extend_columns(self, time, kind, parents, children=None, x=None, y=None, info=None):
+        """Record many events at once, given as columns (one :meth:`append` per row, in order,
+        with the same conversions and checks, in one call).
+
+        Parameters
+        ----------
+        time : sequence of float, length k
+        kind : str or sequence of str, length k
+            One kind for all rows, or one per row (each one of :data:`EVENT_KINDS`).
+        parents : sequence of sequences of int, length k
+        children : sequence of sequences of int, length k, optional
+            Default: no children.
+        x, y : sequence of float, length k, optional
+            Default: NaN.
+        info : str or sequence of str, length k, optional
+            Default: ``""``.
+
+        Raises
+        ------
+        ValueError
+            If a kind is not allowed or the columns differ in length (nothing is recorded).
+        """
+        t = [float(v) for v in time]
+        k = len(t)
+        kinds = [kind] * k if isinstance(kind, str) else list(kind)
+        par = [tuple(map(int, p)) for p in parents]
+        ch = [()] * k if children is None else [tuple(map(int, c)) for c in children]
+        xs = [math.nan] * k if x is None else [float(v) for v in x]
+        ys = [math.nan] * k if y is None else [float(v) for v in y]
+        if info is None or isinstance(info, str):
+            inf = [info or ""] * k
+        else:
+            inf = [str(v) for v in info]
+        lens = {len(kinds), len(par), len(ch), len(xs), len(ys), len(inf)}
+        if lens != {k}:
+            raise ValueError(
+                f"extend_columns: columns of different lengths (time has {k} rows; kind, "
+                f"parents, children, x, y, info have {len(kinds)}, {len(par)}, {len(ch)}, "
+                f"{len(xs)}, {len(ys)}, {len(inf)})"
+            )
+        for kd in kinds:
+            if not isinstance(kd, str) or kd not in _KIND_SET:
+                raise ValueError(f"kind = {kd!r}; allowed values: {', '.join(EVENT_KINDS)}")
+        self.time.extend(t)
+        self.kind.extend(kinds)
+        self.parents.extend(par)
+        self.children.extend(ch)
+        self.x.extend(xs)
+        self.y.extend(ys)
+        self.info.extend(inf)
+
     def __len__(self) -> int:
         return len(self.time)
 

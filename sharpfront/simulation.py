@@ -383,10 +383,12 @@ class Simulation:
         """Replace the stepper state by ``front`` (circles and step history carried over).
 
         ``keep_prev`` (n_new,) int64: for each new curve the old curve it is unchanged from
-        (-1: new), whose previous step (BDF2 history) and strain are kept. ``owned``: the
-        caller hands over ``front.points`` (C-contiguous float64, referenced by nothing it
-        keeps), so it becomes the state's ``X`` without an O(M) copy. ``prev`` (M, 2): the
-        previous markers of every curve (owned too; ``has_prev`` is then the caller's to set).
+        (-1: new), whose previous step (BDF2 history), strain and per-curve summary are
+        kept (one compiled pass over the curves, :func:`sharpfront._geometry_kernels.
+        _carry_state_kernel`). ``owned``: the caller hands over ``front.points``
+        (C-contiguous float64, referenced by nothing it keeps), so it becomes the state's
+        ``X`` without an O(M) copy. ``prev`` (M, 2): the previous markers of every curve
+        (owned too; ``has_prev`` is then the caller's to set).
         """
         from .stepper import StepperState
 
@@ -400,21 +402,19 @@ class Simulation:
         else:
             st = StepperState(X, front.offsets, shift, np.zeros(0), np.zeros(0))
         st.Xp = prev  # None: built below
-        c = None
-        if old is not None and keep_prev is not None and st.Xp is None:
-            from ._events_kernels import _carry_prev_kernel
-
-            # kept curves' previous markers and has_prev from the old state, new curves'
-            # previous markers = their X: one compiled pass over the curves
+        if old is not None and keep_prev is not None:
             keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
-            Xp = np.empty_like(st.X)
-            kept = _carry_prev_kernel(
-                keep_prev, old.Xp, old.offsets, old.has_prev, st.X, st.offsets, Xp, st.has_prev
+            carry_prev = st.Xp is None
+            if carry_prev:
+                st.Xp = np.empty_like(st.X)
+            cache = getattr(old, "_strain", None)
+            # the step strain (the BDF2 switch) of a kept curve is that of its unchanged X,
+            # Xp; a new curve has no previous step (has_prev 0), so its value is not read:
+            # the stepper need not recompute it (O(M))
+            strain_ok = (
+                carry_prev and cache is not None and cache[1] is old.X and cache[2] is old.Xp
             )
-            if kept < 0:
-                raise RuntimeError("keep_prev maps curves of different sizes")
-            st.Xp = Xp
-            c = np.flatnonzero(keep_prev >= 0) if kept else np.zeros(0, np.int64)
+            self._carry(st, old, keep_prev, carry_prev, strain_ok)
         if st.Xp is None:
             st.Xp = st.X.copy()
         if old is not None:
@@ -422,19 +422,6 @@ class Simulation:
                 st.adopt_workspace(old)  # the compiled step's scratch arrays (no new memory)
             st.S, st.Sp, st.csign, st.chas_prev = old.S, old.Sp, old.csign, old.chas_prev
             st.dt_prev = old.dt_prev
-            if c is not None and c.size:
-                # keep history of curves that did not change (mapping new curve -> old curve)
-                oc = keep_prev[c]  # (has_prev was carried with the markers)
-                cache = getattr(old, "_strain", None)
-                if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
-                    # the step strain (the BDF2 switch) of a kept curve is that of its
-                    # unchanged X, Xp; a new curve has no previous step (has_prev 0), so
-                    # its value is not read: the stepper need not recompute it (O(M))
-                    strain = np.zeros((2, st.offsets.size - 1))
-                    strain[:, c] = cache[0][:, oc]
-                    st._strain = (strain, st.X, st.Xp)
-        if c is not None and old is not None:
-            self._carry_summary(st, old, keep_prev, c)
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
@@ -442,49 +429,53 @@ class Simulation:
         self._L = float(front.L)
 
     @staticmethod
-    def _carry_summary(st, old, keep_prev, c) -> None:
-        """The stepper's per-curve summary (``curve_area``, ``curve_perimeter``,
-        ``curve_box``) of a replacing state ``st``: kept curves (``c``, unchanged markers)
-        take the old state's values, the new ones are computed (exact compiled sums, O(their
-        markers)); so the O(M) passes that would follow an event (the step rule's smallest
-        radius, the vanishing candidates) stay O(n). Nothing is set unless the old summary
-        described the old markers."""
-        if not getattr(old, "summary_ok", False):
-            return
-        from ._events_kernels import _carry_rows_kernel
-        from ._geometry_kernels import _perimeters, _signed_areas
+    def _carry(st, old, keep, carry_prev=False, strain_ok=False) -> None:
+        """What a replacing state ``st`` takes from the state ``old`` it replaces, for the
+        curves ``keep[c] >= 0`` (unchanged markers, curve ``keep[c]`` of ``old``), in one
+        compiled pass: with ``carry_prev`` the previous markers and ``has_prev`` (new
+        curves: their own markers, 0), with ``strain_ok`` the step strain rows; and, if
+        ``old``'s per-curve summary (``curve_area``, ``curve_perimeter``, ``curve_box``)
+        described its markers, the summary (kept curves' rows copied, new curves'
+        computed: the exact compiled sums, O(their markers)), so the O(M) passes that would
+        follow an event (the step rule's smallest radius, the vanishing candidates) stay
+        O(n)."""
+        from ._geometry_kernels import _carry_state_kernel
 
         n = st.offsets.size - 1
-        ca, cp, cb = np.empty(n), np.empty(n), np.empty((n, 4))
-        keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
-        # the kept curves' rows in one compiled pass (copies; the curves in ``c``)
-        left = _carry_rows_kernel(
-            keep_prev, old.curve_area, old.curve_perimeter, old.curve_box, ca, cp, cb
+        summ = bool(getattr(old, "summary_ok", False))
+        flags = (1 if carry_prev else 0) | (2 if strain_ok else 0) | (4 if summ else 0)
+        if flags == 0:
+            return
+        e1, e2 = np.zeros((0, 2)), np.zeros(0, np.int64)
+        strain = np.empty((2, n)) if strain_ok else np.zeros((2, 0))
+        ca, cp, cb = (np.empty(n), np.empty(n), np.empty((n, 4))) if summ else (
+            np.zeros(0), np.zeros(0), np.zeros((0, 4)))  # fmt: skip
+        kept = _carry_state_kernel(
+            keep,
+            flags,
+            st.X,
+            st.offsets,
+            st.shift,
+            old.Xp if carry_prev else e1,
+            old.offsets,
+            old.has_prev if carry_prev else e2,
+            st.Xp if carry_prev else e1,
+            st.has_prev if carry_prev else e2,
+            old._strain[0] if strain_ok else np.zeros((2, 0)),
+            strain,
+            old.curve_area if summ else ca,
+            old.curve_perimeter if summ else cp,
+            old.curve_box if summ else cb,
+            ca,
+            cp,
+            cb,
         )
-        made = np.flatnonzero(keep_prev < 0) if left else np.zeros(0, np.int64)
-        if made.size:
-            c0, c1 = int(made[0]), int(made[-1]) + 1
-            if c1 - c0 == made.size:
-                # a run of curves (a surgery appends the curves it made): their markers are
-                # one slice of X, no gather (the same per-curve sums)
-                o0 = int(st.offsets[c0])
-                sub_off = st.offsets[c0 : c1 + 1] - o0
-                Xs = st.X[o0 : int(st.offsets[c1])]
-                sh = st.shift[c0:c1]
-            else:
-                sizes = st.offsets[made + 1] - st.offsets[made]
-                sub_off = np.zeros(made.size + 1, np.int64)
-                np.cumsum(sizes, out=sub_off[1:])
-                Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
-                sh = np.ascontiguousarray(st.shift[made])
-            ca[made] = _signed_areas(Xs, sub_off, sh)
-            cp[made] = _perimeters(Xs, sub_off, sh)
-            first = sub_off[:-1]
-            cb[made, 0] = np.minimum.reduceat(Xs[:, 0], first)
-            cb[made, 1] = np.minimum.reduceat(Xs[:, 1], first)
-            cb[made, 2] = np.maximum.reduceat(Xs[:, 0], first)
-            cb[made, 3] = np.maximum.reduceat(Xs[:, 1], first)
-        st.set_summary(ca, cp, cb)
+        if kept < 0:
+            raise RuntimeError("keep_prev maps curves of different sizes")
+        if strain_ok:
+            st._strain = (strain, st.X, st.Xp)
+        if summ:
+            st.set_summary(ca, cp, cb)
 
     @property
     def front(self) -> FrontState:
@@ -784,10 +775,8 @@ class Simulation:
         self._set_front(front, keep_prev=None, owned=True, prev=prev)
         self.state.has_prev = has_prev
         # the per-curve summary of the curves left as they were (markers copied bit for bit)
-        same = np.flatnonzero(changed == 0)
-        keep = np.full(n, -1, np.int64)
-        keep[same] = same
-        self._carry_summary(self.state, st, keep, same)
+        keep = np.where(changed == 0, np.arange(n, dtype=np.int64), -1)
+        self._carry(self.state, st, keep)
         self._n_remesh += int(np.sum(changed))
         return True
 
@@ -989,18 +978,19 @@ class Simulation:
         """``vanish="ode"``: log the circles the compiled chunk removed (their ``S`` is 0 and
         they no longer enter the closure) at their vanishing times, in time order, and drop
         them from the state."""
-        tv = self.state.vanished_at
+        st = self.state
+        tv = st.vanished_at
         gone = np.flatnonzero(tv >= 0.0)
-        for j in gone[np.argsort(tv[gone], kind="stable")]:
-            kind = "vanish" if self.state.csign[j] > 0 else "hole_vanish"
-            self.event_log.append(
-                t0 + float(tv[j]),
-                kind,
-                (int(self._cids[j]),),
-                (),
-                self._centers[j, 0],
-                self._centers[j, 1],
-            )
+        order = gone[np.argsort(tv[gone], kind="stable")]
+        # one batched append (the same rows as one append per circle: t0 + tv in float64)
+        self.event_log.extend_columns(
+            (t0 + tv[order]).tolist(),
+            ["vanish" if s > 0 else "hole_vanish" for s in st.csign[order].tolist()],
+            [(i,) for i in self._cids[order].tolist()],
+            None,
+            self._centers[order, 0].tolist(),
+            self._centers[order, 1].tolist(),
+        )
         self._remove_circles(gone)
 
     def _vanish_in_step(self, dt: float, kw: dict, t_next: float):

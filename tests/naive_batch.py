@@ -57,3 +57,46 @@ def areas_perimeters_numpy(points, offsets, shift):
         d = q - p
         perim[c] = np.cumsum(np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2))[-1]
     return area, perim
+
+
+def log_vanished_reference(sim, t0: float) -> None:
+    """The sixth session's ``Simulation._log_vanished``: one ``EventLog.append`` per circle
+    the chunk removed, in time order, then the circles dropped."""
+    tv = sim.state.vanished_at
+    gone = np.flatnonzero(tv >= 0.0)
+    for j in gone[np.argsort(tv[gone], kind="stable")]:
+        kind = "vanish" if sim.state.csign[j] > 0 else "hole_vanish"
+        sim.event_log.append(
+            t0 + float(tv[j]),
+            kind,
+            (int(sim._cids[j]),),
+            (),
+            sim._centers[j, 0],
+            sim._centers[j, 1],
+        )
+    sim._remove_circles(gone)
+
+
+def carry_state_numpy(keep, X, off, old_prev, old_off, old_has_prev, old_strain, summary):
+    """What a replacing state takes from the old one, curve by curve in numpy: ``(Xp,
+    has_prev, strain, area, perimeter, box)``; kept curves (``keep[c] >= 0``) copy the old
+    rows, new ones take ``Xp = X``, ``has_prev = 0``, strain 0 and their summary computed
+    (``areas_perimeters_numpy``, box by ``min``/``max``). ``summary``: the old ``(area,
+    perimeter, box)``."""
+    n = keep.size
+    Xp = np.empty_like(X)
+    has_prev = np.zeros(n, np.int64)
+    strain = np.zeros((2, n))
+    area, perim, box = np.empty(n), np.empty(n), np.empty((n, 4))
+    for c in range(n):
+        s = slice(off[c], off[c + 1])
+        k = keep[c]
+        if k >= 0:
+            Xp[s] = old_prev[old_off[k] : old_off[k + 1]]
+            has_prev[c] = old_has_prev[k]
+            strain[:, c] = old_strain[:, k]
+            area[c], perim[c], box[c] = summary[0][k], summary[1][k], summary[2][k]
+        else:
+            Xp[s] = X[s]
+            box[c] = [*X[s].min(axis=0), *X[s].max(axis=0)]
+    return Xp, has_prev, strain, area, perim, box

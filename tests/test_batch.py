@@ -116,3 +116,139 @@ def test_observables_bands_holes_and_no_cluster(scene):
         assert (ob["clusters"], ob["holes"], ob["n_markers"]) == (0, 1, 0)
         assert math.isnan(ob["mean_radius"])
         assert ob["area"] == pytest.approx(40.0**2 - math.pi * 1.5**2, rel=1e-15)
+
+
+def _front_pieces(rng, n, L=200.0):
+    fr = _random_front(rng, n, L)
+    return fr.points, fr.offsets, np.zeros((n, 2))
+
+
+@pytest.mark.parametrize("flags", [7, 1, 4, 3])
+def test_carry_state_kernel_against_numpy(flags, rng):
+    """The one-pass carry of a replacing state (previous markers, has_prev, strain rows,
+    per-curve summary) against the curve-by-curve numpy reference; the new curves' areas
+    and lengths are the exact compiled sums (== _signed_areas / _perimeters)."""
+    from sharpfront._geometry_kernels import _carry_state_kernel
+
+    n_old = 30
+    Xo, offo, sho = _front_pieces(rng, n_old)
+    old_prev = Xo + rng.normal(0.0, 0.01, Xo.shape)
+    old_has = rng.integers(0, 2, n_old).astype(np.int64)
+    old_strain = rng.random((2, n_old))
+    summary = (rng.random(n_old), rng.random(n_old), rng.random((n_old, 4)))
+    # new front: a subset of the old curves in order, then new curves (-1)
+    kept = np.sort(rng.choice(n_old, 22, replace=False))
+    Xn, offn, _ = _front_pieces(rng, 5)
+    curves = [Xo[offo[k] : offo[k + 1]] for k in kept] + [
+        Xn[offn[c] : offn[c + 1]] for c in range(5)
+    ]
+    new = FrontState.from_curves(curves, 200.0)
+    X, off = new.points, new.offsets
+    sh = np.zeros((new.n_curves, 2))
+    keep = np.concatenate([kept, np.full(5, -1)]).astype(np.int64)
+    n = keep.size
+    Xp, hp = np.full_like(X, np.nan), np.full(n, -7, np.int64)
+    strain, ca, cp, cb = np.full((2, n), np.nan), np.full(n, np.nan), np.full(n, np.nan), (
+        np.full((n, 4), np.nan))  # fmt: skip
+    got = _carry_state_kernel(
+        keep, flags, X, off, sh, old_prev, offo, old_has, Xp, hp, old_strain, strain,
+        *summary, ca, cp, cb,
+    )  # fmt: skip
+    assert got == kept.size
+    ref = naive.carry_state_numpy(keep, X, off, old_prev, offo, old_has, old_strain, summary)
+    if flags & 1:
+        assert np.array_equal(Xp, ref[0]) and np.array_equal(hp, ref[1])
+    else:
+        assert np.all(np.isnan(Xp)) and np.all(hp == -7)  # not written
+    if flags & 2:
+        assert np.array_equal(strain, ref[2])
+    else:
+        assert np.all(np.isnan(strain))
+    if flags & 4:
+        new_c = keep < 0
+        assert np.array_equal(ca[~new_c], ref[3][~new_c])
+        assert np.array_equal(cp[~new_c], ref[4][~new_c])
+        assert np.array_equal(cb, ref[5])
+        assert np.array_equal(ca[new_c], _signed_areas(X, off, sh)[new_c])
+        assert np.array_equal(cp[new_c], _perimeters(X, off, sh)[new_c])
+        a_np, p_np = naive.areas_perimeters_numpy(X, off, sh)
+        np.testing.assert_allclose(ca[new_c], a_np[new_c], rtol=1e-12)
+        np.testing.assert_allclose(cp[new_c], p_np[new_c], rtol=1e-13)
+    else:
+        assert np.all(np.isnan(ca)) and np.all(np.isnan(cb))
+    # a kept curve of another size than its old curve: -1
+    bad = keep.copy()
+    bad[0] = int(np.argmax(np.diff(offo) != off[1] - off[0]))
+    assert np.diff(offo)[bad[0]] != off[1] - off[0]
+    assert (
+        _carry_state_kernel(
+            bad,
+            flags,
+            X,
+            off,
+            sh,
+            old_prev,
+            offo,
+            old_has,
+            Xp,
+            hp,
+            old_strain,
+            strain,
+            *summary,
+            ca,
+            cp,
+            cb,
+        )  # fmt: skip
+        == -1
+    )
+
+
+def test_extend_columns_is_appends_row_by_row():
+    """One batched extend records exactly the rows (and conversions) of one append per row;
+    bad input raises ValueError naming the problem and records nothing."""
+    from sharpfront.events import EventLog
+
+    a, b = EventLog(), EventLog()
+    rows = [
+        (1.5, "vanish", (np.int64(3),), (), np.float64(0.25), 2.0, ""),
+        (np.float64(2.0), "hole_vanish", [4], [], 1.0, np.nan, ""),
+        (3, "merge", (5, 6), (7,), 0.5, 0.75, ""),
+    ]
+    for r in rows:
+        a.append(*r)
+    b.extend_columns(*[[r[i] for r in rows] for i in range(6)])
+    for col in ("time", "kind", "parents", "children", "x", "info"):
+        assert getattr(a, col) == getattr(b, col), col
+    assert np.array_equal(a.y, b.y, equal_nan=True)
+    assert [type(v) for r in b.rows() for v in (r[0], r[4], r[5])] == [float] * 9
+    assert b.parents == [(3,), (4,), (5, 6)] and b.children == [(), (), (7,)]
+    c = EventLog()
+    c.extend_columns([1.0, 2.0], "vanish", [(1,), (2,)], info="x")
+    assert c.kind == ["vanish", "vanish"] and c.info == ["x", "x"]
+    assert np.isnan(c.x).all() and c.children == [(), ()]
+    with pytest.raises(ValueError, match="kind = 'melt'"):
+        c.extend_columns([1.0], ["melt"], [(1,)])
+    with pytest.raises(ValueError, match="different lengths"):
+        c.extend_columns([1.0, 2.0], "vanish", [(1,)])
+    assert len(c) == 2
+
+
+def test_batched_vanishing_log_is_the_per_circle_log(monkeypatch):
+    """vanish="ode": the batched log of the circles a chunk removed is the sixth session's
+    one-append-per-circle log, row for row (same times, ids, places), and the runs agree."""
+    logs = []
+    for ref in (False, True):
+        rng = np.random.default_rng(7)
+        radii = rng.uniform(2.5, 4.5, 40)
+        L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
+        front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
+        sim = Simulation(front, Params(0.2, 0.3125, 0.3, L), closure="area", spacing=1.0,
+                         topology=Topology(), model="polygons")  # fmt: skip
+        if ref:
+            monkeypatch.setattr(Simulation, "_log_vanished", naive.log_vanished_reference)
+        assert sim.run(40.0).success
+        monkeypatch.undo()
+        logs.append((list(sim.event_log.rows()), sim.state.X.copy(), sim.t))
+    (a, Xa, ta), (b, Xb, tb) = logs
+    assert sum(r[1] == "vanish" for r in a) >= 5
+    assert a == b and np.array_equal(Xa, Xb) and ta == tb

@@ -571,7 +571,13 @@ def test_per_curve_summary_shortcuts_change_nothing(monkeypatch):
         monkeypatch.setattr(Topology, "apply", apply)
         monkeypatch.setattr(Topology, "check_local", check_local)
         if off:
-            monkeypatch.setattr(Simulation, "_carry_summary", staticmethod(lambda *a: None))
+            carry = Simulation._carry
+
+            def no_summary(st, old, keep, *a, _carry=carry, **k):
+                old.summary_ok = False  # the replaced state's summary is not carried
+                return _carry(st, old, keep, *a, **k)
+
+            monkeypatch.setattr(Simulation, "_carry", staticmethod(no_summary))
         r = sim.run(15.0)
         monkeypatch.undo()
         assert r.success
