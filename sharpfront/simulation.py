@@ -569,8 +569,14 @@ class Simulation:
         if self.state.offsets.size > 1:
             st = self.state
             closed = self._closed_mask()
-            if getattr(st, "summary_ok", False) and closed.any():
-                a_min = float(np.abs(st.curve_area[closed]).min())
+            if (
+                getattr(st, "summary_ok", False)
+                and closed.shape == st.curve_area.shape
+                and closed.any()
+            ):
+                from ._loop_kernels import _min_abs_where
+
+                a_min = float(_min_abs_where(st.curve_area, closed)[1])
                 # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
                 if a_min < math.pi * 100.0 * self.spacing**2 * (1.0 - 1e-6):
                     rho = math.sqrt(a_min / math.pi)
@@ -1158,7 +1164,7 @@ class Simulation:
                 continue
             if lc:
                 self._lc_sync()
-                due = np.flatnonzero(self._lc_lim <= self._lc_U)  # new or unchecked curves
+                due = self._lc_index_le()  # new or unchecked curves
                 if due.size:
                     st2 = self._check_topology(curves=due)
                     if st2 is not None:
@@ -1169,11 +1175,9 @@ class Simulation:
             if lc:
                 if self._disp_rate > 0.0 and self._lc_rate.size:
                     # one step may use at most 0.9 of each curve's slack at its last check
-                    r = self._lc_rate
-                    pos = r > 0.0
-                    if np.any(pos):
-                        s0 = self._lc_lim[pos] - self._lc_U0[pos]
-                        dt = min(dt, 0.9 * float(np.min(s0 / r[pos])))
+                    some, cap = self._lc_slack_over_rate()
+                    if some:
+                        dt = min(dt, 0.9 * float(cap))
             elif self.topology is not None and self._disp_rate > 0.0:
                 # one step may use at most 0.9 of the hook's displacement budget at the last
                 # step's rate: steps are not wasted on TOO_FAR rejections
@@ -1195,10 +1199,7 @@ class Simulation:
                 # rate are checked now: the compiled step would otherwise be computed, found
                 # too far and thrown away (after every chunk an event stopped). A curve
                 # checked since it last moved is left to the stepper (its step is too long)
-                pred = np.flatnonzero(
-                    (self._lc_U + _PREDICT * self._lc_rate * dt_eff > self._lc_lim)
-                    & (self._lc_U > self._lc_U0)
-                )
+                pred = self._lc_predicted(dt_eff)
                 if pred.size:
                     st2 = self._check_topology(curves=pred)
                     if st2 is not None:
@@ -1254,11 +1255,10 @@ class Simulation:
                 inc = self.state.curve_inc
                 if flag != Flag.TOO_FAR:
                     self._lc_rate = inc / dt_eff
-                over = self._lc_U + inc > self._lc_lim
                 if steps == 0 and flag == Flag.BUDGET:
                     # the first step would pass some limits: check those curves; where a
                     # curve was just checked (no motion since), the step itself is too long
-                    lc_due = np.flatnonzero(over)
+                    lc_due = np.flatnonzero(self._lc_U + inc > self._lc_lim)
                     fresh = self._lc_U[lc_due] <= self._lc_U0[lc_due]
                     if lc_due.size and np.all(fresh):
                         sl = self._lc_lim[lc_due] - self._lc_U[lc_due]
@@ -1267,7 +1267,7 @@ class Simulation:
                         self._ok_chunks = 0
                         lc_due = None
                 elif self.state.near_budget:
-                    lc_due = np.flatnonzero(over)
+                    lc_due = np.flatnonzero(self._lc_U + inc > self._lc_lim)
                 if steps and lc_due is None and flag not in (Flag.SMALL_LOOP, Flag.REMESH):
                     # the vanishing-loop test of every chunk (O(curves) from the chunk's
                     # per-curve summary, exact on the few candidate loops)
@@ -1459,15 +1459,17 @@ class Simulation:
             )
         _, r_round, r_forced = topo.distances(self.spacing)
         r2 = max(r_round, r_forced) ** 2
+        from ._loop_kernels import _index_vanish_candidates
+
         off = st.offsets
         sizes = off[1:] - off[:-1]
-        cand = np.flatnonzero(
-            (
-                (np.abs(st.curve_area) < math.pi * r2 * (1.0 + 1e-6) + 1e-9)
-                | (sizes < topo.min_markers)
-            )
-            & self._closed_mask()
-        )
+        closed = self._closed_mask()
+        cand = np.empty(closed.size, np.int64)
+        k = _index_vanish_candidates(
+            st.curve_area, off, closed, math.pi * r2 * (1.0 + 1e-6) + 1e-9,
+            int(topo.min_markers), cand,
+        )  # fmt: skip
+        cand = cand[:k]
         if cand.size == 0:
             return cand
         idx = _marker_index(off, cand)
@@ -1515,6 +1517,44 @@ class Simulation:
         self._lc_ids = ids
         self._lc_U, self._lc_U0, self._lc_lim, self._lc_rate = U, U0, lim, rate
 
+    def _lc_aligned(self) -> bool:
+        """Whether the local checks' per-curve arrays have one entry per curve each (the
+        compiled tests below read them without bounds checks)."""
+        n = self._lc_U.shape
+        return self._lc_lim.shape == n and self._lc_U0.shape == n and self._lc_rate.shape == n
+
+    def _lc_index_le(self) -> np.ndarray:
+        """``np.flatnonzero(self._lc_lim <= self._lc_U)`` (compiled, one pass)."""
+        from ._loop_kernels import _index_le
+
+        if self._lc_lim.shape != self._lc_U.shape:
+            return np.flatnonzero(self._lc_lim <= self._lc_U)  # (raises as numpy does)
+        out = np.empty(self._lc_U.size, np.int64)
+        return out[: _index_le(self._lc_lim, self._lc_U, out)]
+
+    def _lc_slack_over_rate(self) -> tuple[bool, float]:
+        """``(any rate > 0, min over those of (lim - U0) / rate)`` (compiled, one pass)."""
+        from ._loop_kernels import _slack_over_rate
+
+        if not self._lc_aligned():
+            pos = self._lc_rate > 0.0
+            s0 = self._lc_lim[pos] - self._lc_U0[pos]
+            return bool(np.any(pos)), float(np.min(s0 / self._lc_rate[pos]))
+        some, v = _slack_over_rate(self._lc_lim, self._lc_U0, self._lc_rate)
+        return bool(some), float(v)
+
+    def _lc_predicted(self, dt) -> np.ndarray:
+        """The curves a next step of ``dt`` would carry past their limits at ``_PREDICT``
+        times their last rate, and that moved since their last check: ``np.flatnonzero((U +
+        _PREDICT * rate * dt > lim) & (U > U0))`` (compiled, one pass), sorted indices."""
+        from ._loop_kernels import _index_predicted
+
+        U, r, lim, U0 = self._lc_U, self._lc_rate, self._lc_lim, self._lc_U0
+        if not self._lc_aligned():
+            return np.flatnonzero((U + _PREDICT * r * dt > lim) & (U > U0))
+        out = np.empty(U.size, np.int64)
+        return out[: _index_predicted(U, r, lim, U0, _PREDICT, float(dt), out)]
+
     def _due_after_chunk(self, due_ids, dt_next) -> np.ndarray:
         """Curves to check after a chunk (local checks): those of ``due_ids`` (ids, (k,))
         still present, and those a next step of ``dt_next`` would carry past their limits
@@ -1522,12 +1562,9 @@ class Simulation:
         here so that both go into one check (the caller passes twice the last step; a
         longer next step is caught by the check before it). Sorted indices."""
         ids = self._ids
+        sel = np.zeros(ids.size, bool)
         if self._disp_rate > 0.0 and self._lc_rate.size == ids.size:
-            sel = (self._lc_U + _PREDICT * self._lc_rate * dt_next > self._lc_lim) & (
-                self._lc_U > self._lc_U0
-            )
-        else:
-            sel = np.zeros(ids.size, bool)
+            sel[self._lc_predicted(dt_next)] = True
         if due_ids is not None and due_ids.size and ids.size:
             srt = np.argsort(ids, kind="stable")
             pos = np.minimum(np.searchsorted(ids[srt], due_ids), ids.size - 1)

@@ -100,3 +100,20 @@ def carry_state_numpy(keep, X, off, old_prev, old_off, old_has_prev, old_strain,
             Xp[s] = X[s]
             box[c] = [*X[s].min(axis=0), *X[s].max(axis=0)]
     return Xp, has_prev, strain, area, perim, box
+
+
+def loop_tests_numpy(U, U0, lim, rate, coef, dt, area, offsets, closed, thr, min_markers):
+    """The run loop's per-chunk numpy expressions (sixth session), for the compiled tests of
+    ``sharpfront._loop_kernels``: ``(due, (any, slack / rate min), predicted, (any, min
+    |area| of closed), vanishing candidates)``."""
+    due = np.flatnonzero(lim <= U)
+    pos = rate > 0.0
+    cap = (
+        bool(np.any(pos)),
+        float(np.min((lim[pos] - U0[pos]) / rate[pos])) if pos.any() else None,
+    )
+    pred = np.flatnonzero((U + coef * rate * dt > lim) & (U > U0))
+    amin = (bool(closed.any()), float(np.abs(area[closed]).min()) if closed.any() else None)
+    sizes = offsets[1:] - offsets[:-1]
+    cand = np.flatnonzero(((np.abs(area) < thr) | (sizes < min_markers)) & closed)
+    return due, cap, pred, amin, cand

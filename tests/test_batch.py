@@ -252,3 +252,43 @@ def test_batched_vanishing_log_is_the_per_circle_log(monkeypatch):
     (a, Xa, ta), (b, Xb, tb) = logs
     assert sum(r[1] == "vanish" for r in a) >= 5
     assert a == b and np.array_equal(Xa, Xb) and ta == tb
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_loop_kernels_are_the_numpy_expressions(seed):
+    """The run loop's compiled per-chunk tests give the indices and values of the numpy
+    expressions they replace (==), including infinite limits, zero rates and ties."""
+    from sharpfront import _loop_kernels as lk
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 400))
+    U = rng.random(n)
+    U0 = np.where(rng.random(n) < 0.3, U, U * rng.random(n))
+    lim = U + rng.normal(0.0, 0.3, n)
+    lim[rng.random(n) < 0.1] = -np.inf
+    lim[rng.random(n) < 0.1] = np.inf
+    tie = rng.random(n) < 0.05
+    lim[tie] = U[tie]  # ties lim == U
+    rate = np.where(rng.random(n) < 0.3, 0.0, rng.random(n))
+    area = rng.normal(0.0, 20.0, n)
+    sizes = rng.integers(3, 30, n)
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    closed = rng.random(n) < 0.8
+    thr, mm, dt = 7.5, 6, float(rng.random())
+    due, cap, pred, amin, cand = naive.loop_tests_numpy(
+        U, U0, lim, rate, 1.5, dt, area, off, closed, thr, mm
+    )
+    out = np.empty(n, np.int64)
+    assert np.array_equal(out[: lk._index_le(lim, U, out)], due)
+    some, v = lk._slack_over_rate(np.where(np.isfinite(lim), lim, 1.0), U0, rate)
+    lim_f = np.where(np.isfinite(lim), lim, 1.0)
+    ref = naive.loop_tests_numpy(U, U0, lim_f, rate, 1.5, dt, area, off, closed, thr, mm)[1]
+    assert some == ref[0] and (not some or v == ref[1])
+    assert np.array_equal(out[: lk._index_predicted(U, rate, lim, U0, 1.5, dt, out)], pred)
+    some, v = lk._min_abs_where(area, closed)
+    assert some == amin[0] and (not some or v == amin[1])
+    k = lk._index_vanish_candidates(area, off, closed, thr, mm, out)
+    assert np.array_equal(out[:k], cand)
+    # nothing positive / nothing closed
+    assert not lk._slack_over_rate(lim_f, U0, np.zeros(n))[0]
+    assert not lk._min_abs_where(area, np.zeros(n, bool))[0]
