@@ -378,16 +378,17 @@ def _carry_state_kernel(
 ):  # fmt: skip
     """The per-curve state a replacing front takes from the one it replaces, in one pass over
     the new curves: curve ``c`` is old curve ``keep[c]`` unchanged where ``keep[c] >= 0``,
-    else new.
+    else new. ``X`` (M, 2), ``off`` (n + 1,), ``shift`` (n, 2): the new front.
 
     ``flags`` bit 1: previous markers ``Xp`` (M, 2) and ``has_prev`` (n,): a kept curve takes
     the old ones (``old_prev`` with offsets ``old_off``, ``old_has_prev``), a new one its own
-    markers ``X`` and 0 (without bit 1 neither is written). Bit 2: the step strain rows ``strain`` (2, n) from ``old_strain`` (2, n_old)
-    (0 for a new curve, whose value is not read). Bit 4: the per-curve summary ``ca``,
-    ``cp`` (n,), ``cb`` (n, 4) (area, length, box): a kept curve's rows copied, a new curve's
-    computed from ``X`` (:func:`_curve_area_perimeter`, the exact per-curve sums; the box
-    exact). Returns the number of kept curves, or -1 when a kept curve's size differs
-    from its old curve's (nothing more is written)."""
+    markers ``X`` and 0 (without bit 1 neither is written). Bit 2: the step strain rows
+    ``strain`` (2, n) from ``old_strain`` (2, n_old) (0 for a new curve, whose value is not
+    read). Bit 4: the per-curve summary ``ca``, ``cp`` (n,), ``cb`` (n, 4) (area, length,
+    box): a kept curve's rows copied, a new curve's computed from ``X``
+    (:func:`_curve_area_perimeter`, the exact per-curve sums; the box exact). Copies only,
+    except the new curves' sums. Returns the number of kept curves, or -1 when a kept
+    curve's size differs from its old curve's (the curves from it on are not written)."""
     n = keep.shape[0]
     do_prev = (flags & 1) != 0
     do_strain = (flags & 2) != 0
