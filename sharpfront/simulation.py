@@ -383,10 +383,12 @@ class Simulation:
         """Replace the stepper state by ``front`` (circles and step history carried over).
 
         ``keep_prev`` (n_new,) int64: for each new curve the old curve it is unchanged from
-        (-1: new), whose previous step (BDF2 history) and strain are kept. ``owned``: the
-        caller hands over ``front.points`` (C-contiguous float64, referenced by nothing it
-        keeps), so it becomes the state's ``X`` without an O(M) copy. ``prev`` (M, 2): the
-        previous markers of every curve (owned too; ``has_prev`` is then the caller's to set).
+        (-1: new), whose previous step (BDF2 history), strain and per-curve summary are
+        kept (one compiled pass over the curves, :func:`sharpfront._geometry_kernels.
+        _carry_state_kernel`). ``owned``: the caller hands over ``front.points``
+        (C-contiguous float64, referenced by nothing it keeps), so it becomes the state's
+        ``X`` without an O(M) copy. ``prev`` (M, 2): the previous markers of every curve
+        (owned too; ``has_prev`` is then the caller's to set).
         """
         from .stepper import StepperState
 
@@ -400,21 +402,19 @@ class Simulation:
         else:
             st = StepperState(X, front.offsets, shift, np.zeros(0), np.zeros(0))
         st.Xp = prev  # None: built below
-        c = None
-        if old is not None and keep_prev is not None and st.Xp is None:
-            from ._events_kernels import _carry_prev_kernel
-
-            # kept curves' previous markers and has_prev from the old state, new curves'
-            # previous markers = their X: one compiled pass over the curves
+        if old is not None and keep_prev is not None:
             keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
-            Xp = np.empty_like(st.X)
-            kept = _carry_prev_kernel(
-                keep_prev, old.Xp, old.offsets, old.has_prev, st.X, st.offsets, Xp, st.has_prev
+            carry_prev = st.Xp is None
+            if carry_prev:
+                st.Xp = np.empty_like(st.X)
+            cache = getattr(old, "_strain", None)
+            # the step strain (the BDF2 switch) of a kept curve is that of its unchanged X,
+            # Xp; a new curve has no previous step (has_prev 0), so its value is not read:
+            # the stepper need not recompute it (O(M))
+            strain_ok = (
+                carry_prev and cache is not None and cache[1] is old.X and cache[2] is old.Xp
             )
-            if kept < 0:
-                raise RuntimeError("keep_prev maps curves of different sizes")
-            st.Xp = Xp
-            c = np.flatnonzero(keep_prev >= 0) if kept else np.zeros(0, np.int64)
+            self._carry(st, old, keep_prev, carry_prev, strain_ok)
         if st.Xp is None:
             st.Xp = st.X.copy()
         if old is not None:
@@ -422,19 +422,6 @@ class Simulation:
                 st.adopt_workspace(old)  # the compiled step's scratch arrays (no new memory)
             st.S, st.Sp, st.csign, st.chas_prev = old.S, old.Sp, old.csign, old.chas_prev
             st.dt_prev = old.dt_prev
-            if c is not None and c.size:
-                # keep history of curves that did not change (mapping new curve -> old curve)
-                oc = keep_prev[c]  # (has_prev was carried with the markers)
-                cache = getattr(old, "_strain", None)
-                if cache is not None and cache[1] is old.X and cache[2] is old.Xp:
-                    # the step strain (the BDF2 switch) of a kept curve is that of its
-                    # unchanged X, Xp; a new curve has no previous step (has_prev 0), so
-                    # its value is not read: the stepper need not recompute it (O(M))
-                    strain = np.zeros((2, st.offsets.size - 1))
-                    strain[:, c] = cache[0][:, oc]
-                    st._strain = (strain, st.X, st.Xp)
-        if c is not None and old is not None:
-            self._carry_summary(st, old, keep_prev, c)
         self.state = st
         self._winding = front.winding.copy()
         self._ids = front.ids.copy()
@@ -442,49 +429,53 @@ class Simulation:
         self._L = float(front.L)
 
     @staticmethod
-    def _carry_summary(st, old, keep_prev, c) -> None:
-        """The stepper's per-curve summary (``curve_area``, ``curve_perimeter``,
-        ``curve_box``) of a replacing state ``st``: kept curves (``c``, unchanged markers)
-        take the old state's values, the new ones are computed (exact compiled sums, O(their
-        markers)); so the O(M) passes that would follow an event (the step rule's smallest
-        radius, the vanishing candidates) stay O(n). Nothing is set unless the old summary
-        described the old markers."""
-        if not getattr(old, "summary_ok", False):
-            return
-        from ._events_kernels import _carry_rows_kernel
-        from ._geometry_kernels import _perimeters, _signed_areas
+    def _carry(st, old, keep, carry_prev=False, strain_ok=False) -> None:
+        """What a replacing state ``st`` takes from the state ``old`` it replaces, for the
+        curves ``keep[c] >= 0`` (unchanged markers, curve ``keep[c]`` of ``old``), in one
+        compiled pass: with ``carry_prev`` the previous markers and ``has_prev`` (new
+        curves: their own markers, 0), with ``strain_ok`` the step strain rows; and, if
+        ``old``'s per-curve summary (``curve_area``, ``curve_perimeter``, ``curve_box``)
+        described its markers, the summary (kept curves' rows copied, new curves'
+        computed: the exact compiled sums, O(their markers)), so the O(M) passes that would
+        follow an event (the step rule's smallest radius, the vanishing candidates) stay
+        O(n)."""
+        from ._geometry_kernels import _carry_state_kernel
 
         n = st.offsets.size - 1
-        ca, cp, cb = np.empty(n), np.empty(n), np.empty((n, 4))
-        keep_prev = np.ascontiguousarray(keep_prev, dtype=np.int64)
-        # the kept curves' rows in one compiled pass (copies; the curves in ``c``)
-        left = _carry_rows_kernel(
-            keep_prev, old.curve_area, old.curve_perimeter, old.curve_box, ca, cp, cb
+        summ = bool(getattr(old, "summary_ok", False))
+        flags = (1 if carry_prev else 0) | (2 if strain_ok else 0) | (4 if summ else 0)
+        if flags == 0:
+            return
+        e1, e2 = np.zeros((0, 2)), np.zeros(0, np.int64)
+        strain = np.empty((2, n)) if strain_ok else np.zeros((2, 0))
+        ca, cp, cb = (np.empty(n), np.empty(n), np.empty((n, 4))) if summ else (
+            np.zeros(0), np.zeros(0), np.zeros((0, 4)))  # fmt: skip
+        kept = _carry_state_kernel(
+            keep,
+            flags,
+            st.X,
+            st.offsets,
+            st.shift,
+            old.Xp if carry_prev else e1,
+            old.offsets,
+            old.has_prev if carry_prev else e2,
+            st.Xp if carry_prev else e1,
+            st.has_prev if carry_prev else e2,
+            old._strain[0] if strain_ok else np.zeros((2, 0)),
+            strain,
+            old.curve_area if summ else ca,
+            old.curve_perimeter if summ else cp,
+            old.curve_box if summ else cb,
+            ca,
+            cp,
+            cb,
         )
-        made = np.flatnonzero(keep_prev < 0) if left else np.zeros(0, np.int64)
-        if made.size:
-            c0, c1 = int(made[0]), int(made[-1]) + 1
-            if c1 - c0 == made.size:
-                # a run of curves (a surgery appends the curves it made): their markers are
-                # one slice of X, no gather (the same per-curve sums)
-                o0 = int(st.offsets[c0])
-                sub_off = st.offsets[c0 : c1 + 1] - o0
-                Xs = st.X[o0 : int(st.offsets[c1])]
-                sh = st.shift[c0:c1]
-            else:
-                sizes = st.offsets[made + 1] - st.offsets[made]
-                sub_off = np.zeros(made.size + 1, np.int64)
-                np.cumsum(sizes, out=sub_off[1:])
-                Xs = np.ascontiguousarray(st.X[_marker_index(st.offsets, made)])
-                sh = np.ascontiguousarray(st.shift[made])
-            ca[made] = _signed_areas(Xs, sub_off, sh)
-            cp[made] = _perimeters(Xs, sub_off, sh)
-            first = sub_off[:-1]
-            cb[made, 0] = np.minimum.reduceat(Xs[:, 0], first)
-            cb[made, 1] = np.minimum.reduceat(Xs[:, 1], first)
-            cb[made, 2] = np.maximum.reduceat(Xs[:, 0], first)
-            cb[made, 3] = np.maximum.reduceat(Xs[:, 1], first)
-        st.set_summary(ca, cp, cb)
+        if kept < 0:
+            raise RuntimeError("keep_prev maps curves of different sizes")
+        if strain_ok:
+            st._strain = (strain, st.X, st.Xp)
+        if summ:
+            st.set_summary(ca, cp, cb)
 
     @property
     def front(self) -> FrontState:
@@ -578,8 +569,14 @@ class Simulation:
         if self.state.offsets.size > 1:
             st = self.state
             closed = self._closed_mask()
-            if getattr(st, "summary_ok", False) and closed.any():
-                a_min = float(np.abs(st.curve_area[closed]).min())
+            if (
+                getattr(st, "summary_ok", False)
+                and closed.shape == st.curve_area.shape
+                and closed.any()
+            ):
+                from ._loop_kernels import _min_abs_where
+
+                a_min = float(_min_abs_where(st.curve_area, closed)[1])
                 # 0.005 rho^2 < h^2/2  <=>  rho^2 < 100 h^2 (margin 1e-6 relative)
                 if a_min < math.pi * 100.0 * self.spacing**2 * (1.0 - 1e-6):
                     rho = math.sqrt(a_min / math.pi)
@@ -645,27 +642,33 @@ class Simulation:
         return self._raw_area() + self._kA * self.params.box_area
 
     def observables(self) -> dict:
-        """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``."""
-        from ._geometry_kernels import _perimeters, _signed_areas
+        """``t, ng, clusters, holes, bands, area, perimeter, mean_radius, n_markers, n_circles``.
 
-        X, off, sh = self.state.X, self.state.offsets, self.state.shift
-        a = _signed_areas(X, off, sh)
-        P = float(np.sum(_perimeters(X, off, sh)))
-        closed = self._closed_mask()
-        r = np.sqrt(np.maximum(self.state.S, 0.0))
-        cl = np.concatenate([np.sqrt(a[closed & (a > 0)] / np.pi), r[self.state.csign > 0]])
-        holes = int(np.sum(closed & (a < 0)) + np.sum(self.state.csign < 0))
+        One compiled pass over the markers (:func:`sharpfront._geometry_kernels.
+        _observables_kernel`): the exact shoelace areas and lengths of the current markers
+        and numpy's sums of them, bit for bit the values of the numpy expressions
+        (``np.sum`` of :func:`~sharpfront.geometry.signed_areas`, etc.)."""
+        from ._geometry_kernels import _observables_kernel
+
+        st = self.state
+        X = st.X
+        n = st.offsets.size - 1
+        k = st.S.size
+        a_sum, cs_sum, P, n_cl, holes, bands, r_sum = _observables_kernel(
+            X, st.offsets, st.shift, self._closed_mask(), st.S, st.csign,
+            np.empty(n), np.empty(n), np.empty(n + k),
+        )  # fmt: skip
         return {
             "t": self.t,
             "ng": self.ng,
-            "clusters": int(cl.size),
-            "holes": holes,
-            "bands": int(np.sum(~closed)),
-            "area": self._raw_area(a) + self._kA * self.params.box_area,
-            "perimeter": float(P + np.sum(2 * math.pi * r)),
-            "mean_radius": float(cl.mean()) if cl.size else math.nan,
+            "clusters": int(n_cl),
+            "holes": int(holes),
+            "bands": int(bands),
+            "area": (a_sum + math.pi * cs_sum) + self._kA * self.params.box_area,
+            "perimeter": float(P),
+            "mean_radius": r_sum / n_cl if n_cl else math.nan,
             "n_markers": int(X.shape[0]),
-            "n_circles": int(self.state.S.size),
+            "n_circles": int(k),
         }
 
     # ------------------------------------------------------------------ snapshots / restart
@@ -778,10 +781,8 @@ class Simulation:
         self._set_front(front, keep_prev=None, owned=True, prev=prev)
         self.state.has_prev = has_prev
         # the per-curve summary of the curves left as they were (markers copied bit for bit)
-        same = np.flatnonzero(changed == 0)
-        keep = np.full(n, -1, np.int64)
-        keep[same] = same
-        self._carry_summary(self.state, st, keep, same)
+        keep = np.where(changed == 0, np.arange(n, dtype=np.int64), -1)
+        self._carry(self.state, st, keep)
         self._n_remesh += int(np.sum(changed))
         return True
 
@@ -983,18 +984,19 @@ class Simulation:
         """``vanish="ode"``: log the circles the compiled chunk removed (their ``S`` is 0 and
         they no longer enter the closure) at their vanishing times, in time order, and drop
         them from the state."""
-        tv = self.state.vanished_at
+        st = self.state
+        tv = st.vanished_at
         gone = np.flatnonzero(tv >= 0.0)
-        for j in gone[np.argsort(tv[gone], kind="stable")]:
-            kind = "vanish" if self.state.csign[j] > 0 else "hole_vanish"
-            self.event_log.append(
-                t0 + float(tv[j]),
-                kind,
-                (int(self._cids[j]),),
-                (),
-                self._centers[j, 0],
-                self._centers[j, 1],
-            )
+        order = gone[np.argsort(tv[gone], kind="stable")]
+        # one batched append (the same rows as one append per circle: t0 + tv in float64)
+        self.event_log.extend_columns(
+            (t0 + tv[order]).tolist(),
+            ["vanish" if s > 0 else "hole_vanish" for s in st.csign[order].tolist()],
+            [(i,) for i in self._cids[order].tolist()],
+            None,
+            self._centers[order, 0].tolist(),
+            self._centers[order, 1].tolist(),
+        )
         self._remove_circles(gone)
 
     def _vanish_in_step(self, dt: float, kw: dict, t_next: float):
@@ -1162,7 +1164,7 @@ class Simulation:
                 continue
             if lc:
                 self._lc_sync()
-                due = np.flatnonzero(self._lc_lim <= self._lc_U)  # new or unchecked curves
+                due = self._lc_index_le()  # new or unchecked curves
                 if due.size:
                     st2 = self._check_topology(curves=due)
                     if st2 is not None:
@@ -1173,11 +1175,9 @@ class Simulation:
             if lc:
                 if self._disp_rate > 0.0 and self._lc_rate.size:
                     # one step may use at most 0.9 of each curve's slack at its last check
-                    r = self._lc_rate
-                    pos = r > 0.0
-                    if np.any(pos):
-                        s0 = self._lc_lim[pos] - self._lc_U0[pos]
-                        dt = min(dt, 0.9 * float(np.min(s0 / r[pos])))
+                    some, cap = self._lc_slack_over_rate()
+                    if some:
+                        dt = min(dt, 0.9 * float(cap))
             elif self.topology is not None and self._disp_rate > 0.0:
                 # one step may use at most 0.9 of the hook's displacement budget at the last
                 # step's rate: steps are not wasted on TOO_FAR rejections
@@ -1199,10 +1199,7 @@ class Simulation:
                 # rate are checked now: the compiled step would otherwise be computed, found
                 # too far and thrown away (after every chunk an event stopped). A curve
                 # checked since it last moved is left to the stepper (its step is too long)
-                pred = np.flatnonzero(
-                    (self._lc_U + _PREDICT * self._lc_rate * dt_eff > self._lc_lim)
-                    & (self._lc_U > self._lc_U0)
-                )
+                pred = self._lc_predicted(dt_eff)
                 if pred.size:
                     st2 = self._check_topology(curves=pred)
                     if st2 is not None:
@@ -1258,11 +1255,10 @@ class Simulation:
                 inc = self.state.curve_inc
                 if flag != Flag.TOO_FAR:
                     self._lc_rate = inc / dt_eff
-                over = self._lc_U + inc > self._lc_lim
                 if steps == 0 and flag == Flag.BUDGET:
                     # the first step would pass some limits: check those curves; where a
                     # curve was just checked (no motion since), the step itself is too long
-                    lc_due = np.flatnonzero(over)
+                    lc_due = np.flatnonzero(self._lc_U + inc > self._lc_lim)
                     fresh = self._lc_U[lc_due] <= self._lc_U0[lc_due]
                     if lc_due.size and np.all(fresh):
                         sl = self._lc_lim[lc_due] - self._lc_U[lc_due]
@@ -1271,7 +1267,7 @@ class Simulation:
                         self._ok_chunks = 0
                         lc_due = None
                 elif self.state.near_budget:
-                    lc_due = np.flatnonzero(over)
+                    lc_due = np.flatnonzero(self._lc_U + inc > self._lc_lim)
                 if steps and lc_due is None and flag not in (Flag.SMALL_LOOP, Flag.REMESH):
                     # the vanishing-loop test of every chunk (O(curves) from the chunk's
                     # per-curve summary, exact on the few candidate loops)
@@ -1463,15 +1459,17 @@ class Simulation:
             )
         _, r_round, r_forced = topo.distances(self.spacing)
         r2 = max(r_round, r_forced) ** 2
+        from ._loop_kernels import _index_vanish_candidates
+
         off = st.offsets
         sizes = off[1:] - off[:-1]
-        cand = np.flatnonzero(
-            (
-                (np.abs(st.curve_area) < math.pi * r2 * (1.0 + 1e-6) + 1e-9)
-                | (sizes < topo.min_markers)
-            )
-            & self._closed_mask()
-        )
+        closed = self._closed_mask()
+        cand = np.empty(closed.size, np.int64)
+        k = _index_vanish_candidates(
+            st.curve_area, off, closed, math.pi * r2 * (1.0 + 1e-6) + 1e-9,
+            int(topo.min_markers), cand,
+        )  # fmt: skip
+        cand = cand[:k]
         if cand.size == 0:
             return cand
         idx = _marker_index(off, cand)
@@ -1519,6 +1517,44 @@ class Simulation:
         self._lc_ids = ids
         self._lc_U, self._lc_U0, self._lc_lim, self._lc_rate = U, U0, lim, rate
 
+    def _lc_aligned(self) -> bool:
+        """Whether the local checks' per-curve arrays have one entry per curve each (the
+        compiled tests below read them without bounds checks)."""
+        n = self._lc_U.shape
+        return self._lc_lim.shape == n and self._lc_U0.shape == n and self._lc_rate.shape == n
+
+    def _lc_index_le(self) -> np.ndarray:
+        """``np.flatnonzero(self._lc_lim <= self._lc_U)`` (compiled, one pass)."""
+        from ._loop_kernels import _index_le
+
+        if self._lc_lim.shape != self._lc_U.shape:
+            return np.flatnonzero(self._lc_lim <= self._lc_U)  # (raises as numpy does)
+        out = np.empty(self._lc_U.size, np.int64)
+        return out[: _index_le(self._lc_lim, self._lc_U, out)]
+
+    def _lc_slack_over_rate(self) -> tuple[bool, float]:
+        """``(any rate > 0, min over those of (lim - U0) / rate)`` (compiled, one pass)."""
+        from ._loop_kernels import _slack_over_rate
+
+        if not self._lc_aligned():
+            pos = self._lc_rate > 0.0
+            s0 = self._lc_lim[pos] - self._lc_U0[pos]
+            return bool(np.any(pos)), float(np.min(s0 / self._lc_rate[pos]))
+        some, v = _slack_over_rate(self._lc_lim, self._lc_U0, self._lc_rate)
+        return bool(some), float(v)
+
+    def _lc_predicted(self, dt) -> np.ndarray:
+        """The curves a next step of ``dt`` would carry past their limits at ``_PREDICT``
+        times their last rate, and that moved since their last check: ``np.flatnonzero((U +
+        _PREDICT * rate * dt > lim) & (U > U0))`` (compiled, one pass), sorted indices."""
+        from ._loop_kernels import _index_predicted
+
+        U, r, lim, U0 = self._lc_U, self._lc_rate, self._lc_lim, self._lc_U0
+        if not self._lc_aligned():
+            return np.flatnonzero((U + _PREDICT * r * dt > lim) & (U > U0))
+        out = np.empty(U.size, np.int64)
+        return out[: _index_predicted(U, r, lim, U0, _PREDICT, float(dt), out)]
+
     def _due_after_chunk(self, due_ids, dt_next) -> np.ndarray:
         """Curves to check after a chunk (local checks): those of ``due_ids`` (ids, (k,))
         still present, and those a next step of ``dt_next`` would carry past their limits
@@ -1526,12 +1562,9 @@ class Simulation:
         here so that both go into one check (the caller passes twice the last step; a
         longer next step is caught by the check before it). Sorted indices."""
         ids = self._ids
+        sel = np.zeros(ids.size, bool)
         if self._disp_rate > 0.0 and self._lc_rate.size == ids.size:
-            sel = (self._lc_U + _PREDICT * self._lc_rate * dt_next > self._lc_lim) & (
-                self._lc_U > self._lc_U0
-            )
-        else:
-            sel = np.zeros(ids.size, bool)
+            sel[self._lc_predicted(dt_next)] = True
         if due_ids is not None and due_ids.size and ids.size:
             srt = np.argsort(ids, kind="stable")
             pos = np.minimum(np.searchsorted(ids[srt], due_ids), ids.size - 1)
