@@ -224,7 +224,9 @@ CW_BOX = 8
 CW_LEN = 12  # (12-14: length of X, of Xp, raw signed area of X, for the circles' coupling)
 CW_LENP = 13
 CW_LAREA = 14
-NCW = 15
+CW_LANE = 15  # 1: solved in a lane batch this step (its displacements are in the packed rows)
+CW_OM = 16  # ... with this omega (0: backward Euler)
+NCW = 17
 
 
 @njit
@@ -504,22 +506,27 @@ LANE_M_MIN = 4  # curves with fewer markers, and wrapping curves, take ``_solve_
 LANE_M_MAX = 512  # ... and so do curves with more (their scratch would leave the cache)
 LANE_PAD = 1.25  # a batch's largest marker count is at most this times its smallest, plus 2
 
-#: fields of the packed markers ``pk`` (m + 3 rows, NPK, NL): X, Xp, X*; row r holds marker
-#: (r - 1) mod m_l of its lane (closed curves, no shift)
+#: fields of the packed markers ``pk`` (m + 3 rows, NPK, NL): X, Xp, X*, the corrected
+#: displacements V0, V1; row r holds marker (r - 1) mod m_l of its lane (closed curves, no shift)
 PK_X = 0
 PK_XP = 2
 PK_XS = 4
-NPK = 6
+PK_V = 6
+NPK = 10
+#: fields of the rows kept for ``_lane_post`` (``pa``: m + 3 rows, NPA, NL, the rows of ``pk``):
+#: the corrected displacements V0, V1 (``_solve_lanes`` copies them out of its cache-resident
+#: ``pk``; ``_lane_post`` packs X and X* again)
+PA_V = 0
+NPA = 4
 #: fields of the lane elimination scratch ``z`` (m + 1 rows: -1 to m - 1, NZ, NL): the four
 #: right-hand sides (0-7), inverse pivot (8-10), coupling -1/h (11), segment length (12),
-#: unit tangent (13-14), the arctan2 branch (15), gam (16, carried along the rows)
+#: unit tangent (13-14), gam (15, carried along the rows)
 Z_G = 8
 Z_C = 11
 Z_H = 12
 Z_TB = 13
-Z_BAD = 15
-Z_GAM = 16
-NZ = 17
+Z_GAM = 15
+NZ = 16
 #: per-lane parameters ``lp`` (NLP, NL): dt / a, b / a, omega, m_l - 1 (as a float)
 LP_DTP = 0
 LP_BA = 1
@@ -528,9 +535,11 @@ LP_LAST = 3
 NLP = 4
 #: fields of the per-lane results ``acc`` (NACC, NL): Woodbury weights w0 (2), w1 (2), the
 #: area sums s0, s1, s2, the first marker's u and v, the previous marker's u and v; the length
-#: of X, of Xp and the raw signed area of X (``_curve_len_area``'s sums)
+#: of X, of Xp and the raw signed area of X (``_curve_len_area``'s sums); the number of rows
+#: with a turning angle in the arctan2 branch (``_lane_forward``)
 ACC_LEN = 15
-NACC = 18
+ACC_BAD = 18
+NACC = 19
 
 # Cephes atan (double): atan(x) = x + x z P(z) / Q(z), z = x^2, on |x| <= 0.66, with the
 # reductions x -> (x - 1)/(x + 1) (+ pi/4) above 0.66 and x -> -1/x (+ pi/2) above tan(3 pi/8)
@@ -565,6 +574,12 @@ def _iz(k, f, l):
     """Index of row ``k`` (>= -1: row -1 is the zero row before row 0), field ``f``, lane
     ``l`` of ``z``."""
     return _u(((k + 1) * NZ + f) * NL + l)
+
+
+@njit(inline="always")
+def _ia(r, f, l):
+    """Index of row ``r``, field ``f``, lane ``l`` of ``pa``."""
+    return _u((r * NPA + f) * NL + l)
 
 
 @njit(inline="always")
@@ -614,7 +629,7 @@ def _turn_angle_sel(sn, cs):
 
 
 @njit(inline="always")
-def _lane_row(pk, z, lp, k, nl):
+def _lane_row(pk, z, lp, acc, k, nl):
     """Assemble row ``k`` of every lane's BGN system and eliminate it (the forward loop body of
     ``_solve_curve``). A lane's last row (``k == m_l - 1``) gets the Woodbury corner, its rows
     beyond are identity rows. Row 0 is a select, not a branch: one copy of the body is compiled
@@ -741,17 +756,20 @@ def _lane_row(pk, z, lp, k, nl):
         z[_iz(k, Z_H, l)] = h
         z[_iz(k, Z_TB, l)] = tbx
         z[_iz(k, Z_TB + 1, l)] = tby
-        z[_iz(k, Z_BAD, l)] = bad
+        acc[_il(ACC_BAD, l)] += bad
         z[_iz(k, Z_GAM, l)] = gam
 
 
 @njit
-def _lane_forward(pk, z, lp, m, nl):
-    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of up to ``m`` markers."""
+def _lane_forward(pk, z, lp, acc, m, nl):
+    """The forward elimination of ``_solve_curve`` for ``nl`` lanes of up to ``m`` markers;
+    ``acc[ACC_BAD]`` counts each lane's rows with a turning angle in the arctan2 branch
+    (``cs <= -0.9``, all rows, padding included)."""
     # row -1: zero but for the closing segment's length, -1/length and unit vector
     for q in range(NZ * NL):
         z[q] = 0.0
     for l in range(nl):
+        acc[_il(ACC_BAD, l)] = 0.0
         ex = pk[_ip(1, PK_XS, l)] - pk[_ip(0, PK_XS, l)]
         ey = pk[_ip(1, PK_XS + 1, l)] - pk[_ip(0, PK_XS + 1, l)]
         h0 = _norm(ex, ey)
@@ -761,7 +779,27 @@ def _lane_forward(pk, z, lp, m, nl):
         z[_iz(-1, Z_TB, l)] = ex * ih0
         z[_iz(-1, Z_TB + 1, l)] = ey * ih0
     for k in range(m):
-        _lane_row(pk, z, lp, k, nl)
+        _lane_row(pk, z, lp, acc, k, nl)
+
+
+@njit
+def _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk):
+    """Pack the curves ``lanes[:nl]`` (``lm`` markers each) into the rows 0 to m + 2 of ``pk``:
+    row r = marker (r - 1) mod m_l; Xp = X where the curve has no previous step."""
+    for l in range(nl):
+        o0 = offsets[lanes[l]]
+        ml = lm[l]
+        be = has_prev[lanes[l]] == 0
+        j = ml - 1
+        for r in range(m + 3):
+            i = o0 + j
+            x = X[i, 0]
+            y = X[i, 1]
+            pk[_ip(r, PK_X, l)] = x
+            pk[_ip(r, PK_X + 1, l)] = y
+            pk[_ip(r, PK_XP, l)] = x if be else Xp[i, 0]
+            pk[_ip(r, PK_XP + 1, l)] = y if be else Xp[i, 1]
+            j = j + 1 if j < ml - 1 else 0
 
 
 @njit
@@ -837,8 +875,8 @@ def _lane_back(z, m, nl):
 @njit
 def _lane_correct(pk, z, lp, acc, lm, m, nl):
     """Woodbury correction of every lane (``_solve_curve``'s last loop; lane ``l`` has
-    ``lm[l]`` markers): the corrected base and ``f``-coefficient displacements into the first
-    four fields of ``z`` and the area sums into ``acc``."""
+    ``lm[l]`` markers): the corrected base and ``f``-coefficient displacements into the
+    ``PK_V`` fields of ``pk`` (every row, the cyclic ones too) and the area sums into ``acc``."""
     for l in range(nl):
         e = lm[l] - 1
         s = z[_iz(e, Z_C, l)] / z[_iz(0, Z_GAM, l)]
@@ -870,10 +908,10 @@ def _lane_correct(pk, z, lp, acc, lm, m, nl):
             d0y = z[_iz(k, 1, l)] - (r2y * w0x + r3y * w0y)
             vx = z[_iz(k, 2, l)] - (r2x * w1x + r3x * w1y)
             vy = z[_iz(k, 3, l)] - (r2y * w1x + r3y * w1y)
-            z[_iz(k, 0, l)] = d0x
-            z[_iz(k, 1, l)] = d0y
-            z[_iz(k, 2, l)] = vx
-            z[_iz(k, 3, l)] = vy
+            pk[_ip(k + 1, PK_V, l)] = d0x
+            pk[_ip(k + 1, PK_V + 1, l)] = d0y
+            pk[_ip(k + 1, PK_V + 2, l)] = vx
+            pk[_ip(k + 1, PK_V + 3, l)] = vy
             ux = pk[_ip(k + 1, PK_X, l)] + d0x
             uy = pk[_ip(k + 1, PK_X + 1, l)] + d0y
             real = kf <= lp[_il(LP_LAST, l)]
@@ -912,6 +950,14 @@ def _lane_correct(pk, z, lp, acc, lm, m, nl):
         acc[_il(4, l)] += pux * uy0 - puy * ux0
         acc[_il(5, l)] += pux * vy0 - puy * vx0 + pvx * uy0 - pvy * ux0
         acc[_il(6, l)] += pvx * vy0 - pvy * vx0
+        # the displacements of the cyclic rows: row 0 is marker m_l - 1, rows m_l + 1 to
+        # m + 2 repeat the markers from 0 on (as the packed X)
+        ml = lm[l]
+        for q in range(4):
+            pk[_ip(0, PK_V + q, l)] = pk[_ip(ml, PK_V + q, l)]
+        for r in range(ml + 1, m + 3):
+            for q in range(4):
+                pk[_ip(r, PK_V + q, l)] = pk[_ip(r - ml, PK_V + q, l)]
 
 
 @njit
@@ -938,14 +984,22 @@ def _solve_lanes(
     acc,
     cw,
     lens,
+    unpack,
+    pa,
 ):
     """Solve the BGN systems of the ``nl`` (<= NL) closed curves ``lanes[:nl]`` (of at most
     ``m`` markers each) at once, with per-curve ``om``, ``aa``, ``bb`` (``lom``, ``laa``,
-    ``lbb`` (>= nl,)); writes ``Xs``, ``V`` and the area coefficients ``cw[c, CW_A0:CW_A2+1]``,
-    the quantities ``_solve_curve`` computes (equal up to rounding), and
-    with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s (bit for bit). Flat
-    scratch: ``pk`` (>= (m + 3) NPK NL,), ``z`` (>= (m + 1) NZ NL,), ``lp`` (NLP NL,), ``acc``
-    (NACC NL,)."""
+    ``lbb`` (>= nl,)); writes the area coefficients ``cw[c, CW_A0:CW_A2+1]`` and X* and the
+    corrected displacements (the quantities ``_solve_curve`` computes, equal up to rounding)
+    into the packed ``pk`` (fields ``PK_XS``, ``PK_V``) and the displacements into ``pa``
+    (>= (m + 3) NPA NL,), where ``_lane_post`` reads them after the closure; with ``unpack``
+    also into ``Xs``, ``V``; with ``lens`` ``cw[c, CW_LEN:CW_LAREA+1]``, ``_curve_len_area``'s
+    (bit for bit). Flat scratch: ``pk`` (>= (m + 3) NPK NL,), ``z`` (>= (m + 1) NZ NL,), ``lp`` (NLP NL,),
+    ``acc`` (NACC NL,).
+
+    Returns True when the batch was solved in lanes; False when it was solved per curve
+    (``_solve_curve``: a turning angle in its arctan2 branch, or no turning-angle curvature),
+    which writes ``Xs`` and ``V`` (always) and leaves ``pk`` undefined."""
     lm = np.empty(nl, np.int64)
     for l in range(nl):
         lm[l] = offsets[lanes[l] + 1] - offsets[lanes[l]]
@@ -953,21 +1007,7 @@ def _solve_lanes(
         lp[_il(LP_BA, l)] = lbb[l] / laa[l]
         lp[_il(LP_OM, l)] = lom[l]
         lp[_il(LP_LAST, l)] = lm[l] - 1.0
-    # pack: row r = marker (r - 1) mod m_l; Xp = X where the curve has no previous step
-    for l in range(nl):
-        o0 = offsets[lanes[l]]
-        ml = lm[l]
-        be = has_prev[lanes[l]] == 0
-        j = ml - 1
-        for r in range(m + 3):
-            i = o0 + j
-            x = X[i, 0]
-            y = X[i, 1]
-            pk[_ip(r, PK_X, l)] = x
-            pk[_ip(r, PK_X + 1, l)] = y
-            pk[_ip(r, PK_XP, l)] = x if be else Xp[i, 0]
-            pk[_ip(r, PK_XP + 1, l)] = y if be else Xp[i, 1]
-            j = j + 1 if j < ml - 1 else 0
+    _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk)
     _lane_extrap(pk, lp, m, nl)
     if lens:
         _lane_len_area(pk, lp, acc, m, nl)
@@ -981,11 +1021,10 @@ def _solve_lanes(
         pk[_ip(0, PK_XS + 1, l)] = pk[_ip(lm[l], PK_XS + 1, l)]
     nbad = 1.0
     if turn:  # (else, and in the arctan2 branch: per curve)
-        _lane_forward(pk, z, lp, m, nl)
+        _lane_forward(pk, z, lp, acc, m, nl)
         nbad = 0.0
-        for k in range(m):
-            for l in range(nl):
-                nbad += z[_iz(k, Z_BAD, l)]
+        for l in range(nl):
+            nbad += acc[_il(ACC_BAD, l)]
     if nbad > 0.0:
         for l in range(nl):
             c = lanes[l]
@@ -993,23 +1032,153 @@ def _solve_lanes(
                 X, Xp, offsets[c], lm[l], 0.0, 0.0, lom[l], laa[l], lbb[l], dt, turn, alpha, Xs,
                 V, scr,
             )  # fmt: skip
-        return
+        return False
     _lane_back(z, m, nl)
     _lane_correct(pk, z, lp, acc, lm, m, nl)
     for l in range(nl):
         c = lanes[l]
-        o0 = offsets[c]
-        for k in range(lm[l]):
-            i = o0 + k
-            Xs[i, 0] = pk[_ip(k + 1, PK_XS, l)]
-            Xs[i, 1] = pk[_ip(k + 1, PK_XS + 1, l)]
-            V[i, 0] = z[_iz(k, 0, l)]
-            V[i, 1] = z[_iz(k, 1, l)]
-            V[i, 2] = z[_iz(k, 2, l)]
-            V[i, 3] = z[_iz(k, 3, l)]
+        if unpack:
+            o0 = offsets[c]
+            for k in range(lm[l]):
+                i = o0 + k
+                Xs[i, 0] = pk[_ip(k + 1, PK_XS, l)]
+                Xs[i, 1] = pk[_ip(k + 1, PK_XS + 1, l)]
+                for q in range(4):
+                    V[i, q] = pk[_ip(k + 1, PK_V + q, l)]
         cw[c, CW_A0] = 0.5 * acc[_il(4, l)]
         cw[c, CW_A1] = 0.5 * acc[_il(5, l)]
         cw[c, CW_A2] = 0.5 * acc[_il(6, l)]
+    # the displacements for _lane_post, out of the cache-resident pk (a row of pa is 4
+    # contiguous lines)
+    for r in range(m + 3):
+        for q in range(4):
+            for l in range(NL):
+                pa[_ia(r, PA_V + q, l)] = pk[_ip(r, PK_V + q, l)]
+    return True
+
+
+#: fields of the per-lane sums ``ps`` (NPS, NL) of ``_lane_post``: those of ``_curve_scan``
+#: (squared strain, smallest and largest segment, length, largest squared and squared normal
+#: displacement, the reversed-segment flag), the box of the new markers, and the previous
+#: segment (vector, length, squared length) and displacement carried along the rows
+PS_ST2 = 0
+PS_SMIN = 1
+PS_SMAX = 2
+PS_PER = 3
+PS_DMAX2 = 4
+PS_DN2 = 5
+PS_BAD = 6
+PS_BOX = 7
+PS_AX = 11
+PS_HA = 13
+PS_HA2 = 14
+PS_DX = 15
+NPS = 17
+
+
+@njit(inline="always")
+def _lane_u(pk, pa, r, l, f):
+    """The new marker ``U = X + V0 + f V1`` of row ``r``, lane ``l`` (X from ``pk``, V from
+    ``pa``; the expression of ``_run_chunk``'s per-curve pass)."""
+    ux = pk[_ip(r, PK_X, l)] + pa[_ia(r, PA_V, l)] + f * pa[_ia(r, PA_V + 2, l)]
+    uy = pk[_ip(r, PK_X + 1, l)] + pa[_ia(r, PA_V + 1, l)] + f * pa[_ia(r, PA_V + 3, l)]
+    return ux, uy
+
+
+@njit
+def _lane_post(pk, pa, lp, ps, m, nl, f):
+    """``_curve_scan(U, X, Xs, ..., full=True)`` and the box of the new markers
+    ``U = X + V0 + f V1`` for every lane of a batch solved by ``_solve_lanes``, from the
+    packed X and X* in ``pk`` (``_lane_pack``, ``_lane_extrap``) and V in ``pa``, vectorised
+    over the lanes: the same terms in the same order, so the same values bit for bit (the
+    maxima and minima are order independent, the length is summed row by row). Results per
+    lane in ``ps`` (NPS NL,) (``PS_*``; the strain squared)."""
+    for l in range(nl):
+        u0x, u0y = _lane_u(pk, pa, 0, l, f)
+        u1x, u1y = _lane_u(pk, pa, 1, l, f)
+        ax = u1x - u0x
+        ay = u1y - u0y
+        ha2 = ax * ax + ay * ay
+        ps[_il(PS_AX, l)] = ax
+        ps[_il(PS_AX + 1, l)] = ay
+        ps[_il(PS_HA, l)] = np.sqrt(ha2)
+        ps[_il(PS_HA2, l)] = ha2
+        ps[_il(PS_DX, l)] = u1x - pk[_ip(1, PK_X, l)]
+        ps[_il(PS_DX + 1, l)] = u1y - pk[_ip(1, PK_X + 1, l)]
+        ps[_il(PS_ST2, l)] = 0.0
+        ps[_il(PS_SMIN, l)] = np.inf
+        ps[_il(PS_SMAX, l)] = 0.0
+        ps[_il(PS_PER, l)] = 0.0
+        ps[_il(PS_DMAX2, l)] = 0.0
+        ps[_il(PS_DN2, l)] = 0.0
+        ps[_il(PS_BAD, l)] = 0.0
+        ps[_il(PS_BOX, l)] = np.inf
+        ps[_il(PS_BOX + 1, l)] = np.inf
+        ps[_il(PS_BOX + 2, l)] = -np.inf
+        ps[_il(PS_BOX + 3, l)] = -np.inf
+    for k in range(m):
+        r = k + 1
+        kf = float(k)
+        for l in range(nl):
+            real = kf <= lp[_il(LP_LAST, l)]
+            uxr, uyr = _lane_u(pk, pa, r, l, f)
+            uxq, uyq = _lane_u(pk, pa, r + 1, l, f)
+            xq = pk[_ip(r + 1, PK_X, l)]
+            yq = pk[_ip(r + 1, PK_X + 1, l)]
+            ax = ps[_il(PS_AX, l)]
+            ay = ps[_il(PS_AX + 1, l)]
+            ha = ps[_il(PS_HA, l)]
+            ha2 = ps[_il(PS_HA2, l)]
+            dx = ps[_il(PS_DX, l)]
+            dy = ps[_il(PS_DX + 1, l)]
+            bx = uxq - uxr
+            by = uyq - uyr
+            hb2 = bx * bx + by * by
+            hb = np.sqrt(hb2)
+            dx1 = uxq - xq
+            dy1 = uyq - yq
+            sx = dx1 - dx
+            sy = dy1 - dy
+            t1 = (sx * sx + sy * sy) / hb2
+            cr = ax * by - ay * bx
+            ell = 0.5 * (ha + hb)
+            dd = dx * dx + dy * dy
+            t2 = dd * (cr * cr) / (ha2 * hb2 * ell * ell)
+            ox = pk[_ip(r + 1, PK_XS, l)] - pk[_ip(r, PK_XS, l)]
+            oy = pk[_ip(r + 1, PK_XS + 1, l)] - pk[_ip(r, PK_XS + 1, l)]
+            rev = not (bx * ox + by * oy > 0.0)
+            cx = xq - pk[_ip(r - 1, PK_X, l)]
+            cy = yq - pk[_ip(r - 1, PK_X + 1, l)]
+            cn = dx * cy - dy * cx
+            t3 = cn * cn / (cx * cx + cy * cy)
+            st2 = ps[_il(PS_ST2, l)]
+            st2 = t1 if (real and t1 > st2) else st2
+            ps[_il(PS_ST2, l)] = t2 if (real and t2 > st2) else st2
+            v = ps[_il(PS_SMIN, l)]
+            ps[_il(PS_SMIN, l)] = hb if (real and hb < v) else v
+            v = ps[_il(PS_SMAX, l)]
+            ps[_il(PS_SMAX, l)] = hb if (real and hb > v) else v
+            ps[_il(PS_PER, l)] += hb if real else 0.0
+            v = ps[_il(PS_DMAX2, l)]
+            ps[_il(PS_DMAX2, l)] = dd if (real and dd > v) else v
+            v = ps[_il(PS_DN2, l)]
+            ps[_il(PS_DN2, l)] = t3 if (real and t3 > v) else v
+            v = ps[_il(PS_BAD, l)]
+            ps[_il(PS_BAD, l)] = 1.0 if (real and rev) else v
+            v = ps[_il(PS_BOX, l)]
+            ps[_il(PS_BOX, l)] = uxr if (real and uxr < v) else v
+            v = ps[_il(PS_BOX + 1, l)]
+            ps[_il(PS_BOX + 1, l)] = uyr if (real and uyr < v) else v
+            v = ps[_il(PS_BOX + 2, l)]
+            ps[_il(PS_BOX + 2, l)] = uxr if (real and uxr > v) else v
+            v = ps[_il(PS_BOX + 3, l)]
+            ps[_il(PS_BOX + 3, l)] = uyr if (real and uyr > v) else v
+            ps[_il(PS_AX, l)] = bx
+            ps[_il(PS_AX + 1, l)] = by
+            ps[_il(PS_HA, l)] = hb
+            ps[_il(PS_HA2, l)] = hb2
+            ps[_il(PS_DX, l)] = dx1
+            ps[_il(PS_DX + 1, l)] = dy1
 
 
 @njit(inline="always")
@@ -1062,6 +1231,46 @@ def _lane_plan(offsets, shift, lanes, bounds, bm):
     return nb, mmax
 
 
+@njit(inline="always")
+def _curve_flags(
+    cw, c, f, st_, smin, smax, per, bx0, by0, bx1, by1, m, closed, h_lo, h_hi, n_min, r_max,
+    area_min, area_round, roundness,
+):  # fmt: skip
+    """Per-curve values of a trial step into ``cw[c]``: strain and segment ratio (the BDF2
+    switch), the remesh / small-loop flag, the area (the closure's quadratic in ``f``), the
+    length and the box of the new markers."""
+    cw[c, CW_DISP] = st_
+    cw[c, CW_RATIO] = smax / smin
+    cw[c, CW_FLAG] = 0.0
+    if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
+        cw[c, CW_FLAG] = F_REMESH
+    ar = cw[c, CW_A0] + cw[c, CW_A1] * f + cw[c, CW_A2] * f * f
+    cw[c, CW_AREA] = ar
+    cw[c, CW_PER] = per
+    cw[c, CW_BOX] = bx0
+    cw[c, CW_BOX + 1] = by0
+    cw[c, CW_BOX + 2] = bx1
+    cw[c, CW_BOX + 3] = by1
+    if closed:
+        ar = abs(ar)
+        if ar < area_min:
+            cw[c, CW_FLAG] = F_SMALL_LOOP
+        elif ar < area_round and 4.0 * np.pi * ar >= roundness * per * per:
+            cw[c, CW_FLAG] = F_SMALL_LOOP
+
+
+@njit
+def _plan_chunk(offsets, shift, lanes, bounds, bm, pbase):
+    """``_lane_plan`` and each batch's start ``pbase`` (nb + 1,) in the rows ``_run_chunk``
+    keeps for ``_lane_post`` (``(bm[b] + 3) NPA NL`` values each). Returns
+    ``(nb, largest bm)``."""
+    nb, mmax = _lane_plan(offsets, shift, lanes, bounds, bm)
+    pbase[0] = 0
+    for b in range(nb):
+        pbase[b + 1] = pbase[b] + (bm[b] + 3) * NPA * NL
+    return nb, mmax
+
+
 @njit
 def _uncommit(X, Xp, W, M):
     """Undo the optimistic commit of a rejected step: X <- Xp, Xp <- W."""
@@ -1098,6 +1307,12 @@ def _run_chunk(
     Xs,
     scr,
     cw,
+    pka,
+    lanes,
+    bounds,
+    bm,
+    pbase,
+    plan,
 ):
     """Advance the front and the signed circles by up to ``cfg[C_NSTEPS]`` steps of ``cfg[C_DT]``.
 
@@ -1126,6 +1341,10 @@ def _run_chunk(
     (>= M, 2) the trial markers and X*, ``V`` (>= M, 4) the corrected displacements,
     ``scr`` (>= max curve size, NSCR) the per-curve elimination scratch, ``cw`` (>= n, NCW)
     per-curve values.
+    Lane batches of the solve (``_plan_chunk`` of ``offsets``, ``shift``): ``lanes`` (n,),
+    ``bounds`` (n + 1,), ``bm`` (n,) as ``_lane_plan``, ``pbase`` (n + 1,) each batch's start
+    in ``pka`` (>= ``pbase[nb]``,), the rows of every batch that ``_lane_post`` reads after the
+    closure (``_solve_lanes``' ``pa``), ``plan`` = (nb, largest ``bm``).
 
     Each step: per curve, solve the BGN system (normal velocity ``f - K`` with ``f`` unknown) for
     the two right-hand sides (base, ``f``-coefficient); the new total area is then a quadratic in
@@ -1162,16 +1381,17 @@ def _run_chunk(
     tvv = np.empty(k_circ)
 
     U = W
-    # lane batches of the solve (``_lane_plan``) and their scratch
-    lanes = np.empty(n, np.int64)
-    bounds = np.empty(n + 1, np.int64)
-    bm = np.empty(n, np.int64)
+    # lane batches of the solve (``_plan_chunk``) and their scratch
     nb = 0
     lmax = 0
     if turn:  # (the lane solve has the turning-angle curvature only)
-        nb, lmax = _lane_plan(offsets, shift, lanes, bounds, bm)
+        nb = plan[0]
+        lmax = plan[1]
+    bok = np.zeros(nb, np.bool_)  # batch solved in lanes (else per curve)
+    ps = np.empty(NPS * NL)
     pk = np.empty((lmax + 3) * NPK * NL)
     zl = np.empty((lmax + 1) * NZ * NL)
+    lmb = np.empty(NL, np.int64)
     lp = np.empty(NLP * NL)
     acc = np.empty(NACC * NL)
     lom = np.empty(NL)
@@ -1245,13 +1465,18 @@ def _run_chunk(
                     lom[q] = 0.0
                     laa[q] = 1.0
                     lbb[q] = 0.0
-            _solve_lanes(
+            ok = _solve_lanes(
                 X, Xp, offsets, has_prev, lanes[s_ : s_ + nl], nl, bm[b], lom, laa, lbb, dt,
-                turn, alpha, Xs, V, scr, pk, zl, lp, acc, cw, lens,
+                turn, alpha, Xs, V, scr, pk, zl, lp, acc, cw, lens, False, pka[pbase[b] :],
             )  # fmt: skip
+            bok[b] = ok
+            for q in range(nl):
+                cw[lanes[s_ + q], CW_LANE] = 1.0 if ok else 0.0
+                cw[lanes[s_ + q], CW_OM] = lom[q]
         for c in range(n):
             if nb > 0 and _lane_able(offsets, shift, c):
                 continue
+            cw[c, CW_LANE] = 0.0
             o0 = offsets[c]
             m = offsets[c + 1] - o0
             wx = shift[c, 0]
@@ -1378,7 +1603,56 @@ def _run_chunk(
         dmax = 0.0
         dnmax2 = 0.0
         strain_ok = False  # the strain columns of cw now describe the trial step U
+        # the curves solved in lanes: scan and box of the new markers from the packed rows
+        for b in range(nb):
+            if not bok[b]:
+                continue
+            s_ = bounds[b]
+            nl = bounds[b + 1] - s_
+            pab = pka[pbase[b] :]
+            lsb = lanes[s_ : s_ + nl]
+            for q in range(nl):
+                c = lsb[q]
+                lmb[q] = offsets[c + 1] - offsets[c]
+                lp[_il(LP_OM, q)] = cw[c, CW_OM]
+                lp[_il(LP_LAST, q)] = lmb[q] - 1.0
+            # X and X* packed again (the same values as in the solve)
+            _lane_pack(X, Xp, offsets, has_prev, lsb, lmb, bm[b], nl, pk)
+            _lane_extrap(pk, lp, bm[b], nl)
+            _lane_post(pk, pab, lp, ps, bm[b], nl, f)
+            for q in range(nl):
+                c = lanes[s_ + q]
+                o0 = offsets[c]
+                m = offsets[c + 1] - o0
+                if ps[_il(PS_BAD, q)] != 0.0:
+                    bad = True
+                dmc = ps[_il(PS_DMAX2, q)]
+                if not (dmc <= dmax):  # (NaN propagates)
+                    dmax = dmc
+                dnc2 = ps[_il(PS_DN2, q)] if check_far else 0.0
+                if dnc2 > dnmax2:
+                    dnmax2 = dnc2
+                if local:
+                    cinc[c] = np.sqrt(dnc2)
+                # commit optimistically (as below)
+                for k in range(m):
+                    i = o0 + k
+                    ux_, uy_ = _lane_u(pk, pab, k + 1, q, f)
+                    W[i, 0] = Xp[i, 0]
+                    W[i, 1] = Xp[i, 1]
+                    Xp[i, 0] = X[i, 0]
+                    Xp[i, 1] = X[i, 1]
+                    X[i, 0] = ux_
+                    X[i, 1] = uy_
+                _curve_flags(
+                    cw, c, f, np.sqrt(ps[_il(PS_ST2, q)]), ps[_il(PS_SMIN, q)],
+                    ps[_il(PS_SMAX, q)], ps[_il(PS_PER, q)], ps[_il(PS_BOX, q)],
+                    ps[_il(PS_BOX + 1, q)], ps[_il(PS_BOX + 2, q)], ps[_il(PS_BOX + 3, q)], m,
+                    True, h_lo, h_hi, n_min, r_max, area_min, area_round, roundness,
+                )  # fmt: skip
         for c in range(n):
+            if cw[c, CW_LANE] != 0.0:
+                continue
             o0 = offsets[c]
             o1 = offsets[c + 1]
             m = o1 - o0
@@ -1419,24 +1693,10 @@ def _run_chunk(
                 Xp[i, 1] = X[i, 1]
                 X[i, 0] = ux_
                 X[i, 1] = uy_
-            cw[c, CW_DISP] = st_
-            cw[c, CW_RATIO] = smax / smin
-            cw[c, CW_FLAG] = 0.0
-            if smax > h_hi or (smin < h_lo and m > n_min) or smax > r_max * smin:
-                cw[c, CW_FLAG] = F_REMESH
-            ar = cw[c, CW_A0] + cw[c, CW_A1] * f + cw[c, CW_A2] * f * f
-            cw[c, CW_AREA] = ar
-            cw[c, CW_PER] = per
-            cw[c, CW_BOX] = bx0
-            cw[c, CW_BOX + 1] = by0
-            cw[c, CW_BOX + 2] = bx1
-            cw[c, CW_BOX + 3] = by1
-            if wx == 0.0 and wy == 0.0:
-                ar = abs(ar)
-                if ar < area_min:
-                    cw[c, CW_FLAG] = F_SMALL_LOOP
-                elif ar < area_round and 4.0 * np.pi * ar >= roundness * per * per:
-                    cw[c, CW_FLAG] = F_SMALL_LOOP
+            _curve_flags(
+                cw, c, f, st_, smin, smax, per, bx0, by0, bx1, by1, m, wx == 0.0 and wy == 0.0,
+                h_lo, h_hi, n_min, r_max, area_min, area_round, roundness,
+            )  # fmt: skip
         dnmax = np.sqrt(dnmax2)
         if bad or not np.isfinite(dmax):
             _uncommit(X, Xp, W, M)
@@ -1808,7 +2068,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
         if rem <= 0.0 or na == 0:
             break
         hmax = rem
-        _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d, rt)
+        _, dAp = _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d, rt)
         v = -1
         tau_v = np.inf
         gone = False
@@ -1893,18 +2153,17 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
             tried[v] = True
             continue
         h = hmax
-        for st in range(4):
-            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
-            if st == 0:
-                for q in range(na):
-                    j = act[q]
-                    Y[j] = S[j]
-                As = Ap
-            else:
-                for q in range(na):
-                    j = act[q]
-                    Y[j] = S[j] + c * h * kk[st - 1, j]
-                As = Ap + c * h * ka4[st - 1]
+        # stage 0: the rates at (S, Ap, s) computed above
+        for q in range(na):
+            j = act[q]
+            kk[0, j] = d[j]
+        ka4[0] = dAp
+        for st in range(1, 4):
+            c = 0.5 if st < 3 else 1.0
+            for q in range(na):
+                j = act[q]
+                Y[j] = S[j] + c * h * kk[st - 1, j]
+            As = Ap + c * h * ka4[st - 1]
             _, ka4[st] = _coupled_rates(
                 Y, csign, act, na, As, s + c * h, target, lin, P0, P1, Kp, kk[st], rt
             )

@@ -192,9 +192,27 @@ class StepperState:
             self._ws = ws
             other._ws = None
 
-    def _workspace(self, M: int, n: int):
-        """Scratch arrays of the compiled step for ``M`` markers and ``n`` curves, reused
-        across calls and grown geometrically (never shared between states)."""
+    def _lane_plan(self):
+        """The lane batches of the compiled solve (``_stepper_kernels._plan_chunk``) for the
+        current ``offsets`` and ``shift``, kept while both are the same arrays (identity):
+        ``(offsets, shift, lanes, bounds, bm, pbase, plan, packed size)``."""
+        from . import _stepper_kernels as K
+
+        pl = getattr(self, "_plan", None)
+        if pl is None or pl[0] is not self.offsets or pl[1] is not self.shift:
+            n = self.offsets.size - 1
+            lanes, bm = np.empty(n, np.int64), np.empty(n, np.int64)
+            bounds, pbase = np.empty(n + 1, np.int64), np.empty(n + 1, np.int64)
+            nb, mmax = K._plan_chunk(self.offsets, self.shift, lanes, bounds, bm, pbase)
+            plan = np.array([nb, mmax], np.int64)
+            pl = (self.offsets, self.shift, lanes, bounds, bm, pbase, plan, int(pbase[nb]))
+            self._plan = pl
+        return pl
+
+    def _workspace(self, M: int, n: int, npk: int = 0):
+        """Scratch arrays of the compiled step for ``M`` markers, ``n`` curves and ``npk``
+        packed lane values, reused across calls and grown geometrically (never shared between
+        states)."""
         from . import _stepper_kernels as K
 
         mm = getattr(self, "_mmax", None)
@@ -206,8 +224,8 @@ class StepperState:
         ws = getattr(self, "_ws", None)
         if ws is None:
             ws = (np.empty((0, 2)), np.empty((0, 4)), np.empty((0, 2)),
-                  np.empty((0, K.NSCR)), np.empty((0, K.NCW)))  # fmt: skip
-        W, V, Xs, scr, cw = ws
+                  np.empty((0, K.NSCR)), np.empty((0, K.NCW)), np.empty(0))  # fmt: skip
+        W, V, Xs, scr, cw, pka = ws
         if W.shape[0] < M:
             cap = max(M, int(1.25 * W.shape[0]))
             W, V, Xs = np.empty((cap, 2)), np.empty((cap, 4)), np.empty((cap, 2))
@@ -215,14 +233,16 @@ class StepperState:
             scr = np.empty((max(mmax, int(1.5 * scr.shape[0]), 64), K.NSCR))
         if cw.shape[0] < n:
             cw = np.empty((max(n, int(1.25 * cw.shape[0])), K.NCW))
-        ws = (W, V, Xs, scr, cw)
+        if pka.shape[0] < npk:
+            pka = np.empty(max(npk, int(1.25 * pka.shape[0])))
+        ws = (W, V, Xs, scr, cw, pka)
         self._ws = ws
         return ws
 
     def copy(self) -> StepperState:
         new = StepperState.__new__(StepperState)
         for k, v in self.__dict__.items():
-            if k not in ("_summary_of", "_ws", "_mmax"):
+            if k not in ("_summary_of", "_ws", "_mmax", "_plan"):
                 setattr(new, k, v.copy() if isinstance(v, np.ndarray) else v)
         new._summary_of = new.X if getattr(self, "_summary_of", None) is self.X else None
         return new
@@ -415,6 +435,7 @@ class StepperState:
         cper = np.empty(n)
         cbox = np.empty((n, 4))
         X_in = self.X
+        pl = self._lane_plan()
         K._run_chunk(
             self.X,
             self.Xp,
@@ -435,7 +456,8 @@ class StepperState:
             carea,
             cper,
             cbox,
-            *self._workspace(self.X.shape[0], n),
+            *self._workspace(self.X.shape[0], n, pl[7]),
+            *pl[2:7],
         )
         if out[K.O_SUMMARY] != 0.0:
             self.curve_area = carea

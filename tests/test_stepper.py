@@ -471,6 +471,7 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
     pk = np.empty((mb + 3) * K.NPK * K.NL)
     zl = np.empty((mb + 1) * K.NZ * K.NL)
     lp, acc = np.empty(K.NLP * K.NL), np.empty(K.NACC * K.NL)
+    pa = np.empty((mb + 3) * K.NPA * K.NL)
     for batch in (np.arange(8), np.array([8, 1, 2]), np.array([0, 4])):
         nb = batch.size
         Xs1, V1, cw1 = np.zeros((M, 2)), np.zeros((M, 4)), np.zeros((9, K.NCW))
@@ -479,7 +480,7 @@ def test_lane_solve_equals_per_curve_solve(turn, rng):
         m_batch = int(np.max(np.diff(offsets)[batch]))
         K._solve_lanes(
             X, Xp, offsets, has_prev, batch, nb, m_batch, lom[:nb], laa[:nb], lbb[:nb], dt, turn,
-            1e-6, Xs1, V1, scr, pk, zl, lp, acc, cw1, True,
+            1e-6, Xs1, V1, scr, pk, zl, lp, acc, cw1, True, True, pa,
         )  # fmt: skip
         # the curves' lengths (X, and Xp where there is a previous step) and areas (numpy)
         for c in batch:
