@@ -802,33 +802,40 @@ def _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk):
             j = j + 1 if j < ml - 1 else 0
 
 
+@njit(inline="always")
+def _extrap_row(pk, lp, r, l):
+    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for packed row ``r``, lane ``l``."""
+    om = lp[_il(LP_OM, l)]
+    nx = pk[_ip(r + 1, PK_X + 1, l)] - pk[_ip(r - 1, PK_X + 1, l)]
+    ny = pk[_ip(r - 1, PK_X, l)] - pk[_ip(r + 1, PK_X, l)]
+    nn = nx * nx + ny * ny
+    xi = pk[_ip(r, PK_X, l)]
+    yi = pk[_ip(r, PK_X + 1, l)]
+    pr = om * (nx * (xi - pk[_ip(r, PK_XP, l)]) + ny * (yi - pk[_ip(r, PK_XP + 1, l)])) / nn
+    pk[_ip(r, PK_XS, l)] = xi + pr * nx if om != 0.0 else xi
+    pk[_ip(r, PK_XS + 1, l)] = yi + pr * ny if om != 0.0 else yi
+
+
 @njit
 def _lane_extrap(pk, lp, m, nl):
-    """X* = X + om ((X - Xp) . nu) nu (``_extrap``) for the packed rows 1 to m + 1."""
+    """X* (``_extrap_row``) for the packed rows 1 to m + 1."""
     for r in range(1, m + 2):
         for l in range(nl):
-            om = lp[_il(LP_OM, l)]
-            nx = pk[_ip(r + 1, PK_X + 1, l)] - pk[_ip(r - 1, PK_X + 1, l)]
-            ny = pk[_ip(r - 1, PK_X, l)] - pk[_ip(r + 1, PK_X, l)]
-            nn = nx * nx + ny * ny
-            xi = pk[_ip(r, PK_X, l)]
-            yi = pk[_ip(r, PK_X + 1, l)]
-            pr = om * (nx * (xi - pk[_ip(r, PK_XP, l)]) + ny * (yi - pk[_ip(r, PK_XP + 1, l)])) / nn
-            pk[_ip(r, PK_XS, l)] = xi + pr * nx if om != 0.0 else xi
-            pk[_ip(r, PK_XS + 1, l)] = yi + pr * ny if om != 0.0 else yi
+            _extrap_row(pk, lp, r, l)
 
 
 @njit
 def _lane_len_area(pk, lp, acc, m, nl):
-    """Each lane's sums of ``_curve_len_area`` (the same terms in the same order) into
-    ``acc[ACC_LEN:ACC_LEN+3]``."""
+    """``_lane_extrap`` and, in the same sweep, each lane's sums of ``_curve_len_area`` (the
+    same terms in the same order) into ``acc[ACC_LEN:ACC_LEN+3]``."""
     for l in range(nl):
         acc[_il(ACC_LEN, l)] = 0.0
         acc[_il(ACC_LEN + 1, l)] = 0.0
         acc[_il(ACC_LEN + 2, l)] = 0.0
-    for r in range(1, m + 1):
+    for r in range(1, m + 2):
         rf = float(r)
         for l in range(nl):
+            _extrap_row(pk, lp, r, l)
             x0 = pk[_ip(r, PK_X, l)]
             y0 = pk[_ip(r, PK_X + 1, l)]
             x1 = pk[_ip(r + 1, PK_X, l)]
@@ -1008,9 +1015,11 @@ def _solve_lanes(
         lp[_il(LP_OM, l)] = lom[l]
         lp[_il(LP_LAST, l)] = lm[l] - 1.0
     _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk)
-    _lane_extrap(pk, lp, m, nl)
     if lens:
-        _lane_len_area(pk, lp, acc, m, nl)
+        _lane_len_area(pk, lp, acc, m, nl)  # (with the extrapolation)
+    else:
+        _lane_extrap(pk, lp, m, nl)
+    if lens:
         for l in range(nl):
             c = lanes[l]
             cw[c, CW_LEN] = acc[_il(ACC_LEN, l)]
@@ -1092,7 +1101,8 @@ def _lane_post(pk, pa, lp, ps, m, nl, f):
     packed X and X* in ``pk`` (``_lane_pack``, ``_lane_extrap``) and V in ``pa``, vectorised
     over the lanes: the same terms in the same order, so the same values bit for bit (the
     maxima and minima are order independent, the length is summed row by row). Results per
-    lane in ``ps`` (NPS NL,) (``PS_*``; the strain squared)."""
+    lane in ``ps`` (NPS NL,) (``PS_*``; the strain squared); U of rows 1 to m into the
+    ``PK_V`` fields of ``pk`` (for the commit)."""
     for l in range(nl):
         u0x, u0y = _lane_u(pk, pa, 0, l, f)
         u1x, u1y = _lane_u(pk, pa, 1, l, f)
@@ -1173,6 +1183,8 @@ def _lane_post(pk, pa, lp, ps, m, nl, f):
             ps[_il(PS_BOX + 2, l)] = uxr if (real and uxr > v) else v
             v = ps[_il(PS_BOX + 3, l)]
             ps[_il(PS_BOX + 3, l)] = uyr if (real and uyr > v) else v
+            pk[_ip(r, PK_V, l)] = uxr  # (for the commit)
+            pk[_ip(r, PK_V + 1, l)] = uyr
             ps[_il(PS_AX, l)] = bx
             ps[_il(PS_AX + 1, l)] = by
             ps[_il(PS_HA, l)] = hb
@@ -1603,8 +1615,9 @@ def _run_chunk(
         dmax = 0.0
         dnmax2 = 0.0
         strain_ok = False  # the strain columns of cw now describe the trial step U
-        # the curves solved in lanes: scan and box of the new markers from the packed rows
-        for b in range(nb):
+        # the curves solved in lanes: scan and box of the new markers from the packed rows (last
+        # batch first: its rows are the likeliest still in cache)
+        for b in range(nb - 1, -1, -1):
             if not bok[b]:
                 continue
             s_ = bounds[b]
@@ -1637,7 +1650,8 @@ def _run_chunk(
                 # commit optimistically (as below)
                 for k in range(m):
                     i = o0 + k
-                    ux_, uy_ = _lane_u(pk, pab, k + 1, q, f)
+                    ux_ = pk[_ip(k + 1, PK_V, q)]
+                    uy_ = pk[_ip(k + 1, PK_V + 1, q)]
                     W[i, 0] = Xp[i, 0]
                     W[i, 1] = Xp[i, 1]
                     Xp[i, 0] = X[i, 0]

@@ -3,6 +3,7 @@
 import math
 
 import naive_geometry as naive
+import naive_stepper
 import numpy as np
 import pytest
 
@@ -601,3 +602,73 @@ def test_lane_solve_is_vectorised(tmp_path):
     lanes, scalar = (int(x) for x in line.split()[1:])
     assert scalar == 0
     assert lanes >= 50, f"only {lanes} packed-double vector instructions in _solve_lanes"
+
+
+def test_lane_post_equals_per_curve_scan(rng):
+    """``_lane_post`` (the vectorised checks of the lane-solved curves after the closure) gives
+    ``_curve_scan``'s strain, segment bounds, length, displacements and reversed-segment flag
+    of the new markers ``U = X + V0 + f V1``, for lanes of different marker counts (padded
+    rows), backward Euler and BDF2 (X* from the extrapolation), a reversed segment: the same
+    terms, equal up to the last bits (LLVM may fuse the products of a difference like
+    ``dx cy - dy cx`` into a multiply-add differently in vector and scalar code); the numpy
+    reference (``naive_stepper.curve_scan``) within 1e-12, the box exactly."""
+    from sharpfront import _stepper_kernels as K
+
+    ms = [30, 32, 35, 32, 31, 38, 32, 33]
+    curves = [
+        naive.loop((6.0 + 9.0 * j, 6.0), 2.5 + 0.2 * j, m, modes=[(3, 0.1, 0.4 * j)])
+        for j, m in enumerate(ms)
+    ]
+    X = np.vstack([c + rng.normal(0, 0.01, c.shape) for c in curves])
+    Xp = X + rng.normal(0, 0.02, X.shape)
+    offsets = np.concatenate([[0], np.cumsum(ms)])
+    has_prev = np.array([0, 1, 1, 1, 1, 0, 1, 1], np.int64)
+    lom = np.array([0.0, 1.2, 0.0, 0.8, 1.5, 0.0, 2.0, 1.0])
+    lanes = np.arange(8)
+    lm = np.array(ms, np.int64)
+    m = max(ms)
+    # displacements on a 2^-30 grid and f = 0.375: f V1 is exact, so numpy's X + V0 + f V1
+    # is the compiled (possibly fused) one
+    V = np.round(rng.normal(0, 0.05, (X.shape[0], 4)) * 2.0**30) / 2.0**30
+    V[offsets[2] + 5, :2] = X[offsets[2] + 6] - X[offsets[2] + 5]  # marker 5 passes marker 6
+    V[offsets[2] + 5, 2:] = 0.0
+    f = 0.375
+    pk = np.zeros((m + 3) * K.NPK * K.NL)
+    pa = np.zeros((m + 3) * K.NPA * K.NL)
+    lp = np.zeros(K.NLP * K.NL)
+    ps = np.zeros(K.NPS * K.NL)
+    for q in range(8):
+        lp[K.LP_OM * K.NL + q] = lom[q]
+        lp[K.LP_LAST * K.NL + q] = ms[q] - 1.0
+    K._lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, 8, pk)
+    K._lane_extrap(pk, lp, m, 8)
+    for q in range(8):  # pa row r holds marker (r - 1) mod m_l
+        idx = offsets[q] + (np.arange(m + 3) - 1) % ms[q]
+        for f_ in range(4):
+            pa[(np.arange(m + 3) * K.NPA + K.PA_V + f_) * K.NL + q] = V[idx, f_]
+    K._lane_post(pk, pa, lp, ps, m, 8, f)
+    got = ps.reshape(K.NPS, K.NL)
+    U = X + V[:, :2] + f * V[:, 2:]
+    bads = []
+    for q in range(8):
+        o0, o1 = offsets[q], offsets[q + 1]
+        rows = np.arange(1, ms[q] + 1)
+        Xs = np.c_[
+            pk[(rows * K.NPK + K.PK_XS) * K.NL + q], pk[(rows * K.NPK + K.PK_XS + 1) * K.NL + q]
+        ]
+        if lom[q] == 0.0:
+            np.testing.assert_array_equal(Xs, X[o0:o1])
+        XsF = np.zeros_like(X)
+        XsF[o0:o1] = Xs
+        st, smin, smax, per, dmax2, dn2, bad = K._curve_scan(U, X, XsF, o0, ms[q], 0.0, 0.0, True)
+        lane = got[:, q]
+        vals = [np.sqrt(lane[K.PS_ST2]), *lane[[K.PS_SMIN, K.PS_SMAX, K.PS_PER, K.PS_DMAX2]]]
+        vals.append(lane[K.PS_DN2])
+        np.testing.assert_allclose(vals, [st, smin, smax, per, dmax2, dn2], rtol=1e-14, atol=0)
+        assert (lane[K.PS_BAD] != 0.0) == bad
+        ref = naive_stepper.curve_scan(U[o0:o1], X[o0:o1], Xs)
+        np.testing.assert_allclose(vals, ref[:6], rtol=1e-12, atol=0)
+        assert ref[6] == bad
+        np.testing.assert_array_equal(lane[K.PS_BOX : K.PS_BOX + 4], ref[7])
+        bads.append(bad)
+    assert bads == [False, False, True, False, False, False, False, False]
