@@ -1615,9 +1615,10 @@ def _run_chunk(
         dmax = 0.0
         dnmax2 = 0.0
         strain_ok = False  # the strain columns of cw now describe the trial step U
-        # the curves solved in lanes: scan and box of the new markers from the packed rows (last
-        # batch first: its rows are the likeliest still in cache)
-        for b in range(nb - 1, -1, -1):
+        # the curves solved in lanes: scan and box of the new markers from the packed rows (in
+        # the order of the solve: the last-first order measured 2-13 % slower on fronts of
+        # 2e5-3e5 markers)
+        for b in range(nb):
             if not bok[b]:
                 continue
             s_ = bounds[b]

@@ -194,18 +194,25 @@ class StepperState:
 
     def _lane_plan(self):
         """The lane batches of the compiled solve (``_stepper_kernels._plan_chunk``) for the
-        current ``offsets`` and ``shift``, kept while both are the same arrays (identity):
-        ``(offsets, shift, lanes, bounds, bm, pbase, plan, packed size)``."""
+        current ``offsets`` and ``shift``, kept while both hold the same values (compared
+        with copies, O(n)): ``(offsets, shift, lanes, bounds, bm, pbase, plan, packed size)``.
+        """
         from . import _stepper_kernels as K
 
         pl = getattr(self, "_plan", None)
-        if pl is None or pl[0] is not self.offsets or pl[1] is not self.shift:
+        if (
+            pl is None
+            or pl[0].shape != self.offsets.shape
+            or not np.array_equal(pl[0], self.offsets)
+            or not np.array_equal(pl[1], self.shift)
+        ):
             n = self.offsets.size - 1
             lanes, bm = np.empty(n, np.int64), np.empty(n, np.int64)
             bounds, pbase = np.empty(n + 1, np.int64), np.empty(n + 1, np.int64)
             nb, mmax = K._plan_chunk(self.offsets, self.shift, lanes, bounds, bm, pbase)
             plan = np.array([nb, mmax], np.int64)
-            pl = (self.offsets, self.shift, lanes, bounds, bm, pbase, plan, int(pbase[nb]))
+            pl = (self.offsets.copy(), self.shift.copy(), lanes, bounds, bm, pbase, plan,
+                  int(pbase[nb]))  # fmt: skip
             self._plan = pl
         return pl
 

@@ -672,3 +672,19 @@ def test_lane_post_equals_per_curve_scan(rng):
         np.testing.assert_array_equal(lane[K.PS_BOX : K.PS_BOX + 4], ref[7])
         bads.append(bad)
     assert bads == [False, False, True, False, False, False, False, False]
+
+
+def test_lane_plan_is_kept_while_offsets_and_shift_hold(rng):
+    """``StepperState._lane_plan`` is reused while ``offsets`` and ``shift`` hold the same
+    values (also as new arrays) and recomputed when either changes (also in place)."""
+    L, curves, windings = _scene(rng)
+    _, st = _state(curves, windings, L)
+    p1 = st._lane_plan()
+    assert st._lane_plan() is p1
+    st.offsets = st.offsets.copy()
+    assert st._lane_plan() is p1
+    st.shift[1, 0] = 1.0  # (a closed curve now counts as wrapping: no lane)
+    p2 = st._lane_plan()
+    assert p1[6][0] == 3 and p2[6][0] == 2  # (three closed curves of 12, 23, 31 markers)
+    st.shift[1, 0] = 0.0
+    assert st._lane_plan()[6][0] == 3
