@@ -1243,7 +1243,7 @@ def _lane_plan(offsets, shift, lanes, bounds, bm):
     return nb, mmax
 
 
-@njit(inline="always")
+@njit
 def _curve_flags(
     cw, c, f, st_, smin, smax, per, bx0, by0, bx1, by1, m, closed, h_lo, h_hi, n_min, r_max,
     area_min, area_round, roundness,
@@ -1281,6 +1281,59 @@ def _plan_chunk(offsets, shift, lanes, bounds, bm, pbase):
     for b in range(nb):
         pbase[b + 1] = pbase[b] + (bm[b] + 3) * NPA * NL
     return nb, mmax
+
+
+@njit
+def _lane_finish(
+    X, Xp, W, offsets, has_prev, lanes, m, pk, pa, lp, ps, lm, cw, cinc, f, check_far, local, red,
+    h_lo, h_hi, n_min, r_max, area_min, area_round, roundness,
+):  # fmt: skip
+    """``_run_chunk``'s pass after the closure for one batch solved in lanes (``lanes`` (nl,),
+    at most ``m`` markers, ``pa`` its rows of displacements): X and X* packed again (the same
+    values as in the solve), ``_lane_post``, then per curve the optimistic commit (X <- U,
+    Xp <- X, the old Xp into W), ``cinc`` and ``cw`` (``_curve_flags``). ``red`` (3,)
+    accumulates the reversed-segment flag (1.0), the largest squared displacement (NaN
+    propagates) and the largest squared normal displacement (0 unless ``check_far``).
+    Scratch: ``pk``, ``lp``, ``ps``, ``lm`` (NL,)."""
+    nl = lanes.shape[0]
+    for q in range(nl):
+        c = lanes[q]
+        lm[q] = offsets[c + 1] - offsets[c]
+        lp[_il(LP_OM, q)] = cw[c, CW_OM]
+        lp[_il(LP_LAST, q)] = lm[q] - 1.0
+    _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk)
+    _lane_extrap(pk, lp, m, nl)
+    _lane_post(pk, pa, lp, ps, m, nl, f)
+    for q in range(nl):
+        c = lanes[q]
+        o0 = offsets[c]
+        mc = lm[q]
+        if ps[_il(PS_BAD, q)] != 0.0:
+            red[0] = 1.0
+        dmc = ps[_il(PS_DMAX2, q)]
+        if not (dmc <= red[1]):  # (NaN propagates)
+            red[1] = dmc
+        dnc2 = ps[_il(PS_DN2, q)] if check_far else 0.0
+        if dnc2 > red[2]:
+            red[2] = dnc2
+        if local:
+            cinc[c] = np.sqrt(dnc2)
+        for k in range(mc):
+            i = o0 + k
+            ux_ = pk[_ip(k + 1, PK_V, q)]
+            uy_ = pk[_ip(k + 1, PK_V + 1, q)]
+            W[i, 0] = Xp[i, 0]
+            W[i, 1] = Xp[i, 1]
+            Xp[i, 0] = X[i, 0]
+            Xp[i, 1] = X[i, 1]
+            X[i, 0] = ux_
+            X[i, 1] = uy_
+        _curve_flags(
+            cw, c, f, np.sqrt(ps[_il(PS_ST2, q)]), ps[_il(PS_SMIN, q)], ps[_il(PS_SMAX, q)],
+            ps[_il(PS_PER, q)], ps[_il(PS_BOX, q)], ps[_il(PS_BOX + 1, q)],
+            ps[_il(PS_BOX + 2, q)], ps[_il(PS_BOX + 3, q)], mc, True, h_lo, h_hi, n_min, r_max,
+            area_min, area_round, roundness,
+        )  # fmt: skip
 
 
 @njit
@@ -1404,6 +1457,7 @@ def _run_chunk(
     pk = np.empty((lmax + 3) * NPK * NL)
     zl = np.empty((lmax + 1) * NZ * NL)
     lmb = np.empty(NL, np.int64)
+    red = np.empty(3)
     lp = np.empty(NLP * NL)
     acc = np.empty(NACC * NL)
     lom = np.empty(NL)
@@ -1618,53 +1672,20 @@ def _run_chunk(
         # the curves solved in lanes: scan and box of the new markers from the packed rows (in
         # the order of the solve: the last-first order measured 2-13 % slower on fronts of
         # 2e5-3e5 markers)
+        red[0] = 0.0
+        red[1] = 0.0
+        red[2] = 0.0
         for b in range(nb):
-            if not bok[b]:
-                continue
-            s_ = bounds[b]
-            nl = bounds[b + 1] - s_
-            pab = pka[pbase[b] :]
-            lsb = lanes[s_ : s_ + nl]
-            for q in range(nl):
-                c = lsb[q]
-                lmb[q] = offsets[c + 1] - offsets[c]
-                lp[_il(LP_OM, q)] = cw[c, CW_OM]
-                lp[_il(LP_LAST, q)] = lmb[q] - 1.0
-            # X and X* packed again (the same values as in the solve)
-            _lane_pack(X, Xp, offsets, has_prev, lsb, lmb, bm[b], nl, pk)
-            _lane_extrap(pk, lp, bm[b], nl)
-            _lane_post(pk, pab, lp, ps, bm[b], nl, f)
-            for q in range(nl):
-                c = lanes[s_ + q]
-                o0 = offsets[c]
-                m = offsets[c + 1] - o0
-                if ps[_il(PS_BAD, q)] != 0.0:
-                    bad = True
-                dmc = ps[_il(PS_DMAX2, q)]
-                if not (dmc <= dmax):  # (NaN propagates)
-                    dmax = dmc
-                dnc2 = ps[_il(PS_DN2, q)] if check_far else 0.0
-                if dnc2 > dnmax2:
-                    dnmax2 = dnc2
-                if local:
-                    cinc[c] = np.sqrt(dnc2)
-                # commit optimistically (as below)
-                for k in range(m):
-                    i = o0 + k
-                    ux_ = pk[_ip(k + 1, PK_V, q)]
-                    uy_ = pk[_ip(k + 1, PK_V + 1, q)]
-                    W[i, 0] = Xp[i, 0]
-                    W[i, 1] = Xp[i, 1]
-                    Xp[i, 0] = X[i, 0]
-                    Xp[i, 1] = X[i, 1]
-                    X[i, 0] = ux_
-                    X[i, 1] = uy_
-                _curve_flags(
-                    cw, c, f, np.sqrt(ps[_il(PS_ST2, q)]), ps[_il(PS_SMIN, q)],
-                    ps[_il(PS_SMAX, q)], ps[_il(PS_PER, q)], ps[_il(PS_BOX, q)],
-                    ps[_il(PS_BOX + 1, q)], ps[_il(PS_BOX + 2, q)], ps[_il(PS_BOX + 3, q)], m,
-                    True, h_lo, h_hi, n_min, r_max, area_min, area_round, roundness,
+            if bok[b]:
+                s_ = bounds[b]
+                _lane_finish(
+                    X, Xp, W, offsets, has_prev, lanes[s_ : bounds[b + 1]], bm[b], pk,
+                    pka[pbase[b] :], lp, ps, lmb, cw, cinc, f, check_far, local, red, h_lo,
+                    h_hi, n_min, r_max, area_min, area_round, roundness,
                 )  # fmt: skip
+        bad = red[0] != 0.0
+        dmax = red[1]
+        dnmax2 = red[2]
         for c in range(n):
             if cw[c, CW_LANE] != 0.0:
                 continue
