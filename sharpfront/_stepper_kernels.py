@@ -826,16 +826,15 @@ def _lane_extrap(pk, lp, m, nl):
 
 @njit
 def _lane_len_area(pk, lp, acc, m, nl):
-    """``_lane_extrap`` and, in the same sweep, each lane's sums of ``_curve_len_area`` (the
-    same terms in the same order) into ``acc[ACC_LEN:ACC_LEN+3]``."""
+    """Each lane's sums of ``_curve_len_area`` (the same terms in the same order) into
+    ``acc[ACC_LEN:ACC_LEN+3]``."""
     for l in range(nl):
         acc[_il(ACC_LEN, l)] = 0.0
         acc[_il(ACC_LEN + 1, l)] = 0.0
         acc[_il(ACC_LEN + 2, l)] = 0.0
-    for r in range(1, m + 2):
+    for r in range(1, m + 1):
         rf = float(r)
         for l in range(nl):
-            _extrap_row(pk, lp, r, l)
             x0 = pk[_ip(r, PK_X, l)]
             y0 = pk[_ip(r, PK_X + 1, l)]
             x1 = pk[_ip(r + 1, PK_X, l)]
@@ -1015,11 +1014,9 @@ def _solve_lanes(
         lp[_il(LP_OM, l)] = lom[l]
         lp[_il(LP_LAST, l)] = lm[l] - 1.0
     _lane_pack(X, Xp, offsets, has_prev, lanes, lm, m, nl, pk)
+    _lane_extrap(pk, lp, m, nl)
     if lens:
-        _lane_len_area(pk, lp, acc, m, nl)  # (with the extrapolation)
-    else:
-        _lane_extrap(pk, lp, m, nl)
-    if lens:
+        _lane_len_area(pk, lp, acc, m, nl)
         for l in range(nl):
             c = lanes[l]
             cw[c, CW_LEN] = acc[_il(ACC_LEN, l)]
@@ -2104,7 +2101,7 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
         if rem <= 0.0 or na == 0:
             break
         hmax = rem
-        _, dAp = _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d, rt)
+        _coupled_rates(S, csign, act, na, Ap, s, target, lin, P0, P1, Kp, d, rt)
         v = -1
         tau_v = np.inf
         gone = False
@@ -2189,17 +2186,20 @@ def _circles_coupled(S, csign, cvan, dt, t0, target, lin, P0, P1, Kp, Ap0):
             tried[v] = True
             continue
         h = hmax
-        # stage 0: the rates at (S, Ap, s) computed above
-        for q in range(na):
-            j = act[q]
-            kk[0, j] = d[j]
-        ka4[0] = dAp
-        for st in range(1, 4):
-            c = 0.5 if st < 3 else 1.0
-            for q in range(na):
-                j = act[q]
-                Y[j] = S[j] + c * h * kk[st - 1, j]
-            As = Ap + c * h * ka4[st - 1]
+        # (stage 0 repeats the rates computed above: reusing them made the compiled and the
+        # cached code round differently, tests/test_reproducible.py)
+        for st in range(4):
+            c = 0.0 if st == 0 else (0.5 if st < 3 else 1.0)
+            if st == 0:
+                for q in range(na):
+                    j = act[q]
+                    Y[j] = S[j]
+                As = Ap
+            else:
+                for q in range(na):
+                    j = act[q]
+                    Y[j] = S[j] + c * h * kk[st - 1, j]
+                As = Ap + c * h * ka4[st - 1]
             _, ka4[st] = _coupled_rates(
                 Y, csign, act, na, As, s + c * h, target, lin, P0, P1, Kp, kk[st], rt
             )
