@@ -14,6 +14,11 @@ contact checks off/on (``Topology(local_checks=...)``, default on; docs/topology
 ``StepperState.advance`` call, trial steps of ``exact``/``step`` included) per CPU second. The run stops at 600 s wall (the target; ``BENCH_TOPOLOGY_WALL_CAP`` overrides)
 and reports how far it got if the target count is not reached by then.
 
+Then the same scene once more, advanced by one uninterrupted ``run()`` to the windowed run's
+end time (:func:`single_run`, ``single_run`` in the JSON; ``BENCH_TOPOLOGY_SINGLE=0`` skips it):
+each ``run()`` call starts and ends with a contact check of every curve, which the 28 windows at
+N0 = 10^4 pay 28 times.
+
 ``BENCH_TOPOLOGY_QUIET=1``: instead, the rate with and without topology events on one front
 (:func:`quiet_window`): the N0 scene (default 1000 here) at t = 5, (a) as it is over
 ``t = 5 -> 5 + W`` (coarsening, ~25 events per unit time at N0 = 1000) and (b) without the
@@ -203,6 +208,66 @@ def quiet_window(out_dir: Path) -> dict:
     }
 
 
+def single_run(N0, p, h, vanish, local_checks, t_end) -> dict:
+    """The same scene advanced by ONE uninterrupted ``Simulation.run(t_end)``.
+
+    The windowed run above calls ``run()`` once per slice (28 slices at N0 = 10^4), and every
+    ``run()`` starts and ends with a contact check of every curve (a run restored from a
+    snapshot and a continuing run start alike; every returned state is checked). One run to the
+    windowed run's end time measures the tracker without that per-call cost. Same scene, same
+    settings; marker-steps counted as above; process CPU.
+    """
+    from sharpfront import Simulation, scenes
+    from sharpfront.stepper import StepperState
+    from sharpfront.topology import Topology
+
+    rng = np.random.default_rng(44)
+    radii = rng.uniform(2.5, 4.5, N0)
+    front = scenes.random_circles(p.L, radii=radii, rng=rng, min_gap=2.0, spacing=h)
+    sim = Simulation(
+        front,
+        p,
+        closure="area",
+        spacing=h,
+        topology=Topology(local_checks=local_checks),
+        vanish=vanish,
+        model="polygons",
+    )
+    marker_steps = [0]
+    advance = StepperState.advance
+
+    def counted(self, dt, n_steps, **kw):
+        r = advance(self, dt, n_steps, **kw)
+        marker_steps[0] += r[0] * self.X.shape[0]
+        return r
+
+    StepperState.advance = counted
+    try:
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        res = sim.run(t_end)
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    finally:
+        StepperState.advance = advance
+    ob = sim.observables()
+    out = {
+        "t_end": sim.t,
+        "status": res.status,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "steps": int(res.n_steps),
+        "marker_steps": marker_steps[0],
+        "marker_steps_per_cpu_s": marker_steps[0] / max(cpu, 1e-300),
+        "events": len(sim.event_log),
+        "clusters": int(ob["clusters"]),
+    }
+    print(
+        f"single run(t_end = {sim.t:.1f}): {wall:.1f} s wall, {cpu:.1f} s CPU, {out['steps']} steps, "
+        f"{out['marker_steps_per_cpu_s'] / 1e6:.2f} M marker-steps per CPU s, "
+        f"{out['events']} events, {out['clusters']} clusters"
+    )
+    return out
+
+
 def bench(quick: bool, out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
 
@@ -326,6 +391,8 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "events": kinds,
         "rows": rows,
     }
+    if os.environ.get("BENCH_TOPOLOGY_SINGLE", "1") != "0":
+        out["single_run"] = single_run(N0, p, h, vanish, top.local_checks, sim.t)
     print(
         f"[vanish={vanish} local_checks={top.local_checks}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
         f"(target <= 600 s); "
