@@ -23,8 +23,6 @@ import numpy as np
 from sharpfront._jit import njit
 
 __all__ = [
-    "carry_previous",
-    "carry_rows",
     "compact_curves",
     "compensate",
     "junction_crosses",
@@ -753,55 +751,6 @@ def shoelace(p, close_to):
 
 
 @njit
-def _carry_rows_kernel(keep, area, perim, box, ca, cp, cb):
-    """``ca[c], cp[c], cb[c] = area[keep[c]], perim[keep[c]], box[keep[c]]`` where
-    ``keep[c] >= 0`` (rows copied, no arithmetic); returns the number of rows left
-    (``keep[c] < 0``)."""
-    left = 0
-    for c in range(keep.shape[0]):
-        k = keep[c]
-        if k < 0:
-            left += 1
-            continue
-        ca[c] = area[k]
-        cp[c] = perim[k]
-        for j in range(4):
-            cb[c, j] = box[k, j]
-    return left
-
-
-def carry_rows(keep, area, perimeter, box):
-    """The per-curve summary rows of a replacing front: for each new curve ``c`` with
-    ``keep[c] >= 0`` the row of old curve ``keep[c]`` (one compiled pass over the curves).
-
-    Parameters
-    ----------
-    keep : array_like of int, shape (n_new,)
-        Old curve of each new curve, or -1 (its rows are left undefined: NaN here).
-    area, perimeter : ndarray, shape (n_old,)
-    box : ndarray, shape (n_old, 4)
-
-    Returns
-    -------
-    area, perimeter : ndarray, shape (n_new,)
-    box : ndarray, shape (n_new, 4)
-    """
-    keep = np.ascontiguousarray(keep, dtype=np.int64)
-    area = np.ascontiguousarray(area, dtype=np.float64)
-    perimeter = np.ascontiguousarray(perimeter, dtype=np.float64)
-    box = np.ascontiguousarray(box, dtype=np.float64)
-    n_old = area.shape[0]
-    if perimeter.shape != (n_old,) or box.shape != (n_old, 4):
-        raise ValueError("area, perimeter, box must have shapes (n,), (n,), (n, 4)")
-    if keep.ndim != 1 or (keep.size and keep.max() >= n_old):
-        raise ValueError(f"keep must be a 1-d array of old curve indices < {n_old} or -1")
-    n = keep.size
-    ca, cp, cb = np.full(n, np.nan), np.full(n, np.nan), np.full((n, 4), np.nan)
-    _carry_rows_kernel(keep, area, perimeter, box, ca, cp, cb)
-    return ca, cp, cb
-
-
-@njit
 def _compact_kernel(points, offsets, winding, ids, keep, extra_m, extra_n):
     """The curves with ``keep[c] != 0`` of a front, in order, with room for ``extra_n``
     more curves of ``extra_m`` markers in all at the end (filled by the caller): returns
@@ -841,33 +790,6 @@ def _compact_kernel(points, offsets, winding, ids, keep, extra_m, extra_n):
             id_max = ids[c]
         q += 1
     return pts, off, w, out_ids, removed, id_max
-
-
-@njit
-def _carry_prev_kernel(keep, old_prev, old_off, old_has_prev, X, off, Xp, has_prev):
-    """The previous markers of a replacing state in one pass over the curves: curve ``c``
-    takes old curve ``keep[c]``'s previous markers (``old_prev``, offsets ``old_off``) and
-    ``has_prev`` flag where ``keep[c] >= 0``, else its own markers ``X`` (a new curve has no
-    previous step). Returns the number of kept curves, or -1 on a size mismatch."""
-    kept = 0
-    for c in range(keep.shape[0]):
-        o = off[c]
-        m = off[c + 1] - o
-        k = keep[c]
-        if k >= 0:
-            p = old_off[k]
-            if old_off[k + 1] - p != m:
-                return -1
-            for q in range(m):
-                Xp[o + q, 0] = old_prev[p + q, 0]
-                Xp[o + q, 1] = old_prev[p + q, 1]
-            has_prev[c] = old_has_prev[k]
-            kept += 1
-        else:
-            for q in range(m):
-                Xp[o + q, 0] = X[o + q, 0]
-                Xp[o + q, 1] = X[o + q, 1]
-    return kept
 
 
 def compact_curves(points, offsets, winding, ids, keep, extra_markers=0, extra_curves=0):
@@ -912,39 +834,3 @@ def compact_curves(points, offsets, winding, ids, keep, extra_markers=0, extra_c
         pts, off, w, cid, kp.astype(np.uint8), int(extra_markers), int(extra_curves)
     )
     return out[0], out[1], out[2], out[3], out[4], int(out[5])
-
-
-def carry_previous(keep, old_prev, old_offsets, old_has_prev, X, offsets):
-    """Previous markers and ``has_prev`` of a replacing stepper state (one compiled pass).
-
-    Parameters
-    ----------
-    keep : array_like of int, shape (n,)
-        For each new curve the old curve it is unchanged from, or -1 (a new curve: its
-        previous markers are its markers ``X``, ``has_prev`` 0).
-    old_prev : ndarray, shape (M_old, 2)
-    old_offsets : ndarray, shape (n_old + 1,)
-    old_has_prev : ndarray, shape (n_old,)
-    X : ndarray, shape (M, 2)
-    offsets : ndarray, shape (n + 1,)
-
-    Returns
-    -------
-    Xp : ndarray, shape (M, 2)
-    has_prev : ndarray, shape (n,), int64
-    """
-    keep = np.ascontiguousarray(keep, dtype=np.int64).reshape(-1)
-    Xo = np.ascontiguousarray(old_prev, dtype=np.float64)
-    oo = np.ascontiguousarray(old_offsets, dtype=np.int64)
-    oh = np.ascontiguousarray(old_has_prev, dtype=np.int64)
-    X = np.ascontiguousarray(X, dtype=np.float64)
-    off = np.ascontiguousarray(offsets, dtype=np.int64)
-    if keep.size != off.size - 1 or X.shape != (int(off[-1]), 2):
-        raise ValueError("keep must have one entry per curve and X shape (offsets[-1], 2)")
-    if oh.size != oo.size - 1 or Xo.shape != (int(oo[-1]), 2) or keep.max(initial=-1) >= oh.size:
-        raise ValueError("keep must index the old curves; old arrays of matching shapes")
-    Xp = np.empty_like(X)
-    has_prev = np.zeros(keep.size, np.int64)
-    if _carry_prev_kernel(keep, Xo, oo, oh, X, off, Xp, has_prev) < 0:
-        raise ValueError("keep maps curves of different sizes")
-    return Xp, has_prev

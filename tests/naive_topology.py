@@ -533,19 +533,6 @@ def shoelace(p, close_to):
     return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
 
 
-def carry_rows(keep, area, perimeter, box):
-    """Reference of :func:`sharpfront._events_kernels.carry_rows` (fancy indexing)."""
-    keep = np.asarray(keep)
-    k = keep >= 0
-    ca, cp, cb = (
-        np.full(keep.size, np.nan),
-        np.full(keep.size, np.nan),
-        np.full((keep.size, 4), np.nan),
-    )
-    ca[k], cp[k], cb[k] = area[keep[k]], perimeter[keep[k]], box[keep[k]]
-    return ca, cp, cb
-
-
 def compact(points, offsets, winding, ids, keep):
     """Reference of ``_events_kernels._compact_kernel`` (without the room for new curves):
     ``(points, offsets, winding, ids, removed winding sum, largest kept id)``."""
@@ -566,14 +553,3 @@ def compact(points, offsets, winding, ids, keep):
         winding[~keep].sum(axis=0),
         int(kept_ids.max()) if kept_ids.size else -1,
     )
-
-
-def carry_prev(keep, old_prev, old_off, old_has_prev, X, off):
-    """Reference of ``_events_kernels._carry_prev_kernel``: ``(Xp, has_prev, n_kept)``."""
-    Xp = X.copy()
-    has_prev = np.zeros(off.size - 1, np.int64)
-    for c, k in enumerate(keep):
-        if k >= 0:
-            Xp[off[c] : off[c + 1]] = old_prev[old_off[k] : old_off[k + 1]]
-            has_prev[c] = old_has_prev[k]
-    return Xp, has_prev, int(np.sum(np.asarray(keep) >= 0))

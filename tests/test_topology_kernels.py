@@ -315,21 +315,6 @@ def test_shoelace_matches_reference(rng):
         ek.shoelace(np.zeros((0, 2)), [0.0, 0.0])
 
 
-def test_carry_rows_copies_the_kept_rows(rng):
-    n_old, n_new = 50, 40
-    area, perim, box = rng.normal(size=n_old), rng.random(n_old), rng.normal(size=(n_old, 4))
-    keep = rng.permutation(n_old)[:n_new]
-    keep[rng.random(n_new) < 0.3] = -1
-    ca, cp, cb = ek.carry_rows(keep, area, perim, box)
-    for got, want in zip((ca, cp, cb), naive.carry_rows(keep, area, perim, box)):
-        assert np.array_equal(got, want, equal_nan=True)
-    assert np.isnan(ca[keep < 0]).all() and np.array_equal(ca[keep >= 0], area[keep[keep >= 0]])
-    with pytest.raises(ValueError, match="keep"):
-        ek.carry_rows([n_old], area, perim, box)
-    with pytest.raises(ValueError, match="shapes"):
-        ek.carry_rows(keep, area, perim[:-1], box)
-
-
 def test_compact_matches_reference(rng):
     curves = [circle(rng.uniform(0, L, 2), rng.uniform(1, 10)) for _ in range(30)]
     w = np.zeros((30, 2), np.int64)
@@ -354,24 +339,6 @@ def test_compact_matches_reference(rng):
         assert np.array_equal(got[4], want[4]) and got[5] == want[5]
 
 
-def test_carry_prev_matches_reference(rng):
-    sizes_old = rng.integers(3, 30, 20)
-    old_off = np.concatenate([[0], np.cumsum(sizes_old)]).astype(np.int64)
-    old_prev = rng.normal(size=(int(old_off[-1]), 2))
-    old_has = rng.integers(0, 2, 20).astype(np.int64)
-    keep = np.concatenate([rng.permutation(20)[:12], [-1, -1, -1]]).astype(np.int64)
-    sizes = np.where(keep >= 0, sizes_old[np.maximum(keep, 0)], rng.integers(3, 30, keep.size))
-    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-    X = rng.normal(size=(int(off[-1]), 2))
-    Xp, has_prev = np.empty_like(X), np.zeros(keep.size, np.int64)
-    kept = ek._carry_prev_kernel(keep, old_prev, old_off, old_has, X, off, Xp, has_prev)
-    want = naive.carry_prev(keep, old_prev, old_off, old_has, X, off)
-    assert np.array_equal(Xp, want[0]) and np.array_equal(has_prev, want[1]) and kept == want[2]
-    bad = keep.copy()
-    bad[0] = np.flatnonzero(sizes_old != sizes[0])[0]  # an old curve of another size
-    assert ek._carry_prev_kernel(bad, old_prev, old_off, old_has, X, off, Xp, has_prev) == -1
-
-
 def test_copy_kernel_wrappers_validate_and_match(rng):
     sizes = rng.integers(3, 20, 12)
     off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
@@ -388,11 +355,3 @@ def test_copy_kernel_wrappers_validate_and_match(rng):
         ek.compact_curves(pts, off, w, ids, keep[:-1])
     with pytest.raises(ValueError, match="extra"):
         ek.compact_curves(pts, off, w, ids, keep, extra_markers=-1)
-    k = np.where(rng.random(12) < 0.7, np.arange(12), -1)
-    Xp, hp = ek.carry_previous(k, pts, off, np.ones(12, np.int64), pts + 1.0, off)
-    want = naive.carry_prev(k, pts, off, np.ones(12, np.int64), pts + 1.0, off)
-    assert np.array_equal(Xp, want[0]) and np.array_equal(hp, want[1])
-    with pytest.raises(ValueError, match="different sizes"):
-        ek.carry_previous(np.roll(np.arange(12), 1), pts, off, np.ones(12, np.int64), pts, off)
-    with pytest.raises(ValueError, match="old curves"):
-        ek.carry_previous(np.full(12, 12), pts, off, np.ones(12, np.int64), pts, off)
