@@ -268,33 +268,9 @@ def _areas_perimeters(points, offsets, shift, area, perim):
     of the two passes."""
     n = offsets.size - 1
     for c in range(n):
-        o0 = offsets[c]
-        o1 = offsets[c + 1]
-        wx = shift[c, 0]
-        wy = shift[c, 1]
-        s = 0.0
-        p = 0.0
-        for i in range(o0, o1 - 1):
-            px = points[i, 0]
-            py = points[i, 1]
-            qx = points[i + 1, 0]
-            qy = points[i + 1, 1]
-            s += px * qy - py * qx
-            dx = qx - px
-            dy = qy - py
-            p += math.sqrt(dx * dx + dy * dy)
-        if o1 > o0:
-            px = points[o1 - 1, 0]
-            py = points[o1 - 1, 1]
-            qx = points[o0, 0] + wx
-            qy = points[o0, 1] + wy
-            s += px * qy - py * qx
-            dx = qx - px
-            dy = qy - py
-            p += math.sqrt(dx * dx + dy * dy)
-            s += points[o0, 0] * wy - points[o0, 1] * wx
-        area[c] = 0.5 * s
-        perim[c] = p
+        area[c], perim[c] = _curve_area_perimeter(
+            points, offsets[c], offsets[c + 1], shift[c, 0], shift[c, 1]
+        )
 
 
 @njit(fastmath=False)
@@ -346,7 +322,7 @@ def _observables_kernel(points, offsets, shift, closed, S, csign, area, perim, t
 def _curve_area_perimeter(points, o0, o1, wx, wy):
     """``(area, length)`` of the curve ``points[o0:o1]`` (closing shift ``(wx, wy)``), the
     per-curve sums of :func:`_areas_perimeters` (bit for bit those of :func:`_signed_areas`
-    and :func:`_perimeters`)."""
+    and :func:`_perimeters`: the same sums in the same order)."""
     s = 0.0
     p = 0.0
     for i in range(o0, o1 - 1):
