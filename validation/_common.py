@@ -122,11 +122,12 @@ def write_json(out_dir: str | Path, name: str, data) -> Path:
     return out
 
 
-def coarsening_simulation(n0: int):
+def coarsening_simulation(n0: int, vanish: str = "ode", local_checks: bool = True):
     """The polygon tracker's coarsening benchmark scene (validation/bench_topology.py): ``n0``
     random non-overlapping circles, radii uniform in [2.5, 4.5], rims >= 2 apart, area fraction
-    0.2, n* = 0.2, C = 0.3125, eps = 0.3, area closure, spacing 1, ``Topology()`` defaults,
-    ``model="polygons"`` (seed 44). Returns the :class:`~sharpfront.Simulation` at t = 0."""
+    0.2, n* = 0.2, C = 0.3125, eps = 0.3, area closure, spacing 1, ``Topology()`` defaults but
+    ``local_checks``, ``model="polygons"``, circle vanishing ``vanish`` (seed 44). Returns the
+    :class:`~sharpfront.Simulation` at t = 0."""
     import math
 
     import numpy as np
@@ -139,9 +140,31 @@ def coarsening_simulation(n0: int):
     L = math.sqrt(np.pi * np.sum(radii**2) / 0.2)
     front = scenes.random_circles(L, radii=radii, rng=rng, min_gap=2.0, spacing=1.0)
     return Simulation(
-        front, Params(0.2, 0.3125, 0.3, L), closure="area", spacing=1.0, topology=Topology(),
-        model="polygons",
+        front, Params(0.2, 0.3125, 0.3, L), closure="area", spacing=1.0,
+        topology=Topology(local_checks=local_checks), vanish=vanish, model="polygons",
     )  # fmt: skip
+
+
+@contextmanager
+def counting_marker_steps():
+    """``with counting_marker_steps() as count: ...`` then ``count[0]`` is the number of
+    marker-steps the compiled stepper computed inside the block (steps of every
+    ``StepperState.advance`` call times its markers, trial steps included)."""
+    from sharpfront.stepper import StepperState
+
+    count = [0]
+    advance = StepperState.advance
+
+    def counted(self, dt, n_steps, **kw):
+        r = advance(self, dt, n_steps, **kw)
+        count[0] += r[0] * self.X.shape[0]
+        return r
+
+    StepperState.advance = counted
+    try:
+        yield count
+    finally:
+        StepperState.advance = advance
 
 
 @contextmanager

@@ -73,9 +73,7 @@ def worker(n0: int, t_end: float, split: bool) -> dict:
     import importlib
 
     sys.path.insert(0, str(HERE))
-    from _common import coarsening_simulation
-
-    from sharpfront.stepper import StepperState
+    from _common import coarsening_simulation, counting_marker_steps
 
     sim = coarsening_simulation(n0)
     acc: dict[str, float] = {}
@@ -111,18 +109,10 @@ def worker(n0: int, t_end: float, split: bool) -> dict:
             m = importlib.import_module(mod)
             if hasattr(m, name):  # the callers import them from the module at call time
                 setattr(m, name, timed(getattr(m, name), "K" + name))
-    ms = [0]
-    adv = StepperState.advance
-
-    def counted(self, dt, n, **kw):
-        r = adv(self, dt, n, **kw)
-        ms[0] += r[0] * self.X.shape[0]
-        return r
-
-    StepperState.advance = counted
-    c0 = tt()
-    sim.run(t_end)
-    cpu = tt() - c0
+    with counting_marker_steps() as ms:
+        c0 = tt()
+        sim.run(t_end)
+        cpu = tt() - c0
     h = hashlib.sha1(repr(list(sim.event_log.rows())).encode())
     h.update(sim.state.X.tobytes() + sim.state.Xp.tobytes())
     book = {k: v for k, v in acc.items() if k not in {s[2] for s in SCALE}}

@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import bench_main, figure_path
+from _common import bench_main, coarsening_simulation, counting_marker_steps, figure_path
 
 
 def _timed_topology():
@@ -208,46 +208,21 @@ def quiet_window(out_dir: Path) -> dict:
     }
 
 
-def single_run(N0, p, h, vanish, local_checks, t_end) -> dict:
+def single_run(N0, vanish, local_checks, t_end) -> dict:
     """The same scene advanced by ONE uninterrupted ``Simulation.run(t_end)``.
 
     The windowed run above calls ``run()`` once per slice (28 slices at N0 = 10^4), and every
     ``run()`` starts and ends with a contact check of every curve (a run restored from a
     snapshot and a continuing run start alike; every returned state is checked). One run to the
-    windowed run's end time measures the tracker without that per-call cost. Same scene, same
-    settings; marker-steps counted as above; process CPU.
+    windowed run's end time measures the tracker without that per-call cost. Same scene
+    (:func:`_common.coarsening_simulation`), same settings; marker-steps counted as above;
+    process CPU.
     """
-    from sharpfront import Simulation, scenes
-    from sharpfront.stepper import StepperState
-    from sharpfront.topology import Topology
-
-    rng = np.random.default_rng(44)
-    radii = rng.uniform(2.5, 4.5, N0)
-    front = scenes.random_circles(p.L, radii=radii, rng=rng, min_gap=2.0, spacing=h)
-    sim = Simulation(
-        front,
-        p,
-        closure="area",
-        spacing=h,
-        topology=Topology(local_checks=local_checks),
-        vanish=vanish,
-        model="polygons",
-    )
-    marker_steps = [0]
-    advance = StepperState.advance
-
-    def counted(self, dt, n_steps, **kw):
-        r = advance(self, dt, n_steps, **kw)
-        marker_steps[0] += r[0] * self.X.shape[0]
-        return r
-
-    StepperState.advance = counted
-    try:
+    sim = coarsening_simulation(N0, vanish=vanish, local_checks=local_checks)
+    with counting_marker_steps() as marker_steps:
         wall0, cpu0 = time.perf_counter(), time.process_time()
         res = sim.run(t_end)
         wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    finally:
-        StepperState.advance = advance
     ob = sim.observables()
     out = {
         "t_end": sim.t,
@@ -392,7 +367,7 @@ def bench(quick: bool, out_dir: Path) -> dict:
         "rows": rows,
     }
     if os.environ.get("BENCH_TOPOLOGY_SINGLE", "1") != "0":
-        out["single_run"] = single_run(N0, p, h, vanish, top.local_checks, sim.t)
+        out["single_run"] = single_run(N0, vanish, top.local_checks, sim.t)
     print(
         f"[vanish={vanish} local_checks={top.local_checks}] {N0} -> {rows[-1]['clusters']} clusters in {wall:.1f} s wall, {cpu:.1f} s CPU "
         f"(target <= 600 s); "
